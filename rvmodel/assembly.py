@@ -1,0 +1,318 @@
+"""Element forces and their tangent, assembled over the element list, and the
+Newton iteration that both solvers use (numba-compiled: this is the hot loop).
+
+Force laws (SI):
+
+* linear: f = k g
+* Palmgren: f = (C g)^(10/9) for g > 0, the closed form of the source's secant
+  law k = C P^0.1 (spec section 3); its tangent (10/9) f / g vanishes at
+  first contact.
+
+Damping (dynamic solver only): a damper per element, acting while in contact,
+c = 2 zeta sqrt(k_t m_eq) s(p / p_ramp), with k_t the tangent stiffness, m_eq
+the element's reduced mass and s the smoothstep ramp over the first p_ramp of
+penetration.  It acts on the full gap rate (a q' + a' q + b').  The total
+element force is clamped at >= 0: a damper never pulls two bodies together.
+
+The tangent returned is the exact derivative of the residual (including the
+Newmark velocity's dependence on the displacement, dq'/dq = c1), so that
+Newton converges quadratically to the tight tolerances finite differences need.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .elements import SCALAR, LINEAR
+
+__all__ = ["internal_force", "reduced_masses", "solve_dense", "newton_solve",
+           "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
+
+NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _law(law, constant, p):
+    """Force, tangent and second derivative of a force law at penetration p > 0."""
+    if law == LINEAR:
+        return constant * p, constant, 0.0
+    f = (constant * p) ** (10.0 / 9.0)
+    fp = (10.0 / 9.0) * f / p
+    return f, fp, fp / (9.0 * p)
+
+
+@njit(cache=True)
+def _damper(zeta, fp, fpp, p, m_eq, ramp_depth):
+    """Damping coefficient c(p) = 2 zeta sqrt(fp m_eq) s(p / ramp) and dc/dp."""
+    if fp <= 0.0:
+        return 0.0, 0.0
+    x = p / ramp_depth
+    if x >= 1.0:
+        s, ds = 1.0, 0.0
+    else:
+        s, ds = x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x) / ramp_depth
+    root = math.sqrt(fp * m_eq)
+    c = 2.0 * zeta * root * s
+    dc = 2.0 * zeta * (0.5 * fpp * m_eq / root * s + root * ds)
+    return c, dc
+
+
+@njit(cache=True)
+def reduced_masses(A, kind, dofs, n_local, inverse_mass, out):
+    """m_eq = 1 / (a^T M^-1 a) for scalar elements; for vector elements the
+    direction average 2 / trace(A M^-1 A^T), so that damping depends on the
+    penetration only (see docs/model.md)."""
+    for e in range(A.shape[0]):
+        total = 0.0
+        rows = 1 if kind[e] == SCALAR else 2
+        for r in range(rows):
+            for m in range(n_local[e]):
+                total += A[e, r, m] ** 2 * inverse_mass[dofs[e, m]]
+        out[e] = rows / total if total > 0.0 else 0.0
+
+
+@njit(cache=True)
+def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, compression_only,
+                   dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K):
+    """F = sum over elements of the generalised element force (+ regularisation);
+    K = dF/dq, with v = v(q) of slope c1 (0 in statics).  Returns nothing."""
+    n = q.shape[0]
+    for i in range(n):
+        F[i] = regularisation[i] * q[i]
+    if want_tangent:
+        K[:, :] = 0.0
+        for i in range(n):
+            K[i, i] = regularisation[i]
+    dphi = np.empty(6)
+    G = np.empty((2, 6))
+    for e in range(kind.shape[0]):
+        nl = n_local[e]
+        if kind[e] == SCALAR:
+            g = b[e, 0]
+            for m in range(nl):
+                g += A[e, 0, m] * q[dofs[e, m]]
+            if g <= 0.0 and compression_only[e]:
+                continue
+            f, fp, fpp = _law(law[e], constant[e], g)
+            phi = f
+            c = 0.0
+            dc = 0.0
+            gdot = 0.0
+            if damping:
+                gdot = bdot[e, 0]
+                for m in range(nl):
+                    gdot += A[e, 0, m] * v[dofs[e, m]] + Adot[e, 0, m] * q[dofs[e, m]]
+                c, dc = _damper(zeta, fp, fpp, g, m_eq[e], ramp_depth)
+                phi += c * gdot
+                if phi <= 0.0:
+                    continue
+            for m in range(nl):
+                F[dofs[e, m]] += phi * A[e, 0, m]
+            if want_tangent:
+                for m in range(nl):
+                    dphi[m] = (fp + dc * gdot) * A[e, 0, m]
+                    if damping:
+                        dphi[m] += c * (c1 * A[e, 0, m] + Adot[e, 0, m])
+                for m in range(nl):
+                    for k in range(nl):
+                        K[dofs[e, m], dofs[e, k]] += A[e, 0, m] * dphi[k]
+            continue
+
+        # vector element: gap vector d = A q + b, circular dead zone of radius clearance
+        dx = b[e, 0]
+        dy = b[e, 1]
+        for m in range(nl):
+            dx += A[e, 0, m] * q[dofs[e, m]]
+            dy += A[e, 1, m] * q[dofs[e, m]]
+        wx = 0.0
+        wy = 0.0
+        if damping:
+            wx = bdot[e, 0]
+            wy = bdot[e, 1]
+            for m in range(nl):
+                wx += A[e, 0, m] * v[dofs[e, m]] + Adot[e, 0, m] * q[dofs[e, m]]
+                wy += A[e, 1, m] * v[dofs[e, m]] + Adot[e, 1, m] * q[dofs[e, m]]
+        if law[e] == LINEAR and clearance[e] == 0.0:
+            # a plain linear spring (the sun support): F = k d + c w, always engaged
+            k = constant[e]
+            c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
+            fx = k * dx + c * wx
+            fy = k * dy + c * wy
+            for m in range(nl):
+                F[dofs[e, m]] += A[e, 0, m] * fx + A[e, 1, m] * fy
+            if want_tangent:
+                for r in range(2):
+                    for m in range(nl):
+                        G[r, m] = k * A[e, r, m]
+                        if damping:
+                            G[r, m] += c * (c1 * A[e, r, m] + Adot[e, r, m])
+                for m in range(nl):
+                    for k2 in range(nl):
+                        K[dofs[e, m], dofs[e, k2]] += A[e, 0, m] * G[0, k2] + A[e, 1, m] * G[1, k2]
+            continue
+
+        radius = math.sqrt(dx * dx + dy * dy)
+        p = radius - clearance[e]
+        if p <= 0.0 or radius == 0.0:
+            continue
+        nx = dx / radius
+        ny = dy / radius
+        f, fp, fpp = _law(law[e], constant[e], p)
+        phi = f
+        c = 0.0
+        dc = 0.0
+        pdot = 0.0
+        if damping:
+            pdot = nx * wx + ny * wy
+            c, dc = _damper(zeta, fp, fpp, p, m_eq[e], ramp_depth)
+            phi += c * pdot
+            if phi <= 0.0:
+                continue
+        for m in range(nl):
+            F[dofs[e, m]] += phi * (A[e, 0, m] * nx + A[e, 1, m] * ny)
+        if not want_tangent:
+            continue
+        # dF_vec/dd = n (x) [(fp + dc pdot) n + c P w / r] + phi P / r,  P = I - n n^T
+        # dF_vec/dw = c n n^T
+        tx, ty = -ny, nx  # P = t t^T in the plane
+        wt = (tx * wx + ty * wy) / radius
+        a_n = fp + dc * pdot
+        j00 = nx * (a_n * nx + c * wt * tx) + phi * tx * tx / radius
+        j01 = nx * (a_n * ny + c * wt * ty) + phi * tx * ty / radius
+        j10 = ny * (a_n * nx + c * wt * tx) + phi * ty * tx / radius
+        j11 = ny * (a_n * ny + c * wt * ty) + phi * ty * ty / radius
+        for m in range(nl):
+            a0 = A[e, 0, m]
+            a1 = A[e, 1, m]
+            G[0, m] = j00 * a0 + j01 * a1
+            G[1, m] = j10 * a0 + j11 * a1
+            if damping:
+                r0 = c1 * a0 + Adot[e, 0, m]
+                r1 = c1 * a1 + Adot[e, 1, m]
+                proj = c * (nx * r0 + ny * r1)
+                G[0, m] += nx * proj
+                G[1, m] += ny * proj
+        for m in range(nl):
+            for k2 in range(nl):
+                K[dofs[e, m], dofs[e, k2]] += A[e, 0, m] * G[0, k2] + A[e, 1, m] * G[1, k2]
+
+
+@njit(cache=True)
+def solve_dense(K, rhs, x):
+    """x = K^-1 rhs by Gaussian elimination with partial pivoting (K, rhs copied).
+    Returns False if K is singular to working precision."""
+    n = rhs.shape[0]
+    M = K.copy()
+    y = rhs.copy()
+    for col in range(n):
+        pivot = col
+        best = abs(M[col, col])
+        for r in range(col + 1, n):
+            if abs(M[r, col]) > best:
+                best = abs(M[r, col])
+                pivot = r
+        if best == 0.0:
+            return False
+        if pivot != col:
+            for k in range(n):
+                M[col, k], M[pivot, k] = M[pivot, k], M[col, k]
+            y[col], y[pivot] = y[pivot], y[col]
+        inv = 1.0 / M[col, col]
+        for r in range(col + 1, n):
+            factor = M[r, col] * inv
+            if factor != 0.0:
+                for k in range(col + 1, n):
+                    M[r, k] -= factor * M[col, k]
+                y[r] -= factor * y[col]
+    for r in range(n - 1, -1, -1):
+        s = y[r]
+        for k in range(r + 1, n):
+            s -= M[r, k] * x[k]
+        x[r] = s / M[r, r]
+    return True
+
+
+@njit(cache=True)
+def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law, constant,
+              clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping,
+              want_tangent, v, F, K, R, force_scale):
+    """R(q) = M (c0 q + acc_const) + F_int(q, c1 q + vel_const) - f_ext; returns the
+    scaled residual norm (rotational rows divided by a reference length)."""
+    n = q.shape[0]
+    for i in range(n):
+        v[i] = c1 * q[i] + vel_const[i]
+    internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, compression_only,
+                   dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K)
+    norm = 0.0
+    for i in range(n):
+        R[i] = F[i] + mass[i] * (c0 * q[i] + acc_const[i]) - f_ext[i]
+        if want_tangent:
+            K[i, i] += mass[i] * c0
+        norm = max(norm, abs(R[i]) / force_scale[i])
+    return norm
+
+
+@njit(cache=True)
+def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law, constant,
+                 clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation,
+                 damping, length_scale, xtol, ftol, max_iter):
+    """Solve R(q) = 0 in place by Newton's method with a backtracking line search.
+
+    Converged when a full Newton step is below ``xtol`` (m; rotations times a
+    reference length) or the scaled residual is below ``ftol`` (N).
+    Returns (status, iterations, scaled residual norm).
+    """
+    n = q.shape[0]
+    v = np.empty(n)
+    F = np.empty(n)
+    K = np.empty((n, n))
+    R = np.empty(n)
+    dq = np.empty(n)
+    trial = np.empty(n)
+    F_t = np.empty(n)
+    K_t = np.empty((n, n))
+    R_t = np.empty(n)
+    force_scale = np.empty(n)
+    for i in range(n):
+        force_scale[i] = length_scale[i]
+    norm = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law, constant,
+                     clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation,
+                     damping, True, v, F, K, R, force_scale)
+    if not math.isfinite(norm):
+        return NEWTON_NOT_FINITE, 0, norm
+    for iteration in range(1, max_iter + 1):
+        if norm <= ftol:
+            return NEWTON_CONVERGED, iteration - 1, norm
+        for i in range(n):
+            R_t[i] = -R[i]
+        if not solve_dense(K, R_t, dq):
+            return NEWTON_NOT_FINITE, iteration, norm
+        step = 0.0
+        for i in range(n):
+            step = max(step, abs(dq[i]) * length_scale[i])
+        alpha = 1.0
+        accepted = False
+        for _ in range(40):
+            for i in range(n):
+                trial[i] = q[i] + alpha * dq[i]
+            norm_t = _residual(trial, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law,
+                               constant, clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth,
+                               regularisation, damping, True, v, F_t, K_t, R_t, force_scale)
+            if math.isfinite(norm_t) and (norm_t <= (1.0 - 1e-4 * alpha) * norm or alpha * step <= xtol):
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            return NEWTON_LINE_SEARCH_FAILED, iteration, norm
+        for i in range(n):
+            q[i] = trial[i]
+            R[i] = R_t[i]
+            for k in range(n):
+                K[i, k] = K_t[i, k]
+        norm = norm_t
+        if alpha == 1.0 and step <= xtol:
+            return NEWTON_CONVERGED, iteration, norm
+    return NEWTON_MAX_ITER, max_iter, norm

@@ -1,0 +1,286 @@
+"""The element list of the RV reducer model: which bodies each connection joins
+and the affine gap of each, g = a(t) . q + b(t) (spec section 3).
+
+Degrees of freedom (20), small displacements from the theoretical motion in
+the fixed frame, counter-clockwise positive:
+
+==========  ============================================================
+index       DOF
+==========  ============================================================
+0, 1        sun centre x_s, y_s (its rotation is prescribed)
+2 + 3i ..   crank shaft i = 0, 1, 2: centre x, y, rotation deviation u_pi
+11 + 3j ..  disc j = 0, 1: centre x, y, rotation deviation u_dj
+17, 18, 19  carrier centre x_ca, y_ca, rotation deviation u_ca (= TE)
+==========  ============================================================
+
+u_pi is the deviation of the crank's absolute angle (theta_c + theta_p);
+with it the mesh gap needs no carrier term, and the rigid motion of the
+mechanism (carrier +1, discs +1, cranks -39, sun +81) changes no gap (a test).
+
+Elements, in this order (94 in all):
+
+* sun support (vector, linear, no clearance)
+* 3 sun-planet meshes (scalar, linear, compression only)
+* 3 crank-carrier bearings (vector, Palmgren, clearance delta_xi)
+* 6 cam-disc-bore bearings, index 7 + 3 j + i (vector, Palmgren, clearance delta_bji)
+* 80 disc-pin contacts, index 13 + 40 j + k (scalar, Palmgren, compression only)
+* carrier-housing bearing (vector, Palmgren, clearance delta_ca)
+
+A vector element has a 2-vector gap d = A q + b and a circular dead zone:
+it carries f(|d| - delta) along d / |d| once |d| > delta.  A scalar element
+carries f(g) when g > 0.  Positive gap means penetration (compression).
+
+:func:`element_geometry` evaluates A(t) and b(t) for one carrier angle; it is
+compiled with numba because the solvers call it at every step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry",
+    "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "DOF_NAMES", "ELEMENT_GROUPS",
+    "rigid_mechanism_motion",
+]
+
+N_DOF = 20
+N_CRANKS, N_DISCS, N_PINS = 3, 2, 40
+SUN_SUPPORT = 0
+MESH0 = 1
+CRANK_BEARING0 = 4
+CAM_BEARING0 = 7
+PIN0 = 13
+CARRIER_BEARING = PIN0 + N_DISCS * N_PINS
+N_ELEMENTS = CARRIER_BEARING + 1
+MAX_LOCAL_DOF = 6
+
+SCALAR, VECTOR = 0, 1
+LINEAR, PALMGREN = 0, 1
+
+ELEMENT_GROUPS = {
+    "sun_support": slice(SUN_SUPPORT, SUN_SUPPORT + 1),
+    "sun_planet_mesh": slice(MESH0, MESH0 + N_CRANKS),
+    "crank_bearing": slice(CRANK_BEARING0, CRANK_BEARING0 + N_CRANKS),
+    "cam_bearing": slice(CAM_BEARING0, CAM_BEARING0 + N_DISCS * N_CRANKS),
+    "pin_contact": slice(PIN0, PIN0 + N_DISCS * N_PINS),
+    "carrier_bearing": slice(CARRIER_BEARING, CARRIER_BEARING + 1),
+}
+
+
+def _dof_names():
+    names = ["sun_x", "sun_y"]
+    for i in range(N_CRANKS):
+        names += [f"crank{i + 1}_x", f"crank{i + 1}_y", f"crank{i + 1}_u"]
+    for j in range(N_DISCS):
+        names += [f"disc{j + 1}_x", f"disc{j + 1}_y", f"disc{j + 1}_u"]
+    return names + ["carrier_x", "carrier_y", "carrier_u"]
+
+
+DOF_NAMES = tuple(_dof_names())
+ROTATION_DOFS = np.array([name.endswith("_u") for name in DOF_NAMES])
+
+
+def crank_dofs(i):
+    return 2 + 3 * i, 3 + 3 * i, 4 + 3 * i
+
+
+def disc_dofs(j):
+    return 11 + 3 * j, 12 + 3 * j, 13 + 3 * j
+
+
+CARRIER_DOFS = (17, 18, 19)
+
+
+class ElementTable:
+    """The time-independent description of the elements: kind, law, stiffness
+    constant, clearance and the DOFs each joins.  Plain arrays, for numba."""
+
+    def __init__(self, kind, law, constant, clearance, compression_only, dofs, n_local):
+        self.kind = kind
+        self.law = law
+        self.constant = constant
+        self.clearance = clearance
+        self.compression_only = compression_only
+        self.dofs = dofs
+        self.n_local = n_local
+
+
+def element_table(stiffness_si: dict, errors) -> ElementTable:
+    """Build the element table from SI stiffnesses (:meth:`ContactStiffness.si`)
+    and the clearances of an :class:`~rvmodel.errors.ErrorSet`."""
+    kind = np.zeros(N_ELEMENTS, np.int64)
+    law = np.zeros(N_ELEMENTS, np.int64)
+    constant = np.zeros(N_ELEMENTS)
+    clearance = np.zeros(N_ELEMENTS)
+    compression_only = np.zeros(N_ELEMENTS, np.bool_)
+    dofs = np.full((N_ELEMENTS, MAX_LOCAL_DOF), -1, np.int64)
+    n_local = np.zeros(N_ELEMENTS, np.int64)
+
+    def put(e, k, l, c, dof_list, gap=0.0, compression=False):
+        kind[e], law[e], constant[e], clearance[e], compression_only[e] = k, l, c, gap, compression
+        dofs[e, :len(dof_list)] = dof_list
+        n_local[e] = len(dof_list)
+
+    put(SUN_SUPPORT, VECTOR, LINEAR, stiffness_si["sun_support"], [0, 1])
+    for i in range(N_CRANKS):
+        put(MESH0 + i, SCALAR, LINEAR, stiffness_si["sun_planet_mesh"], [0, 1, *crank_dofs(i)], compression=True)
+        put(CRANK_BEARING0 + i, VECTOR, PALMGREN, stiffness_si["crank_bearing"],
+            [*crank_dofs(i)[:2], *CARRIER_DOFS], gap=errors.crank_hole_clearance[i])
+    for j in range(N_DISCS):
+        for i in range(N_CRANKS):
+            put(CAM_BEARING0 + 3 * j + i, VECTOR, PALMGREN, stiffness_si["cam_bearing"],
+                [*crank_dofs(i), *disc_dofs(j)], gap=errors.cam_bore_clearance[j, i])
+        for k in range(N_PINS):
+            put(PIN0 + N_PINS * j + k, SCALAR, PALMGREN, stiffness_si["pin_contact"], list(disc_dofs(j)),
+                compression=True)
+    put(CARRIER_BEARING, VECTOR, PALMGREN, stiffness_si["carrier_bearing"], list(CARRIER_DOFS[:2]),
+        gap=errors.carrier_clearance)
+    return ElementTable(kind, law, constant, clearance, compression_only, dofs, n_local)
+
+
+@njit(cache=True)
+def _fourier(cos_coeff, sin_coeff, n_orders, theta):
+    """sum_n c_n cos(n theta) + s_n sin(n theta), by the angle-addition recurrence."""
+    value = cos_coeff[0]
+    c1, s1 = math.cos(theta), math.sin(theta)
+    cn, sn = 1.0, 0.0
+    for n in range(1, n_orders):
+        cn, sn = cn * c1 - sn * s1, sn * c1 + cn * s1
+        value += cos_coeff[n] * cn + sin_coeff[n] * sn
+    return value
+
+
+@njit(cache=True)
+def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins,
+                     profile, profile_orders, A, b):
+    """Fill A (N_ELEMENTS, 2, 6) and b (N_ELEMENTS, 2) at carrier angle theta_c.
+
+    geo = [R_dc, R_e, r_bs, r_bp, alpha_op, R_z, r_pin, z_b, z_c, ratio, eccentric_ratio].
+    err_polar rows (magnitude, phase): 0 sun ecc., 1 sun assembly, 2-4 planet ecc. i,
+    5-10 cam ecc. (j, i), 11-16 disc bore (j, i), 17-19 carrier hole i, 20 carrier assembly.
+    err_pins (40, 3): radial, tangential, radius errors.  profile (2 discs, 4, orders):
+    radial cos, radial sin, pitch cos, pitch sin.
+    """
+    r_dc, r_e, r_bs, r_bp, alpha_op, r_z, r_pin, z_b, z_c, ratio, ecc_ratio = (
+        geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10])
+    A[:, :, :] = 0.0
+    b[:, :] = 0.0
+    theta_s = ratio * theta_c
+    theta_crank = ecc_ratio * theta_c  # absolute crank angle theta_c + theta_p
+
+    # sun support: d = d_s - A_s e(gamma_s)
+    A[0, 0, 0] = 1.0
+    A[0, 1, 1] = 1.0
+    b[0, 0] = -err_polar[1, 0] * math.cos(err_polar[1, 1])
+    b[0, 1] = -err_polar[1, 0] * math.sin(err_polar[1, 1])
+
+    for i in range(3):
+        radial = theta_c + planet_angles[i]
+        cr, sr = math.cos(radial), math.sin(radial)
+        # sun-planet mesh along the line of action A_i; t_i is the force direction on planet i
+        line = radial + 0.5 * math.pi - alpha_op
+        tx, ty = math.cos(line), math.sin(line)
+        e = 1 + i
+        A[e, 0, 0] = tx
+        A[e, 0, 1] = ty
+        A[e, 0, 2] = -tx
+        A[e, 0, 3] = -ty
+        A[e, 0, 4] = r_bp
+        b[e, 0] = (err_polar[0, 0] * math.cos(theta_s + err_polar[0, 1] - line)
+                   - err_polar[2 + i, 0] * math.cos(theta_crank + err_polar[2 + i, 1] - line))
+        # crank bearing: d = d_pi - d_ca - R_dc u_ca e_perp(radial) - E_ca e(radial + beta)
+        e = 4 + i
+        A[e, 0, 0] = 1.0
+        A[e, 1, 1] = 1.0
+        A[e, 0, 2] = -1.0
+        A[e, 1, 3] = -1.0
+        A[e, 0, 4] = r_dc * sr
+        A[e, 1, 4] = -r_dc * cr
+        mag, ph = err_polar[17 + i, 0], err_polar[17 + i, 1]
+        b[e, 0] = -mag * math.cos(radial + ph)
+        b[e, 1] = -mag * math.sin(radial + ph)
+
+    for j in range(2):
+        chi = theta_crank + disc_phases[j]
+        cc, sc = math.cos(chi), math.sin(chi)
+        for i in range(3):
+            radial = theta_c + planet_angles[i]
+            cr, sr = math.cos(radial), math.sin(radial)
+            # cam bearing: d = [d_pi + R_e u_pi e_perp(chi) + E_c e(chi + beta_c)]
+            #                - [d_j + R_dc u_dj e_perp(radial) + E_h e(radial + beta_h)]
+            e = 7 + 3 * j + i
+            A[e, 0, 0] = 1.0
+            A[e, 1, 1] = 1.0
+            A[e, 0, 2] = -r_e * sc
+            A[e, 1, 2] = r_e * cc
+            A[e, 0, 3] = -1.0
+            A[e, 1, 4] = -1.0
+            A[e, 0, 5] = r_dc * sr
+            A[e, 1, 5] = -r_dc * cr
+            mc, pc = err_polar[5 + 3 * j + i, 0], err_polar[5 + 3 * j + i, 1]
+            mh, phh = err_polar[11 + 3 * j + i, 0], err_polar[11 + 3 * j + i, 1]
+            b[e, 0] = mc * math.cos(chi + pc) - mh * math.cos(radial + phh)
+            b[e, 1] = mc * math.sin(chi + pc) - mh * math.sin(radial + phh)
+
+        # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k
+        px, py = r_e * z_b * cc, r_e * z_b * sc
+        ox, oy = r_e * cc, r_e * sc
+        for k in range(pin_angles.shape[0]):
+            cp, sp = math.cos(pin_angles[k]), math.sin(pin_angles[k])
+            vx, vy = r_z * cp - px, r_z * sp - py
+            norm = math.sqrt(vx * vx + vy * vy)
+            nx, ny = vx / norm, vy / norm
+            lever = r_e * z_c * (cc * ny - sc * nx)
+            e = 13 + 40 * j + k
+            A[e, 0, 0] = nx
+            A[e, 0, 1] = ny
+            A[e, 0, 2] = lever
+            # pin-centre error (radial, tangential) and pin-radius error
+            dcx = err_pins[k, 0] * cp - err_pins[k, 1] * sp
+            dcy = err_pins[k, 0] * sp + err_pins[k, 1] * cp
+            gap = -(nx * dcx + ny * dcy) + err_pins[k, 2]
+            if profile_orders[j] > 0:
+                # disc-profile error at the contact, in the disc's body frame
+                qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy
+                body_angle = math.atan2(qy, qx) - theta_c
+                radial_dev = _fourier(profile[j, 0], profile[j, 1], profile_orders[j], body_angle)
+                pitch_dev = _fourier(profile[j, 2], profile[j, 3], profile_orders[j], body_angle)
+                ca, sa = math.cos(body_angle + theta_c), math.sin(body_angle + theta_c)
+                gap += nx * (radial_dev * ca - pitch_dev * sa) + ny * (radial_dev * sa + pitch_dev * ca)
+            b[e, 0] = gap
+
+    # carrier-housing bearing: d = d_ca - A_c e(gamma_c)
+    e = 13 + 80
+    A[e, 0, 0] = 1.0
+    A[e, 1, 1] = 1.0
+    b[e, 0] = -err_polar[20, 0] * math.cos(err_polar[20, 1])
+    b[e, 1] = -err_polar[20, 0] * math.sin(err_polar[20, 1])
+
+
+def rigid_mechanism_motion(geometry, theta_c: float) -> tuple[np.ndarray, float]:
+    """The DOF velocity of the theoretical motion per unit carrier rotation, and
+    the sun's rotation per unit carrier rotation (the ratio).
+
+    Moving every body along the theoretical motion must change no gap:
+    a(t) . v + (d g / d u_s) * ratio = 0 for every element.
+    """
+    v = np.zeros(N_DOF)
+    ecc_ratio = geometry.eccentric_ratio
+    for i in range(N_CRANKS):
+        radial = theta_c + geometry.planet_angles[i]
+        x, y, u = crank_dofs(i)
+        v[x] = -geometry.crank_axis_radius * math.sin(radial)
+        v[y] = geometry.crank_axis_radius * math.cos(radial)
+        v[u] = ecc_ratio
+    for j in range(N_DISCS):
+        chi = ecc_ratio * theta_c + geometry.disc_phases[j]
+        x, y, u = disc_dofs(j)
+        v[x] = -geometry.eccentricity * ecc_ratio * math.sin(chi)
+        v[y] = geometry.eccentricity * ecc_ratio * math.cos(chi)
+        v[u] = 1.0
+    v[CARRIER_DOFS[2]] = 1.0
+    return v, geometry.ratio

@@ -1,0 +1,283 @@
+"""Manufacturing and assembly errors of the reducer (spec section 5).
+
+An :class:`ErrorSet` holds every error source, each with its magnitude and,
+where it has one, its phase, in SI units (metres, radians).  It is built from
+a plain mapping in engineering units (um, deg), as config files give it, by
+:meth:`ErrorSet.from_dict`, which validates names, shapes and signs before any
+work starts.
+
+Conventions (they change results, so they are fixed here and documented in
+docs/model.md):
+
+* Eccentricity-like errors are vectors E (cos(dir + beta), sin(dir + beta)).
+  Rotating errors measure beta from the element's own nominal direction:
+  the sun's and planets' base-circle eccentricities from the body's rotation
+  angle (theta_s, theta_c + theta_p); a cam's eccentricity error from its
+  cam's eccentric direction chi_j; a disc crank-bore or carrier crank-hole
+  error from that bore's radial direction theta_c + phi_i.  Fixed errors
+  (assemblies) measure gamma from the fixed x axis.
+* Pin errors are per pin k: radial (outward positive) and tangential
+  (counter-clockwise positive) pin-centre deviations, and the pin-radius error.
+* Disc profile errors are functions of the body-frame angle theta of the
+  contact point, stored as Fourier series (orders 0..19 for a 39-tooth disc):
+  radial deviation (material outward positive) and pitch deviation (along the
+  counter-clockwise tangent).  Per-tooth values are turned into the
+  band-limited trigonometric interpolant through them (tooth space m at
+  theta = 2 pi m / z_c).
+* Array axes: ``[disc j, crank i]`` for per-cam and per-bore errors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+import math
+
+import numpy as np
+
+__all__ = ["ErrorSet", "ERROR_FIELDS", "N_PROFILE_ORDERS"]
+
+UM = 1e-6
+N_CRANKS, N_DISCS, N_PINS, N_DISC_TEETH = 3, 2, 40, 39
+N_PROFILE_ORDERS = N_DISC_TEETH // 2 + 1  # orders 0..19
+
+# name -> (kind, shape) ; kinds: 'polar' (magnitude, phase), 'clearance', 'deviation', 'profile'
+ERROR_FIELDS: dict[str, tuple[str, tuple[int, ...]]] = {
+    "sun_eccentricity": ("polar", ()),
+    "sun_assembly": ("polar", ()),
+    "planet_eccentricity": ("polar", (N_CRANKS,)),
+    "cam_eccentricity": ("polar", (N_DISCS, N_CRANKS)),
+    "disc_bore": ("polar", (N_DISCS, N_CRANKS)),
+    "carrier_hole": ("polar", (N_CRANKS,)),
+    "carrier_assembly": ("polar", ()),
+    "crank_hole_clearance": ("clearance", (N_CRANKS,)),
+    "carrier_clearance": ("clearance", ()),
+    "cam_bore_clearance": ("clearance", (N_DISCS, N_CRANKS)),
+    "pin_radial": ("deviation", (N_PINS,)),
+    "pin_pitch": ("deviation", (N_PINS,)),
+    "pin_radius": ("deviation", (N_PINS,)),
+    "disc_profile_radial": ("profile", (N_DISCS, N_PROFILE_ORDERS)),
+    "disc_pitch": ("profile", (N_DISCS, N_PROFILE_ORDERS)),
+}
+
+
+def _zeros(shape):
+    return field(default_factory=lambda: np.zeros(shape))
+
+
+@dataclass
+class ErrorSet:
+    """All error sources, SI units.  Every field defaults to zero (the ideal reducer).
+
+    Polar errors have ``<name>`` (magnitude, m) and ``<name>_phase`` (rad);
+    profile errors have ``<name>_cos`` and ``<name>_sin`` Fourier coefficients
+    (m), shape (2 discs, 20 orders).
+
+    >>> e = ErrorSet.from_dict({"carrier_clearance": {"clearance_um": 5}})
+    >>> round(e.carrier_clearance * 1e6, 9)
+    5.0
+    """
+
+    sun_eccentricity: float = 0.0
+    sun_eccentricity_phase: float = 0.0
+    sun_assembly: float = 0.0
+    sun_assembly_phase: float = 0.0
+    planet_eccentricity: np.ndarray = _zeros(N_CRANKS)
+    planet_eccentricity_phase: np.ndarray = _zeros(N_CRANKS)
+    cam_eccentricity: np.ndarray = _zeros((N_DISCS, N_CRANKS))
+    cam_eccentricity_phase: np.ndarray = _zeros((N_DISCS, N_CRANKS))
+    disc_bore: np.ndarray = _zeros((N_DISCS, N_CRANKS))
+    disc_bore_phase: np.ndarray = _zeros((N_DISCS, N_CRANKS))
+    carrier_hole: np.ndarray = _zeros(N_CRANKS)
+    carrier_hole_phase: np.ndarray = _zeros(N_CRANKS)
+    carrier_assembly: float = 0.0
+    carrier_assembly_phase: float = 0.0
+    crank_hole_clearance: np.ndarray = _zeros(N_CRANKS)
+    carrier_clearance: float = 0.0
+    cam_bore_clearance: np.ndarray = _zeros((N_DISCS, N_CRANKS))
+    pin_radial: np.ndarray = _zeros(N_PINS)
+    pin_pitch: np.ndarray = _zeros(N_PINS)
+    pin_radius: np.ndarray = _zeros(N_PINS)
+    disc_profile_radial_cos: np.ndarray = _zeros((N_DISCS, N_PROFILE_ORDERS))
+    disc_profile_radial_sin: np.ndarray = _zeros((N_DISCS, N_PROFILE_ORDERS))
+    disc_pitch_cos: np.ndarray = _zeros((N_DISCS, N_PROFILE_ORDERS))
+    disc_pitch_sin: np.ndarray = _zeros((N_DISCS, N_PROFILE_ORDERS))
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            default = f.default_factory() if callable(f.default_factory) else None
+            if isinstance(default, np.ndarray):
+                array = np.array(value, dtype=float)
+                if array.shape != default.shape:
+                    raise ValueError(f"errors.{f.name}: expected shape {default.shape}, got {array.shape}")
+                value = array
+            else:
+                value = float(value)
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"errors.{f.name}: expected finite numbers, got {value!r}")
+            setattr(self, f.name, value)
+        for name, (kind, _) in ERROR_FIELDS.items():
+            if kind in ("polar", "clearance") and np.any(np.asarray(getattr(self, name)) < 0):
+                what = "magnitude (the phase carries the direction)" if kind == "polar" else "clearance"
+                raise ValueError(f"errors.{name}: a {what} must be >= 0, got {getattr(self, name)!r}")
+
+    # -- construction from config ------------------------------------------------------
+    @classmethod
+    def from_dict(cls, values: dict | None) -> "ErrorSet":
+        """Build from engineering units.
+
+        Accepted forms per error kind (scalars broadcast to the field's shape):
+
+        * polar (eccentricities, hole/bore positions, assemblies):
+          ``{magnitude_um: ..., phase_deg: ...}``
+        * clearances: ``{clearance_um: ...}``
+        * pin deviations: ``{deviation_um: [40 values] or scalar}``
+        * disc profile / pitch: ``{harmonics: [{order, amplitude_um, phase_deg, disc}]}``
+          meaning amplitude sin(order theta + phase) on disc 1, 2 or both (disc
+          omitted), and/or ``{tooth_um: [[39 values], [39 values]]}``.
+        """
+        values = dict(values or {})
+        unknown = set(values) - set(ERROR_FIELDS)
+        if unknown:
+            raise ValueError(f"errors: unknown error type(s) {sorted(unknown)}; expected some of {sorted(ERROR_FIELDS)}")
+        kwargs: dict[str, object] = {}
+        for name, spec in values.items():
+            kind, shape = ERROR_FIELDS[name]
+            if spec is None:
+                continue
+            if not isinstance(spec, dict):
+                raise ValueError(f"errors.{name}: expected a mapping, got {spec!r}")
+            if kind == "polar":
+                _check_keys(name, spec, {"magnitude_um", "phase_deg"})
+                kwargs[name] = _broadcast(name + ".magnitude_um", spec.get("magnitude_um", 0.0), shape) * UM
+                kwargs[name + "_phase"] = np.radians(_broadcast(name + ".phase_deg", spec.get("phase_deg", 0.0), shape))
+            elif kind == "clearance":
+                _check_keys(name, spec, {"clearance_um"})
+                kwargs[name] = _broadcast(name + ".clearance_um", spec.get("clearance_um", 0.0), shape) * UM
+            elif kind == "deviation":
+                _check_keys(name, spec, {"deviation_um"})
+                kwargs[name] = _broadcast(name + ".deviation_um", spec.get("deviation_um", 0.0), shape) * UM
+            else:
+                _check_keys(name, spec, {"harmonics", "tooth_um"})
+                cos, sin = _profile_coefficients(name, spec)
+                kwargs[name + "_cos"], kwargs[name + "_sin"] = cos, sin
+        for key, value in kwargs.items():
+            if np.ndim(value) == 0:
+                kwargs[key] = float(value)
+        return cls(**kwargs)
+
+    def to_dict(self) -> dict:
+        """The error set in engineering units, in the form :meth:`from_dict` reads
+        (profile errors as harmonics); zero errors are left out."""
+        out: dict[str, dict] = {}
+        for name, (kind, shape) in ERROR_FIELDS.items():
+            if kind == "profile":
+                harmonics = []
+                for disc in range(N_DISCS):
+                    for order in range(N_PROFILE_ORDERS):
+                        a = getattr(self, name + "_cos")[disc, order]
+                        b = getattr(self, name + "_sin")[disc, order]
+                        if a != 0.0 or b != 0.0:
+                            # a cos + b sin = A sin(n theta + p), A = hypot(a, b), p = atan2(a, b)
+                            harmonics.append({"order": order, "amplitude_um": math.hypot(a, b) / UM,
+                                              "phase_deg": math.degrees(math.atan2(a, b)), "disc": disc + 1})
+                if harmonics:
+                    out[name] = {"harmonics": harmonics}
+                continue
+            value = np.asarray(getattr(self, name))
+            if not np.any(value != 0.0):
+                continue
+            key = {"polar": "magnitude_um", "clearance": "clearance_um", "deviation": "deviation_um"}[kind]
+            entry = {key: (value / UM).tolist()}
+            if kind == "polar":
+                entry["phase_deg"] = np.degrees(getattr(self, name + "_phase")).tolist()
+            out[name] = entry
+        return out
+
+    # -- operations ----------------------------------------------------------------------
+    def scaled(self, factor: float) -> "ErrorSet":
+        """Every magnitude, clearance and deviation multiplied by ``factor`` >= 0; phases kept."""
+        if factor < 0:
+            raise ValueError(f"scaled: factor must be >= 0, got {factor}")
+        changes = {f.name: getattr(self, f.name) * factor for f in fields(self) if not f.name.endswith("_phase")}
+        return replace(self, **changes)
+
+    def swap_discs(self) -> "ErrorSet":
+        """The same errors with the two discs' labels exchanged (for the relabelling check)."""
+        changes = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray) and value.ndim == 2 and value.shape[0] == N_DISCS:
+                changes[f.name] = value[::-1].copy()
+        return replace(self, **changes)
+
+    def is_zero(self) -> bool:
+        return all(not np.any(np.asarray(getattr(self, f.name)) != 0.0)
+                   for f in fields(self) if not f.name.endswith("_phase"))
+
+
+def _check_keys(name, spec, allowed):
+    unknown = set(spec) - allowed
+    if unknown:
+        raise ValueError(f"errors.{name}: unknown key(s) {sorted(unknown)}; expected some of {sorted(allowed)}")
+
+
+def _broadcast(where: str, value, shape) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"errors.{where}: expected numbers, got {value!r}") from None
+    if array.ndim == 0:
+        return np.full(shape, float(array)) if shape else array
+    if array.shape != tuple(shape):
+        raise ValueError(f"errors.{where}: expected a scalar or shape {tuple(shape)}, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"errors.{where}: expected finite numbers")
+    return array
+
+
+def tooth_values_to_fourier(tooth_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients (cos, sin) of the trigonometric interpolant through per-tooth values.
+
+    ``tooth_values[m]`` is placed at theta_m = 2 pi m / z_c; z_c odd, so the
+    interpolant of orders 0..(z_c - 1)/2 is unique.
+    """
+    values = np.asarray(tooth_values, dtype=float)
+    z = values.size
+    spectrum = np.fft.rfft(values) / z
+    cos = 2 * spectrum.real
+    sin = -2 * spectrum.imag
+    cos[0] = spectrum[0].real
+    sin[0] = 0.0
+    return cos, sin
+
+
+def _profile_coefficients(name: str, spec: dict) -> tuple[np.ndarray, np.ndarray]:
+    cos = np.zeros((N_DISCS, N_PROFILE_ORDERS))
+    sin = np.zeros((N_DISCS, N_PROFILE_ORDERS))
+    for index, harmonic in enumerate(spec.get("harmonics", []) or []):
+        where = f"{name}.harmonics[{index}]"
+        if not isinstance(harmonic, dict):
+            raise ValueError(f"errors.{where}: expected a mapping with order, amplitude_um, phase_deg")
+        _check_keys(where, harmonic, {"order", "amplitude_um", "phase_deg", "disc"})
+        order = harmonic.get("order")
+        if not isinstance(order, int) or not 0 <= order < N_PROFILE_ORDERS:
+            raise ValueError(f"errors.{where}.order: expected an integer 0..{N_PROFILE_ORDERS - 1}, got {order!r}")
+        amplitude = float(harmonic.get("amplitude_um", 0.0)) * UM
+        phase = math.radians(float(harmonic.get("phase_deg", 0.0)))
+        disc = harmonic.get("disc")
+        if disc not in (None, 1, 2):
+            raise ValueError(f"errors.{where}.disc: expected 1, 2 or omitted (both), got {disc!r}")
+        discs = range(N_DISCS) if disc is None else [disc - 1]
+        for j in discs:
+            # A sin(n theta + p) = A sin p cos(n theta) + A cos p sin(n theta)
+            cos[j, order] += amplitude * math.sin(phase)
+            if order > 0:  # order 0 is the constant offset A sin(p)
+                sin[j, order] += amplitude * math.cos(phase)
+    if "tooth_um" in spec and spec["tooth_um"] is not None:
+        teeth = _broadcast(f"{name}.tooth_um", spec["tooth_um"], (N_DISCS, N_DISC_TEETH)) * UM
+        for j in range(N_DISCS):
+            c, s = tooth_values_to_fourier(teeth[j])
+            cos[j] += c
+            sin[j] += s
+    return cos, sin

@@ -1,0 +1,198 @@
+"""The reducer model as data: what the solvers consume.
+
+:func:`build_model` turns a parameter set, an error set and an operating
+point into a :class:`ReducerModel`: flat arrays (geometry constants, element
+table, error arrays, mass and load vectors) that the compiled kernels read.
+Like a PyBaMM model, it holds no solver state; the solvers in
+:mod:`rvmodel.solvers` take a model and return a result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .elements import (N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
+                       crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS)
+from .assembly import internal_force, reduced_masses
+from .errors import ErrorSet
+from .parameters import ReducerParameters, OperatingPoint
+
+__all__ = ["ReducerModel", "build_model", "LENGTH_SCALE"]
+
+# Rotations enter convergence tests and residual norms multiplied by this length (m).
+LENGTH_SCALE = 0.05
+
+
+@dataclass
+class ReducerModel:
+    parameters: ReducerParameters
+    errors: ErrorSet
+    operating: OperatingPoint
+    geo: np.ndarray
+    planet_angles: np.ndarray
+    disc_phases: np.ndarray
+    pin_angles: np.ndarray
+    err_polar: np.ndarray
+    err_pins: np.ndarray
+    profile: np.ndarray
+    profile_orders: np.ndarray
+    table: ElementTable
+    mass: np.ndarray
+    regularisation: np.ndarray
+    load: np.ndarray
+    length_scale: np.ndarray
+    sun_rotation_coefficient: np.ndarray
+
+    @property
+    def carrier_speed(self) -> float:
+        return self.operating.carrier_speed
+
+    def geometry_at(self, theta_c: float) -> tuple[np.ndarray, np.ndarray]:
+        """A (94, 2, 6) and b (94, 2) of every element at carrier angle theta_c."""
+        A = np.empty((N_ELEMENTS, 2, 6))
+        b = np.empty((N_ELEMENTS, 2))
+        self.fill_geometry(theta_c, A, b)
+        return A, b
+
+    def fill_geometry(self, theta_c, A, b):
+        element_geometry(theta_c, self.geo, self.planet_angles, self.disc_phases, self.pin_angles,
+                         self.err_polar, self.err_pins, self.profile, self.profile_orders, A, b)
+
+    def gaps(self, q: np.ndarray, theta_c: float) -> np.ndarray:
+        """Gap of every element at q: scalar gap g, or |d| - clearance for vector elements."""
+        A, b = self.geometry_at(theta_c)
+        t = self.table
+        out = np.empty(N_ELEMENTS)
+        for e in range(N_ELEMENTS):
+            local = q[t.dofs[e, :t.n_local[e]]]
+            d = A[e, :, :t.n_local[e]] @ local + b[e]
+            out[e] = d[0] if t.kind[e] == 0 else math.hypot(d[0], d[1]) - t.clearance[e]
+        return out
+
+    def element_forces(self, q: np.ndarray, theta_c: float) -> np.ndarray:
+        """Elastic force magnitude (N) of every element at q (no damping)."""
+        A, b = self.geometry_at(theta_c)
+        t = self.table
+        forces = np.zeros(N_ELEMENTS)
+        for e in range(N_ELEMENTS):
+            local = q[t.dofs[e, :t.n_local[e]]]
+            d = A[e, :, :t.n_local[e]] @ local + b[e]
+            p = d[0] if t.kind[e] == 0 else math.hypot(d[0], d[1]) - t.clearance[e]
+            if p > 0 or (t.kind[e] == 1 and t.law[e] == 0 and t.clearance[e] == 0):
+                p = abs(p)
+                forces[e] = t.constant[e] * p if t.law[e] == 0 else (t.constant[e] * p) ** (10 / 9)
+        return forces
+
+    def input_torque(self, q: np.ndarray, theta_c: float) -> float:
+        """Torque (N m) the prescribed input applies to the sun: sum of mesh forces x r_bs."""
+        forces = self.element_forces(q, theta_c)
+        return float(forces @ self.sun_rotation_coefficient)
+
+    def static_residual(self, q: np.ndarray, theta_c: float, load_factor: float = 1.0) -> np.ndarray:
+        """F_int(q) - F_ext at carrier angle theta_c (no inertia, no damping)."""
+        A, b = self.geometry_at(theta_c)
+        F = np.empty(N_DOF)
+        K = np.empty((N_DOF, N_DOF))
+        self.internal(q, np.zeros(N_DOF), 0.0, A, b, A * 0, b * 0, np.zeros(N_ELEMENTS), False, F, K)
+        return F - load_factor * self.load
+
+    def internal(self, q, v, c1, A, b, Adot, bdot, m_eq, damping, F, K, want_tangent=True):
+        t = self.table
+        p = self.parameters
+        internal_force(q, v, c1, A, b, Adot, bdot, t.kind, t.law, t.constant, t.clearance, t.compression_only,
+                       t.dofs, t.n_local, m_eq, p.damping_ratio, p.damping_ramp_depth, self.regularisation,
+                       damping, want_tangent, F, K)
+
+    def reduced_masses(self, A) -> np.ndarray:
+        out = np.empty(N_ELEMENTS)
+        t = self.table
+        reduced_masses(A, t.kind, t.dofs, t.n_local, 1.0 / self.mass, out)
+        return out
+
+    def nominal_acceleration(self, theta_c: float) -> np.ndarray:
+        """Acceleration of every reference point along the theoretical motion (fixed frame)."""
+        return nominal_acceleration(theta_c, self.geo, self.planet_angles, self.disc_phases, self.carrier_speed)
+
+
+def nominal_acceleration(theta_c, geo, planet_angles, disc_phases, omega):
+    r_dc, r_e, ecc_ratio = geo[0], geo[1], geo[10]
+    acc = np.zeros(N_DOF)
+    for i in range(N_CRANKS):
+        x, y, _ = crank_dofs(i)
+        radial = theta_c + planet_angles[i]
+        acc[x] = -r_dc * omega**2 * math.cos(radial)
+        acc[y] = -r_dc * omega**2 * math.sin(radial)
+    for j in range(2):
+        x, y, _ = disc_dofs(j)
+        chi = ecc_ratio * theta_c + disc_phases[j]
+        acc[x] = -r_e * (ecc_ratio * omega) ** 2 * math.cos(chi)
+        acc[y] = -r_e * (ecc_ratio * omega) ** 2 * math.sin(chi)
+    return acc
+
+
+def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | None = None,
+                operating: OperatingPoint | None = None) -> ReducerModel:
+    """Assemble the model data.
+
+    >>> model = build_model()
+    >>> model.load[19]
+    -784.0
+    """
+    parameters = parameters or ReducerParameters()
+    errors = errors or ErrorSet()
+    operating = operating or OperatingPoint()
+    g = parameters.geometry
+    geo = np.array([g.crank_axis_radius, g.eccentricity, g.sun_base_radius, g.planet_base_radius,
+                    g.operating_pressure_angle, g.pin_circle_radius, g.pin_radius, float(g.pin_count),
+                    float(g.disc_teeth), g.ratio, g.eccentric_ratio])
+    err_polar = np.zeros((21, 2))
+    err_polar[0] = errors.sun_eccentricity, errors.sun_eccentricity_phase
+    err_polar[1] = errors.sun_assembly, errors.sun_assembly_phase
+    err_polar[2:5, 0] = errors.planet_eccentricity
+    err_polar[2:5, 1] = errors.planet_eccentricity_phase
+    err_polar[5:11, 0] = errors.cam_eccentricity.ravel()
+    err_polar[5:11, 1] = errors.cam_eccentricity_phase.ravel()
+    err_polar[11:17, 0] = errors.disc_bore.ravel()
+    err_polar[11:17, 1] = errors.disc_bore_phase.ravel()
+    err_polar[17:20, 0] = errors.carrier_hole
+    err_polar[17:20, 1] = errors.carrier_hole_phase
+    err_polar[20] = errors.carrier_assembly, errors.carrier_assembly_phase
+    err_pins = np.column_stack([errors.pin_radial, errors.pin_pitch, errors.pin_radius])
+    profile = np.stack([np.stack([errors.disc_profile_radial_cos[j], errors.disc_profile_radial_sin[j],
+                                  errors.disc_pitch_cos[j], errors.disc_pitch_sin[j]]) for j in range(2)])
+    nonzero = np.any(profile != 0.0, axis=1)  # (disc, order)
+    profile_orders = np.array([(np.nonzero(nonzero[j])[0].max() + 1) if nonzero[j].any() else 0
+                               for j in range(2)], dtype=np.int64)
+
+    inertia = parameters.inertia
+    mass = np.empty(N_DOF)
+    mass[0:2] = inertia.sun_mass
+    for i in range(N_CRANKS):
+        x, y, u = crank_dofs(i)
+        mass[x] = mass[y] = inertia.crank_mass
+        mass[u] = inertia.crank_inertia
+    for j in range(2):
+        x, y, u = disc_dofs(j)
+        mass[x] = mass[y] = inertia.disc_mass
+        mass[u] = inertia.disc_inertia
+    mass[17:19] = inertia.carrier_mass
+    mass[19] = inertia.carrier_inertia + operating.load_inertia
+
+    regularisation = np.where(ROTATION_DOFS, parameters.regularisation_rotation,
+                              parameters.regularisation_translation)
+    load = np.zeros(N_DOF)
+    load[CARRIER_DOFS[2]] = -operating.load_torque  # resists the counter-clockwise motion
+    length_scale = np.where(ROTATION_DOFS, LENGTH_SCALE, 1.0)
+    sun_rotation_coefficient = np.zeros(N_ELEMENTS)
+    sun_rotation_coefficient[MESH0:MESH0 + N_CRANKS] = g.sun_base_radius
+
+    return ReducerModel(
+        parameters=parameters, errors=errors, operating=operating, geo=geo,
+        planet_angles=np.array(g.planet_angles, float), disc_phases=np.array(g.disc_phases, float),
+        pin_angles=g.pin_angles.astype(float), err_polar=err_polar, err_pins=err_pins,
+        profile=np.ascontiguousarray(profile), profile_orders=profile_orders,
+        table=element_table(parameters.stiffness.si(), errors), mass=mass, regularisation=regularisation,
+        load=load, length_scale=length_scale, sun_rotation_coefficient=sun_rotation_coefficient)

@@ -1,0 +1,294 @@
+"""Parameters of the reducer model: contact laws, body inertias, damping,
+regularisation, and the operating point.
+
+Kept apart from the geometry (:mod:`rvmodel.geometry`) and from the element
+list (:mod:`rvmodel.elements`): a parameter set is plain data, and every field
+can be overridden from config (:meth:`ReducerParameters.from_dict`).
+
+Units: SI inside.  The stiffness table of the spec is given in the source's
+units (N/mm, and the Palmgren constant C of k = C P^0.1 with k in N/mm, P in
+N); :class:`ContactStiffness` stores those numbers as written and converts
+them once, in :meth:`ContactStiffness.si`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace, asdict
+import math
+
+from .geometry import RVGeometry
+
+__all__ = [
+    "ContactStiffness", "BodyInertia", "MassEstimateAssumptions", "estimate_inertia",
+    "ReducerParameters", "OperatingPoint", "STEEL_DENSITY",
+]
+
+STEEL_DENSITY = 7850.0  # kg/m^3
+
+
+@dataclass(frozen=True)
+class ContactStiffness:
+    """Stiffness laws of the elements, in the source's units.
+
+    ``*_n_per_mm`` are linear stiffnesses; ``*_palmgren`` are the constants C of
+    the Palmgren secant law k = C P^0.1 (k in N/mm, P in N), i.e.
+    P = (C delta)^(10/9) with delta in mm.
+    """
+
+    sun_support_n_per_mm: float = 1.23e5
+    sun_planet_mesh_n_per_mm: float = 1.58e5
+    crank_bearing_palmgren: float = 2.27e5
+    cam_bearing_palmgren: float = 1.93e5
+    pin_contact_palmgren: float = 1.93e5
+    carrier_bearing_palmgren: float = 2.15e5
+
+    def __post_init__(self):
+        for f in fields(self):
+            if not getattr(self, f.name) > 0:
+                raise ValueError(f"stiffness.{f.name}: expected a positive number, got {getattr(self, f.name)!r}")
+
+    def si(self) -> dict[str, float]:
+        """Linear stiffnesses in N/m; Palmgren constants in N^0.9/m, so that
+        P[N] = (C_si delta[m])^(10/9)."""
+        return {
+            "sun_support": self.sun_support_n_per_mm * 1e3,
+            "sun_planet_mesh": self.sun_planet_mesh_n_per_mm * 1e3,
+            "crank_bearing": self.crank_bearing_palmgren * 1e3,
+            "cam_bearing": self.cam_bearing_palmgren * 1e3,
+            "pin_contact": self.pin_contact_palmgren * 1e3,
+            "carrier_bearing": self.carrier_bearing_palmgren * 1e3,
+        }
+
+
+@dataclass(frozen=True)
+class BodyInertia:
+    """Masses (kg) and polar moments of inertia (kg m^2) of the moving bodies.
+
+    Each body is taken balanced about its reference point (sun and crank axes,
+    disc centre, carrier centre), so the mass matrix is diagonal.  The sun's
+    rotation is prescribed, so it needs no moment of inertia.
+    """
+
+    sun_mass: float
+    crank_mass: float
+    crank_inertia: float
+    disc_mass: float
+    disc_inertia: float
+    carrier_mass: float
+    carrier_inertia: float
+
+    def __post_init__(self):
+        for f in fields(self):
+            if not getattr(self, f.name) > 0:
+                raise ValueError(f"inertia.{f.name}: expected a positive number, got {getattr(self, f.name)!r}")
+
+    @classmethod
+    def spec_reference(cls) -> "BodyInertia":
+        """The independent estimate quoted in the model spec (section 4), for comparison runs."""
+        return cls(sun_mass=0.073, crank_mass=0.297, crank_inertia=5.6e-5, disc_mass=1.10,
+                   disc_inertia=3.6e-3, carrier_mass=3.53, carrier_inertia=9.4e-3)
+
+
+@dataclass(frozen=True)
+class MassEstimateAssumptions:
+    """Dimensions the source does not give, assumed for the mass estimate (metres).
+
+    They describe plausible RV-80E parts: a sun gear blank with an integral input
+    shaft; a crank shaft carrying the planet blank, two cams and two journals; a
+    disc with three crank bores, three pillar holes and a centre hole; a carrier
+    of two end plates joined by three pillars.
+    """
+
+    sun_shaft_radius: float = 6e-3
+    sun_shaft_length: float = 60e-3
+    cam_radius: float = 11e-3
+    crank_journal_radius: float = 8e-3
+    crank_journal_length: float = 23e-3          # each of two
+    disc_crank_bore_radius: float = 14e-3        # cam + needle rollers
+    disc_pillar_hole_radius: float = 13e-3
+    disc_centre_hole_radius: float = 22e-3
+    carrier_plate_outer_radius: float = 62e-3
+    carrier_plate_inner_radius: float = 25e-3
+    carrier_plate_thickness: float = 22e-3       # each of two
+    carrier_crank_hole_radius: float = 12e-3
+    carrier_pillar_radius: float = 12e-3
+    carrier_pillar_length: float = 26e-3
+    density: float = STEEL_DENSITY
+
+
+def _solid_cylinder(radius: float, length: float, density: float) -> tuple[float, float]:
+    mass = density * math.pi * radius**2 * length
+    return mass, 0.5 * mass * radius**2
+
+
+def _offset(mass_inertia: tuple[float, float], distance: float) -> tuple[float, float]:
+    """Parallel-axis theorem: the same body moved ``distance`` off the axis."""
+    mass, inertia = mass_inertia
+    return mass, inertia + mass * distance**2
+
+
+def estimate_inertia(geometry: RVGeometry, assumptions: MassEstimateAssumptions | None = None) -> BodyInertia:
+    """Estimate masses and inertias of the bodies from the geometry (steel).
+
+    Gears are taken as solid blanks on their reference circles, discs as blanks
+    on the mean profile radius (pin circle radius less pin radius), holes as
+    removed cylinders placed by the parallel-axis theorem.
+
+    >>> est = estimate_inertia(RVGeometry())
+    >>> 1.0 < est.disc_mass < 1.2
+    True
+    """
+    a = assumptions or MassEstimateAssumptions()
+    g = geometry
+    rho = a.density
+    r_dc = g.crank_axis_radius
+
+    sun = [_solid_cylinder(g.module * g.sun_teeth / 2, g.sun_face_width, rho),
+           _solid_cylinder(a.sun_shaft_radius, a.sun_shaft_length, rho)]
+
+    # The two cams sit R_e off the crank axis, 180 deg apart: balanced, each adds m e^2.
+    cam = _offset(_solid_cylinder(a.cam_radius, g.disc_face_width, rho), g.eccentricity)
+    journal = _solid_cylinder(a.crank_journal_radius, a.crank_journal_length, rho)
+    crank = [_solid_cylinder(g.module * g.planet_teeth / 2, g.sun_face_width, rho), cam, cam, journal, journal]
+
+    disc_blank = _solid_cylinder(g.pin_circle_radius - g.pin_radius, g.disc_face_width, rho)
+    disc_holes = ([_offset(_solid_cylinder(a.disc_crank_bore_radius, g.disc_face_width, rho), r_dc)] * 3
+                  + [_offset(_solid_cylinder(a.disc_pillar_hole_radius, g.disc_face_width, rho), r_dc)] * 3
+                  + [_solid_cylinder(a.disc_centre_hole_radius, g.disc_face_width, rho)])
+
+    plate_thickness = 2 * a.carrier_plate_thickness
+    carrier_parts = [_solid_cylinder(a.carrier_plate_outer_radius, plate_thickness, rho)]
+    carrier_holes = ([_solid_cylinder(a.carrier_plate_inner_radius, plate_thickness, rho)]
+                     + [_offset(_solid_cylinder(a.carrier_crank_hole_radius, plate_thickness, rho), r_dc)] * 3)
+    carrier_parts += [_offset(_solid_cylinder(a.carrier_pillar_radius, a.carrier_pillar_length, rho), r_dc)] * 3
+
+    def total(parts, holes=()):
+        mass = sum(p[0] for p in parts) - sum(h[0] for h in holes)
+        inertia = sum(p[1] for p in parts) - sum(h[1] for h in holes)
+        return mass, inertia
+
+    sun_m, _ = total(sun)
+    crank_m, crank_j = total(crank)
+    disc_m, disc_j = total([disc_blank], disc_holes)
+    carrier_m, carrier_j = total(carrier_parts, carrier_holes)
+    return BodyInertia(sun_mass=sun_m, crank_mass=crank_m, crank_inertia=crank_j, disc_mass=disc_m,
+                       disc_inertia=disc_j, carrier_mass=carrier_m, carrier_inertia=carrier_j)
+
+
+@dataclass(frozen=True)
+class ReducerParameters:
+    """Everything about the machine that is not an error or an operating condition.
+
+    damping_ratio
+        zeta of every element's contact damper, c = 2 zeta sqrt(k_t m_eq).
+    damping_ramp_depth
+        penetration (m) over which the damper is ramped in (smoothstep), so
+        that damping does not jump at first contact, where the Palmgren tangent
+        is zero.
+    regularisation_translation, regularisation_rotation
+        springs from every translational (N/m) and rotational (N m/rad) DOF to
+        ground.  They only keep the Newton matrix regular where every contact
+        is at zero penetration; they are orders of magnitude below the contact
+        stiffnesses and their effect on TE is checked in the tests.
+    """
+
+    geometry: RVGeometry = field(default_factory=RVGeometry)
+    stiffness: ContactStiffness = field(default_factory=ContactStiffness)
+    inertia: BodyInertia | None = None
+    damping_ratio: float = 0.05
+    damping_ramp_depth: float = 0.1e-6
+    regularisation_translation: float = 0.1
+    regularisation_rotation: float = 1e-4
+
+    def __post_init__(self):
+        if self.inertia is None:
+            object.__setattr__(self, "inertia", estimate_inertia(self.geometry))
+        if not self.damping_ratio >= 0:
+            raise ValueError(f"parameters.damping_ratio: expected >= 0, got {self.damping_ratio!r}")
+        for name in ("damping_ramp_depth", "regularisation_translation", "regularisation_rotation"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"parameters.{name}: expected a positive number, got {getattr(self, name)!r}")
+
+    @classmethod
+    def rv80e(cls) -> "ReducerParameters":
+        """The reference machine with masses estimated from its geometry."""
+        return cls()
+
+    @classmethod
+    def from_dict(cls, values: dict | None) -> "ReducerParameters":
+        """Build from a config mapping with optional sections ``geometry`` (mm, deg),
+        ``stiffness`` (source units), ``inertia`` (kg, kg m^2, or the string
+        ``spec_reference``) and the scalar fields.
+
+        >>> ReducerParameters.from_dict({"damping_ratio": 0.02}).damping_ratio
+        0.02
+        """
+        values = dict(values or {})
+        known = {f.name for f in fields(cls)}
+        unknown = set(values) - known
+        if unknown:
+            raise ValueError(f"parameters: unknown field(s) {sorted(unknown)}; expected some of {sorted(known)}")
+        geometry = RVGeometry.from_engineering(**values.pop("geometry", {}) or {})
+        stiffness_values = values.pop("stiffness", {}) or {}
+        unknown = set(stiffness_values) - {f.name for f in fields(ContactStiffness)}
+        if unknown:
+            raise ValueError(f"parameters.stiffness: unknown field(s) {sorted(unknown)}")
+        stiffness = ContactStiffness(**stiffness_values)
+        inertia_values = values.pop("inertia", None)
+        if inertia_values is None:
+            inertia = estimate_inertia(geometry)
+        elif inertia_values == "spec_reference":
+            inertia = BodyInertia.spec_reference()
+        elif isinstance(inertia_values, dict):
+            unknown = set(inertia_values) - {f.name for f in fields(BodyInertia)}
+            if unknown:
+                raise ValueError(f"parameters.inertia: unknown field(s) {sorted(unknown)}")
+            inertia = replace(estimate_inertia(geometry), **inertia_values)
+        else:
+            raise ValueError("parameters.inertia: expected a mapping of masses and inertias or 'spec_reference', "
+                             f"got {inertia_values!r}")
+        return cls(geometry=geometry, stiffness=stiffness, inertia=inertia, **values)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Load and speed.
+
+    load_torque
+        T_L (N m) on the carrier, resisting its counter-clockwise motion.
+        Default 784 N m, the rated torque of the RV-80E.
+    output_speed_rpm
+        carrier speed; the input (sun) turns ``ratio`` times faster.  Default 15 rpm.
+    load_inertia
+        extra polar inertia (kg m^2) rigidly attached to the carrier (default 0).
+    """
+
+    load_torque: float = 784.0
+    output_speed_rpm: float = 15.0
+    load_inertia: float = 0.0
+
+    def __post_init__(self):
+        if not self.load_torque >= 0:
+            raise ValueError(f"operating.load_torque: expected >= 0 N m, got {self.load_torque!r}")
+        if not self.output_speed_rpm > 0:
+            raise ValueError(f"operating.output_speed_rpm: expected > 0 rpm, got {self.output_speed_rpm!r}")
+        if not self.load_inertia >= 0:
+            raise ValueError(f"operating.load_inertia: expected >= 0 kg m^2, got {self.load_inertia!r}")
+
+    @property
+    def carrier_speed(self) -> float:
+        """omega_c in rad/s."""
+        return self.output_speed_rpm * 2 * math.pi / 60
+
+    @classmethod
+    def from_dict(cls, values: dict | None) -> "OperatingPoint":
+        aliases = {"load_torque_n_m": "load_torque", "load_inertia_kg_m2": "load_inertia"}
+        values = {aliases.get(k, k): v for k, v in (values or {}).items()}
+        unknown = set(values) - {f.name for f in fields(cls)}
+        if unknown:
+            raise ValueError(f"operating: unknown field(s) {sorted(unknown)}; "
+                             "expected load_torque_n_m, output_speed_rpm, load_inertia_kg_m2")
+        return cls(**values)

@@ -1,0 +1,198 @@
+"""Dynamic solver: implicit Newmark-beta with Newton iterations and a line search.
+
+Equations of motion (D'Alembert, fixed-frame DOFs, diagonal M):
+M q'' + F_damp + F_int(q, t) = F_ext - M a_nom(t).
+
+Plain average acceleration (gamma = 1/2, beta = 1/4) has been seen to diverge
+with compression-only contacts, so numerical damping is on by default:
+gamma = 1/2 + a, beta = (1 + a)^2 / 4 with a = ``numerical_damping`` = 0.05,
+which damps the highest modes and is second-order accurate at a = 0 only.
+
+The run starts from the quasi-static state at the first angle (including the
+inertial load, with the velocity of the quasi-static motion), runs in over
+``run_in_revolutions`` of the output, then records one output revolution on
+the same angles as :func:`~rvmodel.solvers.quasistatic.solve_quasistatic`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..assembly import newton_solve, internal_force, reduced_masses
+from ..elements import N_DOF, element_geometry
+from ..model import ReducerModel, nominal_acceleration
+from .quasistatic import output_angles, static_equilibrium
+from .result import SolverResult, ConvergenceError
+
+__all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients"]
+
+DEFAULT_DYNAMIC_STEPS = 400  # per crank revolution: ~10 per pin-passing period
+GEOMETRY_RATE_STEP = 1e-7  # rad of carrier angle, central difference for a'(t), b'(t)
+
+
+def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
+    """(gamma, beta) = (1/2 + a, (1 + a)^2 / 4)."""
+    if not 0.0 <= numerical_damping < 0.5:
+        raise ValueError(f"numerical_damping: expected 0 <= a < 0.5, got {numerical_damping!r}")
+    return 0.5 + numerical_damping, (1.0 + numerical_damping) ** 2 / 4.0
+
+
+@njit(cache=True)
+def _nominal_acceleration(theta_c, geo, planet_angles, disc_phases, omega, out):
+    r_dc, r_e, ecc_ratio = geo[0], geo[1], geo[10]
+    out[:] = 0.0
+    for i in range(3):
+        radial = theta_c + planet_angles[i]
+        out[2 + 3 * i] = -r_dc * omega * omega * np.cos(radial)
+        out[3 + 3 * i] = -r_dc * omega * omega * np.sin(radial)
+    w = ecc_ratio * omega
+    for j in range(2):
+        chi = ecc_ratio * theta_c + disc_phases[j]
+        out[11 + 3 * j] = -r_e * w * w * np.cos(chi)
+        out[12 + 3 * j] = -r_e * w * w * np.sin(chi)
+
+
+@njit(cache=True)
+def _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins,
+                        profile, profile_orders, A, b, Adot, bdot, Ap, bp):
+    h = 1e-7
+    element_geometry(theta + h, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins, profile,
+                     profile_orders, Ap, bp)
+    element_geometry(theta - h, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins, profile,
+                     profile_orders, Adot, bdot)
+    scale = omega / (2.0 * h)
+    Adot[:, :, :] = (Ap - Adot) * scale
+    bdot[:, :] = (bp - bdot) * scale
+    element_geometry(theta, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins, profile,
+                     profile_orders, A, b)
+
+
+@njit(cache=True)
+def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, gamma, beta, geo, planet_angles,
+                   disc_phases, pin_angles, err_polar, err_pins, profile, profile_orders, mass, f_ext, kind, law,
+                   constant, clearance, compression_only, dofs, n_local, zeta, ramp_depth, regularisation,
+                   length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
+    n_el = kind.shape[0]
+    n = q0.shape[0]
+    A = np.empty((n_el, 2, 6))
+    b = np.empty((n_el, 2))
+    Adot = np.empty((n_el, 2, 6))
+    bdot = np.empty((n_el, 2))
+    Ap = np.empty((n_el, 2, 6))
+    bp = np.empty((n_el, 2))
+    m_eq = np.empty(n_el)
+    inverse_mass = 1.0 / mass
+    a_nom = np.empty(n)
+    acc_const = np.empty(n)
+    vel_const = np.empty(n)
+    q = q0.copy()
+    v = v0.copy()
+    a = a0.copy()
+    q_prev = np.empty(n)
+    dt = dtheta / omega
+    c0 = 1.0 / (beta * dt * dt)
+    c1 = gamma / (beta * dt)
+    for step in range(1, n_steps + 1):
+        theta = theta0 + step * dtheta
+        _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins,
+                            profile, profile_orders, A, b, Adot, bdot, Ap, bp)
+        reduced_masses(A, kind, dofs, n_local, inverse_mass, m_eq)
+        _nominal_acceleration(theta, geo, planet_angles, disc_phases, omega, a_nom)
+        for i in range(n):
+            q_prev[i] = q[i]
+            acc_const[i] = -c0 * q[i] - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i] + a_nom[i]
+            vel_const[i] = -c1 * q[i] + (1.0 - gamma / beta) * v[i] + dt * (1.0 - 0.5 * gamma / beta) * a[i]
+            q[i] = q[i] + dt * v[i] + 0.5 * dt * dt * a[i]
+        status, iters, res = newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind,
+                                          law, constant, clearance, compression_only, dofs, n_local, m_eq, zeta,
+                                          ramp_depth, regularisation, True, length_scale, xtol, ftol, max_iter)
+        if status != 0:
+            return step, status, res
+        for i in range(n):
+            a_new = c0 * (q[i] - q_prev[i]) - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i]
+            v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new)
+            a[i] = a_new
+        if step >= record_offset:
+            k = step - record_offset
+            q_out[k] = q
+            iterations[k] = iters
+            residuals[k] = res
+    return -1, 0, 0.0
+
+
+def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, ftol, max_iter):
+    """Quasi-static state with the inertial load, its velocity along the motion, and
+    the acceleration the equations of motion give there."""
+    omega = model.carrier_speed
+
+    def loaded(angle, guess):
+        f_ext = model.load - model.mass * nominal_acceleration(angle, model.geo, model.planet_angles,
+                                                               model.disc_phases, omega)
+        return static_equilibrium(model, angle, f_ext=f_ext, q_guess=guess, xtol=xtol, ftol=ftol,
+                                  max_iter=max_iter)[0]
+
+    q0 = loaded(theta, None)
+    v0 = (loaded(theta + dtheta, q0) - loaded(theta - dtheta, q0)) / (2 * dtheta) * omega
+    A, b = model.geometry_at(theta)
+    Ap, bp = model.geometry_at(theta + GEOMETRY_RATE_STEP)
+    Am, bm = model.geometry_at(theta - GEOMETRY_RATE_STEP)
+    rate = omega / (2 * GEOMETRY_RATE_STEP)
+    F = np.empty(N_DOF)
+    K = np.empty((N_DOF, N_DOF))
+    model.internal(q0, v0, 0.0, A, b, (Ap - Am) * rate, (bp - bm) * rate, model.reduced_masses(A), True, F, K,
+                   want_tangent=False)
+    a_nom = nominal_acceleration(theta, model.geo, model.planet_angles, model.disc_phases, omega)
+    a0 = (model.load - F) / model.mass - a_nom
+    return q0, v0, a0
+
+
+def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYNAMIC_STEPS,
+                  numerical_damping: float = 0.05, run_in_revolutions: float = 0.125,
+                  xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60) -> SolverResult:
+    """Dynamic TE over one steady-state output revolution (Newmark-beta).
+
+    Parameters
+    ----------
+    model : the reducer model, with its operating speed
+    steps_per_crank_rev : time steps per crank revolution (the recorded grid is the
+        quasi-static solver's at the same value)
+    numerical_damping : a of gamma = 1/2 + a, beta = (1 + a)^2 / 4 (0 = average acceleration)
+    run_in_revolutions : output revolutions integrated before recording
+    xtol, ftol, max_iter : Newton tolerances, as for the quasi-static solver
+
+    Example
+    -------
+    >>> from rvmodel import build_model
+    >>> result = solve_dynamic(build_model(), steps_per_crank_rev=16, run_in_revolutions=0.01)
+    >>> result.solver
+    'dynamic'
+    """
+    gamma, beta = newmark_coefficients(numerical_damping)
+    if not run_in_revolutions >= 0:
+        raise ValueError(f"run_in_revolutions: expected >= 0, got {run_in_revolutions!r}")
+    angles = output_angles(model, steps_per_crank_rev)
+    n = angles.size
+    dtheta = 2 * np.pi / n
+    n_run_in = int(round(run_in_revolutions * n))
+    theta0 = -n_run_in * dtheta
+    q0, v0, a0 = _quasistatic_start(model, theta0, dtheta, xtol, ftol, max_iter)
+    q_out = np.empty((n, N_DOF))
+    iterations = np.zeros(n, np.int64)
+    residuals = np.zeros(n)
+    q_out[0] = q0  # overwritten by the run-in's last step when there is a run-in
+    t = model.table
+    p = model.parameters
+    failed, status, res = _newmark_sweep(
+        theta0, dtheta, n_run_in + n - 1, n_run_in, q0, v0, a0, model.carrier_speed, gamma, beta, model.geo,
+        model.planet_angles, model.disc_phases, model.pin_angles, model.err_polar, model.err_pins, model.profile,
+        model.profile_orders, model.mass, model.load, t.kind, t.law, t.constant, t.clearance, t.compression_only,
+        t.dofs, t.n_local, p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
+        xtol, ftol, max_iter, q_out, iterations, residuals)
+    if failed >= 0:
+        raise ConvergenceError("dynamic", int(failed), float(theta0 + failed * dtheta), int(status), float(res))
+    return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
+                        newton_iterations=iterations, residual_norm=residuals,
+                        steps_per_crank_rev=steps_per_crank_rev, model=model,
+                        options=dict(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
+                                     xtol=xtol, ftol=ftol, max_iter=max_iter))

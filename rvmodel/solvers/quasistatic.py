@@ -1,0 +1,165 @@
+"""Quasi-static solver: static equilibrium F_int(q, theta_c) = F_ext at each
+output angle, continued from the previous angle (spec section 4).
+
+The static problem is convex (every force law is monotone), so its solution
+is unique; continuation only supplies Newton's start.  At the first angle the
+load is ramped in from the solution of a linearised, bilateral model.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..assembly import newton_solve, NEWTON_CONVERGED
+from ..elements import N_DOF, N_ELEMENTS, VECTOR, LINEAR, element_geometry
+from ..model import ReducerModel
+from .result import SolverResult, ConvergenceError
+
+__all__ = ["solve_quasistatic", "static_equilibrium", "output_angles", "DEFAULT_QUASISTATIC_STEPS"]
+
+DEFAULT_QUASISTATIC_STEPS = 64  # per crank revolution; see benchmarks/convergence.py
+SECANT_PENETRATION = 1e-6  # m, where the bilateral start linearises the Palmgren laws
+
+
+def output_angles(model: ReducerModel, steps_per_crank_rev: int, start: float = 0.0) -> np.ndarray:
+    """The recorded grid: one output revolution, ``steps_per_crank_rev`` per crank revolution."""
+    if not (isinstance(steps_per_crank_rev, (int, np.integer)) and steps_per_crank_rev >= 4):
+        raise ValueError(f"steps_per_crank_rev: expected an integer >= 4, got {steps_per_crank_rev!r}")
+    crank_revs_per_output = abs(model.parameters.geometry.crank_ratio)
+    n = int(round(crank_revs_per_output * steps_per_crank_rev))
+    return start + 2 * np.pi * np.arange(n) / n
+
+
+def _bilateral_start(model: ReducerModel, A, b, f_ext) -> np.ndarray:
+    """Solution of the model with every contact bilateral and linearised at a secant
+    stiffness: a start from which Newton converges at any load."""
+    t = model.table
+    K = np.diag(model.regularisation.astype(float))
+    rhs = f_ext.copy()
+    for e in range(N_ELEMENTS):
+        k = t.constant[e] if t.law[e] == LINEAR else (
+            (t.constant[e] * SECANT_PENETRATION) ** (10 / 9) / SECANT_PENETRATION)
+        dofs = t.dofs[e, :t.n_local[e]]
+        rows = 2 if t.kind[e] == VECTOR else 1
+        for r in range(rows):
+            a = A[e, r, :t.n_local[e]]
+            K[np.ix_(dofs, dofs)] += k * np.outer(a, a)
+            rhs[dofs] -= k * b[e, r] * a
+    return np.linalg.solve(K, rhs)
+
+
+def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter, mass=None, acc_const=None):
+    t = model.table
+    p = model.parameters
+    zeros = np.zeros(N_DOF)
+    return newton_solve(q, model.mass if mass is None else mass, 0.0, zeros if acc_const is None else acc_const,
+                        0.0, zeros, f_ext, A, b, A, b, t.kind, t.law, t.constant, t.clearance,
+                        t.compression_only, t.dofs, t.n_local, np.zeros(N_ELEMENTS), p.damping_ratio,
+                        p.damping_ramp_depth, model.regularisation, False, model.length_scale,
+                        xtol, ftol, max_iter)
+
+
+def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray | None = None,
+                       q_guess: np.ndarray | None = None, load_ramp_steps: int = 4,
+                       xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60) -> tuple[np.ndarray, int]:
+    """Static equilibrium at one carrier angle.  Without ``q_guess`` the load is
+    ramped in over ``load_ramp_steps`` stages from the bilateral linear start.
+
+    Returns (q, Newton iterations).  Raises :class:`ConvergenceError`.
+    """
+    A, b = model.geometry_at(theta_c)
+    f_ext = model.load if f_ext is None else f_ext
+    if q_guess is not None:
+        q = q_guess.astype(float).copy()
+        status, iters, res = _newton(model, q, A, b, f_ext, xtol, ftol, max_iter)
+        if status != NEWTON_CONVERGED:
+            raise ConvergenceError("quasistatic", 0, theta_c, status, res)
+        return q, iters
+    total = 0
+    q = None
+    for stage in range(1, load_ramp_steps + 1):
+        stage_load = f_ext * (stage / load_ramp_steps)
+        if q is None:
+            q = _bilateral_start(model, A, b, stage_load)
+        status, iters, res = _newton(model, q, A, b, stage_load, xtol, ftol, max_iter)
+        total += iters
+        if status != NEWTON_CONVERGED:
+            raise ConvergenceError("quasistatic", 0, theta_c, status, res)
+    return q, total
+
+
+@njit(cache=True)
+def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins, profile, profile_orders,
+           mass, f_ext, kind, law, constant, clearance, compression_only, dofs, n_local, zeta, ramp_depth,
+           regularisation, length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
+    """Continue the static equilibrium over ``angles``; returns the failing step or -1."""
+    n_el = kind.shape[0]
+    A = np.empty((n_el, 2, 6))
+    b = np.empty((n_el, 2))
+    m_eq = np.zeros(n_el)
+    zeros = np.zeros(q0.shape[0])
+    q = q0.copy()
+    for step in range(angles.shape[0]):
+        if step >= 2:
+            for i in range(q.shape[0]):
+                q[i] = 2.0 * q_out[step - 1, i] - q_out[step - 2, i]
+        element_geometry(angles[step], geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins,
+                         profile, profile_orders, A, b)
+        status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, kind, law,
+                                          constant, clearance, compression_only, dofs, n_local, m_eq, zeta,
+                                          ramp_depth, regularisation, False, length_scale, xtol, ftol, max_iter)
+        iterations[step] = iters
+        residuals[step] = res
+        if status != 0:
+            return step, status
+        q_out[step] = q
+    return -1, 0
+
+
+def solve_quasistatic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_QUASISTATIC_STEPS,
+                      xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60,
+                      load_ramp_steps: int = 4) -> SolverResult:
+    """Quasi-static TE over one output revolution.
+
+    Parameters
+    ----------
+    model : the reducer model (:func:`rvmodel.model.build_model`)
+    steps_per_crank_rev : angular resolution; one output revolution is 40 crank revolutions
+    xtol : Newton step tolerance (m; rotations times 0.05 m)
+    ftol : residual tolerance (N; torques divided by 0.05 m)
+    max_iter : Newton iterations allowed per angle
+    load_ramp_steps : load stages at the first angle
+
+    Returns
+    -------
+    SolverResult
+
+    Example
+    -------
+    >>> from rvmodel import build_model
+    >>> result = solve_quasistatic(build_model(), steps_per_crank_rev=8)
+    >>> result.te.shape
+    (320,)
+    """
+    angles = output_angles(model, steps_per_crank_rev)
+    q0, _ = static_equilibrium(model, angles[0], load_ramp_steps=load_ramp_steps, xtol=xtol, ftol=ftol,
+                               max_iter=max_iter)
+    n = angles.size
+    q_out = np.empty((n, N_DOF))
+    iterations = np.zeros(n, np.int64)
+    residuals = np.zeros(n)
+    t = model.table
+    p = model.parameters
+    failed, status = _sweep(angles, q0, model.geo, model.planet_angles, model.disc_phases, model.pin_angles,
+                            model.err_polar, model.err_pins, model.profile, model.profile_orders, model.mass,
+                            model.load, t.kind, t.law, t.constant, t.clearance, t.compression_only, t.dofs,
+                            t.n_local, p.damping_ratio, p.damping_ramp_depth, model.regularisation,
+                            model.length_scale, xtol, ftol, max_iter, q_out, iterations, residuals)
+    if failed >= 0:
+        raise ConvergenceError("quasistatic", int(failed), float(angles[failed]), int(status),
+                               float(residuals[failed]))
+    return SolverResult(solver="quasistatic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
+                        newton_iterations=iterations, residual_norm=residuals,
+                        steps_per_crank_rev=steps_per_crank_rev, model=model,
+                        options=dict(xtol=xtol, ftol=ftol, max_iter=max_iter))

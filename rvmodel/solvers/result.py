@@ -1,0 +1,79 @@
+"""The result object both solvers return."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..elements import N_ELEMENTS, ELEMENT_GROUPS, DOF_NAMES, CARRIER_DOFS
+
+__all__ = ["SolverResult", "ConvergenceError", "NEWTON_STATUS"]
+
+NEWTON_STATUS = {1: "too many Newton iterations", 2: "line search found no decrease of the residual",
+                 3: "non-finite residual or singular Newton matrix"}
+
+
+class ConvergenceError(RuntimeError):
+    """A Newton solve failed: raised instead of returning NaN or an unconverged state."""
+
+    def __init__(self, solver: str, step: int, output_angle: float, status: int, residual: float):
+        self.solver, self.step, self.output_angle, self.status, self.residual = (
+            solver, step, output_angle, status, residual)
+        super().__init__(
+            f"{solver} solver: Newton failed at step {step} (output angle {np.degrees(output_angle):.6f} deg): "
+            f"{NEWTON_STATUS.get(status, status)}; scaled residual {residual:.3e} N. "
+            "Try more steps per crank revolution, or check the error set for unphysical magnitudes.")
+
+
+@dataclass
+class SolverResult:
+    """Solution over one steady-state output revolution.
+
+    Attributes
+    ----------
+    solver : 'quasistatic' or 'dynamic'
+    output_angle : carrier (output) angle theta_c of each recorded step (rad)
+    time : time of each step (s), theta_c / omega_c
+    q : DOF deviations (steps, 20), SI (m, rad); column names in ``dof_names``
+    newton_iterations, residual_norm : per step convergence record
+    steps_per_crank_rev : resolution
+    model : the :class:`~rvmodel.model.ReducerModel` solved
+    """
+
+    solver: str
+    output_angle: np.ndarray
+    time: np.ndarray
+    q: np.ndarray
+    newton_iterations: np.ndarray
+    residual_norm: np.ndarray
+    steps_per_crank_rev: int
+    model: object = field(repr=False)
+    options: dict = field(default_factory=dict)
+
+    dof_names = DOF_NAMES
+
+    @property
+    def te(self) -> np.ndarray:
+        """Output transmission error TE(t) = u_ca (rad), positive ahead of the theoretical output."""
+        return self.q[:, CARRIER_DOFS[2]]
+
+    def element_forces(self, group: str | None = None) -> np.ndarray:
+        """Elastic element forces (N) at every step, shape (steps, elements of ``group``).
+
+        Groups: sun_support, sun_planet_mesh, crank_bearing, cam_bearing, pin_contact, carrier_bearing.
+        """
+        if group is not None and group not in ELEMENT_GROUPS:
+            raise ValueError(f"element_forces: unknown group {group!r}; expected one of {sorted(ELEMENT_GROUPS)}")
+        out = np.empty((self.q.shape[0], N_ELEMENTS))
+        for n, (angle, q) in enumerate(zip(self.output_angle, self.q)):
+            out[n] = self.model.element_forces(q, angle)
+        return out if group is None else out[:, ELEMENT_GROUPS[group]]
+
+    def input_torque(self) -> np.ndarray:
+        """Torque the input applies to the sun at every step (N m)."""
+        return self.element_forces() @ self.model.sun_rotation_coefficient
+
+    @property
+    def max_newton_iterations(self) -> int:
+        return int(self.newton_iterations.max())
