@@ -22,8 +22,8 @@ docs/model.md):
   contact point, stored as Fourier series (orders 0..19 for a 39-tooth disc):
   radial deviation (material outward positive) and pitch deviation (along the
   counter-clockwise tangent).  Per-tooth values are turned into the
-  band-limited trigonometric interpolant through them (tooth space m at
-  theta = 2 pi m / z_c).
+  band-limited trigonometric interpolant through them (tooth space m of
+  disc j at theta = psi_j + 2 pi m / z_c, psi = 0, 180 deg).
 * Array axes: ``[disc j, crank i]`` for per-cam and per-bore errors.
 """
 
@@ -39,6 +39,10 @@ __all__ = ["ErrorSet", "ERROR_FIELDS", "N_PROFILE_ORDERS"]
 UM = 1e-6
 N_CRANKS, N_DISCS, N_PINS, N_DISC_TEETH = 3, 2, 40, 39
 N_PROFILE_ORDERS = N_DISC_TEETH // 2 + 1  # orders 0..19
+# Body angle of tooth space 0 of each disc.  At theta_c = 0 the pin at angle 0 sits
+# deepest in a tooth space of disc 1 (eccentric at 0) and the pin at 180 deg in one
+# of disc 2 (eccentric at 180 deg); with 39 teeth these are half a pitch apart.
+DISC_TOOTH_SPACE_OFFSET = (0.0, math.pi)
 
 # name -> (kind, shape) ; kinds: 'polar' (magnitude, phase), 'clearance', 'deviation', 'profile'
 ERROR_FIELDS: dict[str, tuple[str, tuple[int, ...]]] = {
@@ -236,10 +240,10 @@ def _broadcast(where: str, value, shape) -> np.ndarray:
     return array
 
 
-def tooth_values_to_fourier(tooth_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def tooth_values_to_fourier(tooth_values: np.ndarray, offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Coefficients (cos, sin) of the trigonometric interpolant through per-tooth values.
 
-    ``tooth_values[m]`` is placed at theta_m = 2 pi m / z_c; z_c odd, so the
+    ``tooth_values[m]`` is placed at theta_m = offset + 2 pi m / z_c; z_c odd, so the
     interpolant of orders 0..(z_c - 1)/2 is unique.
     """
     values = np.asarray(tooth_values, dtype=float)
@@ -249,7 +253,10 @@ def tooth_values_to_fourier(tooth_values: np.ndarray) -> tuple[np.ndarray, np.nd
     sin = -2 * spectrum.imag
     cos[0] = spectrum[0].real
     sin[0] = 0.0
-    return cos, sin
+    # the series is in (theta - offset): rotate it into theta
+    n = np.arange(cos.size)
+    c, s = np.cos(n * offset), np.sin(n * offset)
+    return cos * c - sin * s, cos * s + sin * c
 
 
 def _profile_coefficients(name: str, spec: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -277,7 +284,7 @@ def _profile_coefficients(name: str, spec: dict) -> tuple[np.ndarray, np.ndarray
     if "tooth_um" in spec and spec["tooth_um"] is not None:
         teeth = _broadcast(f"{name}.tooth_um", spec["tooth_um"], (N_DISCS, N_DISC_TEETH)) * UM
         for j in range(N_DISCS):
-            c, s = tooth_values_to_fourier(teeth[j])
+            c, s = tooth_values_to_fourier(teeth[j], offset=DISC_TOOTH_SPACE_OFFSET[j])
             cos[j] += c
             sin[j] += s
     return cos, sin

@@ -1,0 +1,148 @@
+"""Element laws, the Newton tangent, error-set validation and metrics."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rvmodel import ErrorSet, OperatingPoint, build_model, solve_quasistatic, ConvergenceError, te_metrics
+from rvmodel.assembly import internal_force
+from rvmodel.elements import N_DOF, N_ELEMENTS, ELEMENT_GROUPS
+from rvmodel.metrics import harmonic_amplitudes, leading_orders, ARCSEC_PER_RAD
+from rvmodel.parameters import ContactStiffness
+
+
+def test_palmgren_law_matches_the_source_table_at_a_known_load():
+    """k = C P^0.1 (N/mm, N) read as a secant law: P = (C delta)^(10/9)."""
+    C = ContactStiffness().pin_contact_palmgren
+    load = 1000.0  # N
+    deflection_mm = load**0.9 / C
+    model = build_model()
+    e = ELEMENT_GROUPS["pin_contact"].start
+    # a pure penetration of the first pin of disc 1: move the disc along the contact normal
+    A, b = model.geometry_at(0.0)
+    normal = A[e, 0, :2]
+    q = np.zeros(N_DOF)
+    q[11:13] = normal * deflection_mm * 1e-3
+    force = model.element_forces(q, 0.0)[e]
+    assert force == pytest.approx(load, rel=1e-12)
+    assert force / deflection_mm == pytest.approx(C * load**0.1, rel=1e-12)  # secant, N/mm
+
+
+def test_bearing_has_a_circular_dead_zone():
+    clearance = 5e-6
+    model = build_model(errors=ErrorSet(carrier_clearance=clearance))
+    e = ELEMENT_GROUPS["carrier_bearing"].start
+    for direction in np.linspace(0, 2 * np.pi, 7):
+        q = np.zeros(N_DOF)
+        u = np.array([math.cos(direction), math.sin(direction)])
+        q[17:19] = 0.999 * clearance * u
+        assert model.element_forces(q, 0.0)[e] == 0.0
+        q[17:19] = (clearance + 1e-6) * u
+        expected = (model.table.constant[e] * 1e-6) ** (10 / 9)
+        assert model.element_forces(q, 0.0)[e] == pytest.approx(expected, rel=1e-9)
+
+
+def test_compression_only_contacts_carry_no_tension():
+    model = build_model()
+    e = ELEMENT_GROUPS["pin_contact"].start
+    A, _ = model.geometry_at(0.0)
+    q = np.zeros(N_DOF)
+    q[11:13] = -A[e, 0, :2] * 1e-6
+    assert model.element_forces(q, 0.0)[e] == 0.0
+
+
+@pytest.mark.parametrize("damping", [False, True])
+def test_tangent_is_the_derivative_of_the_force(damping):
+    """Newton's quadratic convergence (and the tight tolerances the finite-difference
+    sensitivities need) rest on an exact tangent, damping terms included."""
+    errors = ErrorSet.from_dict({"cam_bore_clearance": {"clearance_um": 1.0},
+                                 "carrier_hole": {"magnitude_um": 2.0, "phase_deg": [60, 300, 180]}})
+    model = build_model(errors=errors)
+    from rvmodel.solvers import static_equilibrium
+    theta = 0.21
+    q, _ = static_equilibrium(model, theta)
+    A, b = model.geometry_at(theta)
+    rng = np.random.default_rng(1)
+    Adot = rng.normal(size=A.shape) * 1e-3 * (A != 0)
+    bdot = rng.normal(size=b.shape) * 1e-6
+    m_eq = model.reduced_masses(A)
+    c1 = 3e3  # dq'/dq of a Newmark step
+    v0 = rng.normal(size=N_DOF) * 1e-5
+
+    def force(qq):
+        F = np.empty(N_DOF)
+        K = np.empty((N_DOF, N_DOF))
+        v = v0 + c1 * (qq - q)
+        model.internal(qq, v, c1, A, b, Adot, bdot, m_eq, damping, F, K)
+        return F, K
+
+    F0, K0 = force(q)
+    scale = np.where(model.length_scale > 1, 1.0, 1.0)
+    for k in range(N_DOF):
+        h = 1e-10 if model.length_scale[k] == 1.0 else 1e-10 / 0.05
+        dq = np.zeros(N_DOF)
+        dq[k] = h
+        numeric = (force(q + dq)[0] - force(q - dq)[0]) / (2 * h)
+        assert np.allclose(K0[:, k], numeric, rtol=1e-5, atol=1e-6 * np.abs(K0).max()), k
+
+
+def test_newton_failure_raises_instead_of_returning_nan():
+    model = build_model(errors=ErrorSet.from_dict({"cam_eccentricity": {"magnitude_um": 5}}))
+    with pytest.raises(ConvergenceError, match="Newton failed"):
+        solve_quasistatic(model, steps_per_crank_rev=8, max_iter=1)
+
+
+# -- error set ---------------------------------------------------------------------------------
+def test_error_set_rejects_unknown_names_wrong_shapes_and_negative_clearances():
+    with pytest.raises(ValueError, match="unknown error type.*cam_eccentricty"):
+        ErrorSet.from_dict({"cam_eccentricty": {"magnitude_um": 1}})
+    with pytest.raises(ValueError, match=r"pin_radial.deviation_um: expected a scalar or shape \(40,\)"):
+        ErrorSet.from_dict({"pin_radial": {"deviation_um": [1, 2, 3]}})
+    with pytest.raises(ValueError, match="cam_bore_clearance.*must be >= 0"):
+        ErrorSet.from_dict({"cam_bore_clearance": {"clearance_um": -1}})
+    with pytest.raises(ValueError, match="unknown key.*magnitude"):
+        ErrorSet.from_dict({"carrier_clearance": {"magnitude_um": 1}})
+    with pytest.raises(ValueError, match="order: expected an integer"):
+        ErrorSet.from_dict({"disc_pitch": {"harmonics": [{"order": 25, "amplitude_um": 1}]}})
+
+
+def test_error_set_round_trips_through_its_dict_form():
+    errors = ErrorSet.from_dict({
+        "cam_eccentricity": {"magnitude_um": [[1, 2, 3], [4, 5, 6]], "phase_deg": [[90, 270, 0], [270, 180, 90]]},
+        "disc_profile_radial": {"harmonics": [{"order": 2, "amplitude_um": 3, "phase_deg": 40, "disc": 2}]},
+        "pin_pitch": {"deviation_um": np.linspace(-1, 1, 40).tolist()},
+    })
+    again = ErrorSet.from_dict(errors.to_dict())
+    for name in ("cam_eccentricity", "cam_eccentricity_phase", "disc_profile_radial_cos", "disc_profile_radial_sin",
+                 "pin_pitch"):
+        assert np.allclose(getattr(again, name), getattr(errors, name), rtol=1e-12, atol=1e-18)
+
+
+def test_tooth_values_become_a_profile_through_them():
+    """Per-tooth deviations: the trigonometric interpolant passes through each tooth's value."""
+    rng = np.random.default_rng(3)
+    values = rng.uniform(-2, 2, size=(2, 39))
+    errors = ErrorSet.from_dict({"disc_profile_radial": {"tooth_um": values.tolist()}})
+    theta = 2 * np.pi * np.arange(39) / 39
+    orders = np.arange(20)
+    for j, psi in enumerate((0.0, np.pi)):
+        angle = psi + theta
+        profile = (errors.disc_profile_radial_cos[j] @ np.cos(np.outer(orders, angle))
+                   + errors.disc_profile_radial_sin[j] @ np.sin(np.outer(orders, angle)))
+        assert np.allclose(profile * 1e6, values[j], atol=1e-9)
+
+
+# -- metrics -----------------------------------------------------------------------------------
+def test_metrics_of_a_known_signal():
+    theta = 2 * np.pi * np.arange(1024) / 1024
+    te = -50e-6 + 2e-6 * np.sin(40 * theta) + 1e-6 * np.cos(3 * theta + 0.4)
+    m = te_metrics(te)
+    assert m["te_mean_urad"] == pytest.approx(-50.0, abs=1e-9)
+    assert m["te_order_40_arcsec"] == pytest.approx(2e-6 * ARCSEC_PER_RAD, rel=1e-9)
+    assert m["te_order_3_arcsec"] == pytest.approx(1e-6 * ARCSEC_PER_RAD, rel=1e-9)
+    assert m["te_max_abs_urad"] == pytest.approx(np.max(np.abs(te)) * 1e6)
+    assert m["te_p2p_arcsec"] == pytest.approx(np.ptp(te) * ARCSEC_PER_RAD)
+    assert m["te_rms_urad"] == pytest.approx(np.sqrt(np.mean(te**2)) * 1e6)
+    assert [order for order, _ in leading_orders(te, 2)] == [40, 3]
+    assert math.isnan(harmonic_amplitudes(te, [600])[600])  # beyond Nyquist: not resolved
