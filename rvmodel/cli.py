@@ -1,0 +1,102 @@
+"""Command line: ``rvmodel simulate`` and ``rvmodel stiffness``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+__all__ = ["main"]
+
+
+def _read_config(path) -> dict:
+    if path is None:
+        return {}
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"--config: no such file {str(path)!r}")
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"--config: {path} must hold a mapping")
+    return data
+
+
+def _simulation_config(args):
+    from .simulation import SimulationConfig
+    data = _read_config(args.config)
+    if getattr(args, "solver", None):
+        data = {**data, "solver": {**(data.get("solver") or {}), "name": args.solver}}
+        if args.solver != (_read_config(args.config).get("solver") or {}).get("name", args.solver):
+            # options of another solver do not carry over
+            data["solver"] = {"name": args.solver, **{k: v for k, v in data["solver"].items()
+                                                       if k == "steps_per_crank_rev"}}
+    if getattr(args, "steps", None):
+        data = {**data, "solver": {**(data.get("solver") or {}), "steps_per_crank_rev": args.steps}}
+    return SimulationConfig.from_dict(data), data
+
+
+def _simulate(args) -> int:
+    from .outputs import write_simulation
+    from .metrics import te_metrics
+    config, data = _simulation_config(args)
+    result = config.run()
+    paths = write_simulation(result, args.out, data)
+    metrics = te_metrics(result.te)
+    summary = {k: round(v, 6) for k, v in metrics.items() if k.split("_")[1] != "order"}
+    print(json.dumps({"solver": result.solver, **summary, "outputs": {k: str(v) for k, v in paths.items()}},
+                     indent=2))
+    return 0
+
+
+def _stiffness(args) -> int:
+    from .outputs import write_stiffness
+    from .stiffness import load_sweep, catalogue_stiffness
+    config, data = _simulation_config(args)
+    table = load_sweep(config.parameters, config.operating, np.linspace(0, 1, args.points), config.errors,
+                       steps_per_crank_rev=args.steps or 16)
+    rated = config.operating.load_torque
+    value = catalogue_stiffness(table, rated)
+    paths = write_stiffness(table, args.out, data, value)
+    at_rated = table.iloc[-1]
+    print(json.dumps({
+        "wind_up_at_rated_arcsec": round(float(at_rated["wind_up_arcsec"]), 6),
+        "secant_stiffness_at_rated_n_m_per_arcmin": round(float(at_rated["secant_stiffness_n_m_per_arcmin"]), 3),
+        "catalogue_stiffness_50_100_pct_n_m_per_arcmin": round(value, 3),
+        "outputs": {k: str(v) for k, v in paths.items()}}, indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rvmodel", description="RV reducer transmission-error model")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("simulate", help="TE over one output revolution: te.parquet, metrics.parquet, te.png")
+    sim.add_argument("--config", help="YAML with operating, solver, parameters, errors sections (default: "
+                                      "the RV-80E at rated load, no errors)")
+    sim.add_argument("--solver", choices=["quasistatic", "dynamic"], help="overrides the config's solver")
+    sim.add_argument("--steps", type=int, help="steps per crank revolution (overrides the config)")
+    sim.add_argument("--out", required=True, help="output directory")
+    sim.set_defaults(func=_simulate)
+    stiff = sub.add_parser("stiffness", help="wind-up and torsional stiffness from a load sweep, no errors")
+    stiff.add_argument("--config", help="YAML as for simulate (its errors section is used if present)")
+    stiff.add_argument("--points", type=int, default=11, help="load points from 0 to the rated torque")
+    stiff.add_argument("--steps", type=int, help="steps per crank revolution (default 16)")
+    stiff.add_argument("--out", required=True, help="output directory")
+    stiff.set_defaults(func=_stiffness)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as error:
+        print(f"rvmodel {args.command}: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
