@@ -101,7 +101,10 @@ def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_angles, err_polar, e
     zeros = np.zeros(q0.shape[0])
     q = q0.copy()
     for step in range(angles.shape[0]):
-        if step >= 2:
+        if step >= 3:
+            for i in range(q.shape[0]):
+                q[i] = 3.0 * (q_out[step - 1, i] - q_out[step - 2, i]) + q_out[step - 3, i]
+        elif step == 2:
             for i in range(q.shape[0]):
                 q[i] = 2.0 * q_out[step - 1, i] - q_out[step - 2, i]
         element_geometry(angles[step], geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins,
