@@ -1,0 +1,449 @@
+"""Tolerance scenarios: which errors vary, how, and where the reducer runs.
+
+A scenario is read from a mapping (a YAML file) and validated completely
+before any model run, so that a typo fails in a second, not after an hour of
+Sobol runs.  Every error message names the dotted field, e.g.
+``scenario.error_types.cam_eccentricity.distribution.high: expected > low``.
+
+Format (every section but ``error_types`` and ``spec_limit_arcsec`` has defaults):
+
+.. code-block:: yaml
+
+    name: example
+    error_types:                       # ids of spec section 8
+      cam_eccentricity:
+        mode: pattern                  # or unit
+        distribution: {kind: uniform, low: 0, high: 10}       # um
+      pin_radial:
+        mode: unit
+        distribution: {kind: normal, mean: 0, sd: 1.5}
+      carrier_hole:
+        mode: unit
+        distribution: {kind: truncnorm, low: 0, high: 10, mean: 3, sd: 3}
+    operating: {load_torque_n_m: 784, output_speed_rpm: 15}
+    solver: {name: quasistatic, steps_per_crank_rev: 64}
+    seeds: {sobol: 20240601, montecarlo: 7}
+    spec_limit_arcsec: 120             # upper limit of te_max_abs (spec_metric)
+    spec_metric: te_max_abs            # or te_p2p
+    cam_missing_phase_deg: 0           # the source's missing cam phase
+    local: {magnitudes_um: {start: 0.5, stop: 15, num: 30}, rel_step: 0.05, nominal: true}
+    sobol: {n_base: 256, second_order: false, n_resamples: 1000, conf_level: 0.95, convergence_min_k: 4}
+    montecarlo: {n_samples: 2000}
+
+Meaning of a distribution (um).  In ``pattern`` mode it is the distribution
+of the pattern's magnitude ``e`` (:func:`~rvmodel.analysis.catalogue.pattern_error_set`).
+In ``unit`` mode it is the distribution of each element's own value, drawn
+independently: each pin's deviation, each tooth's profile value, each
+eccentricity's magnitude (whose phase is then uniform over 0..360 deg), each
+bearing's clearance.  Deviations are signed (e.g. ``normal(0, 1.5)``);
+clearances must have a support in ``>= 0`` (uniform or truncnorm with
+``low >= 0``).  SALib's distributions ``unif``, ``norm`` and ``truncnorm``
+are used (truncnorm's mean and sd are those of the untruncated normal).
+
+For the linear (RSS) views each distribution has a nominal value
+(:attr:`Distribution.nominal_um`: its mean), a standard deviation
+(:attr:`Distribution.std_um`) and a tolerance half-width about the nominal
+(:attr:`Distribution.half_width_um`: the distance to the farther bound, 3 sd
+for the unbounded normal).
+
+Example
+-------
+>>> scenario = Scenario.from_dict(EXAMPLE_SCENARIO)
+>>> scenario.name, list(scenario.error_types)[:2]
+('example', ['cam_eccentricity', 'cam_bore_clearance'])
+>>> Scenario.from_dict({**EXAMPLE_SCENARIO, "sobol": {"n_base": 100}})
+Traceback (most recent call last):
+...
+ValueError: scenario.sobol.n_base: expected a power of two, got 100
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+import math
+import numbers
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy import stats
+
+from ..simulation import SOLVERS
+from ..tables import scenario_hash
+from .catalogue import CLEARANCE_TYPES, ERROR_TYPES
+
+__all__ = ["Distribution", "ErrorVariation", "LocalSettings", "SobolSettings", "Scenario", "EXAMPLE_SCENARIO",
+           "MODES", "METRICS"]
+
+MODES = ("pattern", "unit")
+METRICS = ("te_max_abs", "te_p2p")
+_DISTRIBUTION_FIELDS = {"uniform": ("low", "high"), "normal": ("mean", "sd"),
+                        "truncnorm": ("low", "high", "mean", "sd")}
+_SALIB_NAMES = {"uniform": "unif", "normal": "norm", "truncnorm": "truncnorm"}
+
+#: A documented example: four error types, two in each mode, at the rated
+#: load.  Tests shrink ``solver``, ``local``, ``sobol`` and ``montecarlo``.
+EXAMPLE_SCENARIO: dict = {
+    "name": "example",
+    "error_types": {
+        # the source's cam pattern with a magnitude anywhere in a 10 um band
+        "cam_eccentricity": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0.0, "high": 10.0}},
+        "cam_bore_clearance": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0.0, "high": 10.0}},
+        # each carrier hole's position error, 3 +- 3 um cut to [0, 10], random direction
+        "carrier_hole": {"mode": "unit",
+                         "distribution": {"kind": "truncnorm", "low": 0.0, "high": 10.0, "mean": 3.0, "sd": 3.0}},
+        # each pin's radial deviation independently, signed
+        "pin_radial": {"mode": "unit", "distribution": {"kind": "normal", "mean": 0.0, "sd": 1.5}},
+    },
+    "operating": {"load_torque_n_m": 784.0, "output_speed_rpm": 15.0},
+    # 64 steps per crank revolution: the quasi-static metrics are converged
+    # there (spec section 4); finite differences at small e want more.
+    "solver": {"name": "quasistatic", "steps_per_crank_rev": 64},
+    "seeds": {"sobol": 20240601, "montecarlo": 7},
+    "spec_limit_arcsec": 120.0,
+    "spec_metric": "te_max_abs",
+    "cam_missing_phase_deg": 0.0,
+    "local": {"magnitudes_um": {"start": 0.5, "stop": 15.0, "num": 30}, "rel_step": 0.05, "nominal": True},
+    "sobol": {"n_base": 256, "second_order": False, "n_resamples": 1000, "conf_level": 0.95,
+              "convergence_min_k": 4},
+    "montecarlo": {"n_samples": 2000},
+}
+
+
+# -- validation helpers: each raises ValueError naming the field ------------------------
+
+def _mapping(value, where: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"{where}: expected a mapping, got {value!r}")
+    unknown = set(value) - allowed
+    if unknown:
+        raise ValueError(f"{where}: unknown field(s) {sorted(map(str, unknown))}; expected some of {sorted(allowed)}")
+    missing = required - set(value)
+    if missing:
+        raise ValueError(f"{where}.{sorted(missing)[0]}: required field is missing")
+    return value
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ValueError(f"{where}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _integer(value, where: str, minimum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{where}: expected an integer, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{where}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _boolean(value, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f"{where}: expected true or false, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A distribution of an error value, um: uniform(low, high), normal(mean, sd) or
+    truncnorm(low, high, mean, sd) (mean, sd of the untruncated normal, as SALib)."""
+
+    kind: str
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    sd: float | None = None
+
+    @classmethod
+    def from_dict(cls, data, where: str) -> "Distribution":
+        if not isinstance(data, dict):
+            raise ValueError(f"{where}: expected a mapping such as {{kind: uniform, low: 0, high: 10}}, got {data!r}")
+        kind = data.get("kind")
+        if kind not in _DISTRIBUTION_FIELDS:
+            raise ValueError(f"{where}.kind: expected one of {sorted(_DISTRIBUTION_FIELDS)}, got {kind!r}")
+        names = _DISTRIBUTION_FIELDS[kind]
+        _mapping(data, where, {"kind", *names}, set(names))
+        values = {n: _number(data[n], f"{where}.{n}") for n in names}
+        if "high" in values and not values["high"] > values["low"]:
+            raise ValueError(f"{where}.high: expected > low ({values['low']}), got {values['high']}")
+        if "sd" in values and not values["sd"] > 0:
+            raise ValueError(f"{where}.sd: expected > 0, got {values['sd']}")
+        return cls(kind, **values)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, **{n: getattr(self, n) for n in _DISTRIBUTION_FIELDS[self.kind]}}
+
+    # SALib's name and bounds
+    @property
+    def salib_dist(self) -> str:
+        return _SALIB_NAMES[self.kind]
+
+    @property
+    def salib_bounds(self) -> list[float]:
+        return {"uniform": [self.low, self.high], "normal": [self.mean, self.sd],
+                "truncnorm": [self.low, self.high, self.mean, self.sd]}[self.kind]
+
+    def scipy(self):
+        """The frozen scipy.stats distribution."""
+        if self.kind == "uniform":
+            return stats.uniform(loc=self.low, scale=self.high - self.low)
+        if self.kind == "normal":
+            return stats.norm(loc=self.mean, scale=self.sd)
+        a, b = (self.low - self.mean) / self.sd, (self.high - self.mean) / self.sd
+        return stats.truncnorm(a, b, loc=self.mean, scale=self.sd)
+
+    @property
+    def lower_bound(self) -> float:
+        return -math.inf if self.kind == "normal" else self.low
+
+    @property
+    def nominal_um(self) -> float:
+        """The mean of the distribution: the nominal value of the linear views."""
+        return float(self.scipy().mean())
+
+    @property
+    def std_um(self) -> float:
+        return float(self.scipy().std())
+
+    @property
+    def half_width_um(self) -> float:
+        """Tolerance half-width about the nominal: farther bound, or 3 sd for a normal."""
+        if self.kind == "normal":
+            return 3.0 * self.sd
+        return max(self.high - self.nominal_um, self.nominal_um - self.low)
+
+
+@dataclass(frozen=True)
+class ErrorVariation:
+    """How one error type varies: ``mode`` 'pattern' or 'unit', and its distribution."""
+
+    mode: str
+    distribution: Distribution
+
+    def to_dict(self) -> dict:
+        return {"mode": self.mode, "distribution": self.distribution.to_dict()}
+
+
+@dataclass(frozen=True)
+class LocalSettings:
+    """The local (five-point) study: magnitude grid (um), relative step, nominal-set study on/off."""
+
+    magnitudes_um: tuple[float, ...]
+    rel_step: float = 0.05
+    nominal: bool = True
+    grid: dict | None = None  # the {start, stop, num} form, kept for to_dict
+
+    def to_dict(self) -> dict:
+        grid = dict(self.grid) if self.grid is not None else list(self.magnitudes_um)
+        return {"magnitudes_um": grid, "rel_step": self.rel_step, "nominal": self.nominal}
+
+
+@dataclass(frozen=True)
+class SobolSettings:
+    """Saltelli design size and the analysis options."""
+
+    n_base: int = 256
+    second_order: bool = False
+    n_resamples: int = 1000
+    conf_level: float = 0.95
+    convergence_min_k: int | None = None
+
+    @property
+    def min_k(self) -> int:
+        """Smallest prefix 2**k of the convergence table (default: 4 doublings below n_base, k >= 2)."""
+        k_max = self.n_base.bit_length() - 1
+        if self.convergence_min_k is not None:
+            return self.convergence_min_k
+        return max(1, min(k_max, max(2, k_max - 4)))
+
+    def to_dict(self) -> dict:
+        return {"n_base": self.n_base, "second_order": self.second_order, "n_resamples": self.n_resamples,
+                "conf_level": self.conf_level, "convergence_min_k": self.min_k}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated tolerance scenario (see the module docstring for the format)."""
+
+    name: str
+    error_types: dict[str, ErrorVariation]
+    load_torque_n_m: float = 784.0
+    output_speed_rpm: float = 15.0
+    solver: str = "quasistatic"
+    steps_per_crank_rev: int = 64
+    seed_sobol: int = 0
+    seed_montecarlo: int = 1
+    spec_limit_arcsec: float = 120.0
+    spec_metric: str = "te_max_abs"
+    cam_missing_phase_deg: float = 0.0
+    local: LocalSettings = field(default_factory=lambda: LocalSettings(tuple(np.linspace(0.5, 15.0, 30))))
+    sobol: SobolSettings = field(default_factory=SobolSettings)
+    n_montecarlo: int = 1000
+
+    # -- reading ---------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict, name: str | None = None) -> "Scenario":
+        """Validate ``data`` completely and build the scenario.
+
+        ``name`` overrides ``data['name']`` (e.g. the file stem)."""
+        top = {"name", "error_types", "operating", "solver", "seeds", "spec_limit_arcsec", "spec_metric",
+               "cam_missing_phase_deg", "local", "sobol", "montecarlo"}
+        data = _mapping(data, "scenario", top, {"error_types", "spec_limit_arcsec"})
+        name = name if name is not None else data.get("name", "scenario")
+        if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-." for c in name):
+            raise ValueError(f"scenario.name: expected a non-empty name of letters, digits, '_', '-', '.', got {name!r}")
+
+        raw_types = data["error_types"]
+        if not isinstance(raw_types, dict) or not raw_types:
+            raise ValueError(f"scenario.error_types: expected a non-empty mapping of error types, got {raw_types!r}")
+        error_types = {}
+        for type_id, entry in raw_types.items():
+            where = f"scenario.error_types.{type_id}"
+            if type_id not in ERROR_TYPES:
+                raise ValueError(f"{where}: unknown error type; expected one of {sorted(ERROR_TYPES)}")
+            entry = _mapping(entry, where, {"mode", "distribution"}, {"distribution"})
+            mode = entry.get("mode", "pattern")
+            if mode not in MODES:
+                raise ValueError(f"{where}.mode: expected one of {list(MODES)}, got {mode!r}")
+            distribution = Distribution.from_dict(entry["distribution"], f"{where}.distribution")
+            if type_id in CLEARANCE_TYPES and not distribution.lower_bound >= 0:
+                field_name = "kind" if distribution.kind == "normal" else "low"
+                raise ValueError(f"{where}.distribution.{field_name}: a clearance cannot be negative; use uniform "
+                                 f"or truncnorm with low >= 0")
+            error_types[type_id] = ErrorVariation(mode, distribution)
+
+        operating = _mapping(data.get("operating", {}), "scenario.operating", {"load_torque_n_m", "output_speed_rpm"})
+        load = _number(operating.get("load_torque_n_m", 784.0), "scenario.operating.load_torque_n_m")
+        if load < 0:
+            raise ValueError(f"scenario.operating.load_torque_n_m: expected >= 0, got {load}")
+        speed = _number(operating.get("output_speed_rpm", 15.0), "scenario.operating.output_speed_rpm")
+        if speed <= 0:
+            raise ValueError(f"scenario.operating.output_speed_rpm: expected > 0, got {speed}")
+
+        solver = _mapping(data.get("solver", {}), "scenario.solver", {"name", "steps_per_crank_rev"})
+        solver_name = solver.get("name", "quasistatic")
+        if solver_name not in SOLVERS:
+            raise ValueError(f"scenario.solver.name: expected one of {sorted(SOLVERS)}, got {solver_name!r}")
+        steps = _integer(solver.get("steps_per_crank_rev", 64), "scenario.solver.steps_per_crank_rev", 4)
+
+        seeds = _mapping(data.get("seeds", {}), "scenario.seeds", {"sobol", "montecarlo"})
+        seed_sobol = _integer(seeds.get("sobol", 0), "scenario.seeds.sobol", 0)
+        seed_montecarlo = _integer(seeds.get("montecarlo", 1), "scenario.seeds.montecarlo", 0)
+
+        limit = _number(data["spec_limit_arcsec"], "scenario.spec_limit_arcsec")
+        if limit <= 0:
+            raise ValueError(f"scenario.spec_limit_arcsec: expected > 0, got {limit}")
+        spec_metric = data.get("spec_metric", "te_max_abs")
+        if spec_metric not in METRICS:
+            raise ValueError(f"scenario.spec_metric: expected one of {list(METRICS)}, got {spec_metric!r}")
+        cam_phase = _number(data.get("cam_missing_phase_deg", 0.0), "scenario.cam_missing_phase_deg")
+
+        local = cls._local(data.get("local", {}))
+        sobol = cls._sobol(data.get("sobol", {}))
+        montecarlo = _mapping(data.get("montecarlo", {}), "scenario.montecarlo", {"n_samples"})
+        n_montecarlo = _integer(montecarlo.get("n_samples", 1000), "scenario.montecarlo.n_samples", 2)
+
+        return cls(name=name, error_types=error_types, load_torque_n_m=load, output_speed_rpm=speed,
+                   solver=solver_name, steps_per_crank_rev=steps, seed_sobol=seed_sobol,
+                   seed_montecarlo=seed_montecarlo, spec_limit_arcsec=limit, spec_metric=spec_metric,
+                   cam_missing_phase_deg=cam_phase, local=local, sobol=sobol, n_montecarlo=n_montecarlo)
+
+    @staticmethod
+    def _local(data) -> LocalSettings:
+        where = "scenario.local"
+        data = _mapping(data, where, {"magnitudes_um", "rel_step", "nominal"})
+        raw = data.get("magnitudes_um", {"start": 0.5, "stop": 15.0, "num": 30})
+        grid = None
+        if isinstance(raw, dict):
+            raw = _mapping(raw, f"{where}.magnitudes_um", {"start", "stop", "num"}, {"start", "stop", "num"})
+            start = _number(raw["start"], f"{where}.magnitudes_um.start")
+            stop = _number(raw["stop"], f"{where}.magnitudes_um.stop")
+            num = _integer(raw["num"], f"{where}.magnitudes_um.num", 1)
+            if not stop >= start:
+                raise ValueError(f"{where}.magnitudes_um.stop: expected >= start ({start}), got {stop}")
+            grid = {"start": start, "stop": stop, "num": num}
+            magnitudes = tuple(float(x) for x in np.linspace(start, stop, num))
+        elif isinstance(raw, (list, tuple)) and raw:
+            magnitudes = tuple(_number(x, f"{where}.magnitudes_um[{i}]") for i, x in enumerate(raw))
+        else:
+            raise ValueError(f"{where}.magnitudes_um: expected a non-empty list or {{start, stop, num}}, got {raw!r}")
+        # the stencil's step is relative to e, so e = 0 has no stencil
+        for i, e in enumerate(magnitudes):
+            if not e > 0:
+                raise ValueError(f"{where}.magnitudes_um[{i}]: expected > 0 (the step is relative), got {e}")
+        if len(set(magnitudes)) != len(magnitudes):
+            raise ValueError(f"{where}.magnitudes_um: values must be distinct")
+        rel_step = _number(data.get("rel_step", 0.05), f"{where}.rel_step")
+        # x - 2h must stay positive, or clearances would go negative
+        if not 0 < rel_step < 0.5:
+            raise ValueError(f"{where}.rel_step: expected 0 < rel_step < 0.5, got {rel_step}")
+        nominal = _boolean(data.get("nominal", True), f"{where}.nominal")
+        return LocalSettings(magnitudes, rel_step, nominal, grid)
+
+    @staticmethod
+    def _sobol(data) -> SobolSettings:
+        where = "scenario.sobol"
+        data = _mapping(data, where, {"n_base", "second_order", "n_resamples", "conf_level", "convergence_min_k"})
+        n_base = _integer(data.get("n_base", 256), f"{where}.n_base", 2)
+        if n_base & (n_base - 1):
+            raise ValueError(f"{where}.n_base: expected a power of two, got {n_base}")
+        second_order = _boolean(data.get("second_order", False), f"{where}.second_order")
+        n_resamples = _integer(data.get("n_resamples", 1000), f"{where}.n_resamples", 2)
+        conf_level = _number(data.get("conf_level", 0.95), f"{where}.conf_level")
+        if not 0 < conf_level < 1:
+            raise ValueError(f"{where}.conf_level: expected 0 < conf_level < 1, got {conf_level}")
+        min_k = data.get("convergence_min_k")
+        if min_k is not None:
+            k_max = n_base.bit_length() - 1
+            min_k = _integer(min_k, f"{where}.convergence_min_k", 1)
+            if min_k > k_max:
+                raise ValueError(f"{where}.convergence_min_k: expected <= log2(n_base) = {k_max}, got {min_k}")
+        return SobolSettings(n_base, second_order, n_resamples, conf_level, min_k)
+
+    @classmethod
+    def from_yaml(cls, path) -> "Scenario":
+        """Read and validate a YAML scenario; its name defaults to the file's stem."""
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"scenario: no such file {str(path)!r}")
+        with open(path) as handle:
+            data = yaml.safe_load(handle)
+        if not isinstance(data, dict):
+            raise ValueError(f"scenario: {path} must hold a mapping at the top level")
+        return cls.from_dict(data, name=data.get("name", path.stem))
+
+    # -- writing and use -------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """The complete scenario, defaults filled in; ``from_dict(to_dict())`` is the same scenario."""
+        return {
+            "name": self.name,
+            "error_types": {t: v.to_dict() for t, v in self.error_types.items()},
+            "operating": {"load_torque_n_m": self.load_torque_n_m, "output_speed_rpm": self.output_speed_rpm},
+            "solver": {"name": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev},
+            "seeds": {"sobol": self.seed_sobol, "montecarlo": self.seed_montecarlo},
+            "spec_limit_arcsec": self.spec_limit_arcsec,
+            "spec_metric": self.spec_metric,
+            "cam_missing_phase_deg": self.cam_missing_phase_deg,
+            "local": self.local.to_dict(),
+            "sobol": self.sobol.to_dict(),
+            "montecarlo": {"n_samples": self.n_montecarlo},
+        }
+
+    def hash(self) -> str:
+        """Stable identifier of the scenario (:func:`rvmodel.tables.scenario_hash` of :meth:`to_dict`)."""
+        return scenario_hash(self.to_dict())
+
+    def simulation_kwargs(self) -> dict:
+        """Keyword arguments of :func:`rvmodel.run_metrics` (all but ``errors``)."""
+        from ..parameters import OperatingPoint  # the model's own validation applies
+        return {"operating": OperatingPoint(load_torque=self.load_torque_n_m, output_speed_rpm=self.output_speed_rpm),
+                "solver": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev}
+
+    def replaced(self, **changes) -> "Scenario":
+        """A copy with top-level sections of the dict form replaced, re-validated
+        (e.g. ``replaced(solver={'steps_per_crank_rev': 8})``)."""
+        data = copy.deepcopy(self.to_dict())
+        data.update(changes)
+        return Scenario.from_dict(data)
