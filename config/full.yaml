@@ -1,0 +1,27 @@
+# Paper-scale study: `snakemake --cores N --configfile config/full.yaml`
+# (or on a cluster: `--profile workflow/profiles/slurm --configfile config/full.yaml`).
+#
+# The source's ten error types x 30 magnitudes (0.5..15 um) in the local
+# study, Sobol' N = 1024 (x 12 runs), 2000 Monte Carlo units, 64 steps per
+# crank revolution (converged quasi-static metrics), for every scenario.
+# About 15 000 runs of ~0.2 s per scenario: ~50 core-minutes.
+#
+# Snakemake merges this file over config/config.yaml, mapping by mapping, so
+# every override the default run sets is set again here explicitly.
+
+scenarios: [source_study, tight, loose]
+scenario_dir: config/scenarios
+
+scenario_overrides:
+  solver: {steps_per_crank_rev: 64}
+  local: {magnitudes_um: {num: 30}}
+  sobol: {n_base: 1024, n_resamples: 1000}
+  montecarlo: {n_samples: 2000}
+
+chunk_size: 512
+threads:
+  simulate: 4
+  local: 4
+results_dir: results
+logs_dir: logs
+plots: {dpi: 150}

@@ -1,0 +1,31 @@
+# The source's sensitivity study (spec section 6): its ten error types, each
+# in the source's fixed pattern (phases, sin(2 phi) shapes) scaled by one
+# magnitude e, at the rated point of the RV-80E.
+#
+# Local study: e swept over the source's 0.5..15 um.  Global (Sobol', Monte
+# Carlo): every magnitude uniform over the same 0..15 um band, independently.
+# Resolution and sample sizes here are the paper-scale ones; config/config.yaml
+# shrinks them for the default run through scenario_overrides.
+name: source_study
+error_types:
+  pin_radial:          {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  pin_pitch:           {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  disc_profile_radial: {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  disc_pitch:          {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  disc_bore:           {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  cam_eccentricity:    {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  carrier_hole:        {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  carrier_assembly:    {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  carrier_clearance:   {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+  cam_bore_clearance:  {mode: pattern, distribution: {kind: uniform, low: 0.0, high: 15.0}}
+operating: {load_torque_n_m: 784.0, output_speed_rpm: 15.0}   # RV-80E rated torque and speed
+solver: {name: quasistatic, steps_per_crank_rev: 64}
+seeds: {sobol: 20240601, montecarlo: 7}
+# Assumed acceptance limit on the peak-to-peak TE (the catalogue's convention
+# for angular transmission error; max |TE| would include the load's wind-up).
+spec_metric: te_p2p
+spec_limit_arcsec: 60.0
+cam_missing_phase_deg: 0.0        # disc 1 cam 3: phase missing in the source
+local: {magnitudes_um: {start: 0.5, stop: 15.0, num: 30}, rel_step: 0.05, nominal: true}
+sobol: {n_base: 1024, second_order: false, n_resamples: 1000, conf_level: 0.95}
+montecarlo: {n_samples: 2000}

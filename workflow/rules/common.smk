@@ -1,0 +1,155 @@
+# Config loading and validation, scenario resolution, path helpers.
+#
+# Everything here runs at parse time, so a bad config or scenario stops the
+# workflow before any job starts, with the offending field named.
+
+import copy
+import math
+import os
+import re
+from pathlib import Path
+
+import yaml
+from snakemake.exceptions import WorkflowError
+from snakemake.utils import validate
+
+# One level of parallelism only: joblib inside the jobs, n_jobs = threads.
+# The variables are inherited by every job process (and re-set when a cluster
+# job re-parses this file); the scripts set them again before importing numpy.
+THREAD_LIMITS = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMBA_NUM_THREADS": "1",
+}
+os.environ.update(THREAD_LIMITS)
+
+
+validate(config, "../schemas/config.schema.yaml")
+
+KINDS = ("sobol", "montecarlo")
+RESULTS = config["results_dir"]
+LOGS = config["logs_dir"]
+CHUNK_SIZE = config["chunk_size"]
+
+
+def _repo_root():
+    base = Path(workflow.basedir)
+    return base if (base / "workflow" / "rules").is_dir() else base.parent
+
+
+def scenario_file(name):
+    """<scenario_dir>/<name>.yaml, relative to the working directory if that
+    folder exists there, else to the repository root."""
+    folder = Path(config["scenario_dir"])
+    if not folder.is_absolute() and not folder.is_dir():
+        folder = _repo_root() / folder
+    return folder / f"{name}.yaml"
+
+
+def deep_merge(base, override):
+    """base updated by override, mappings merged key by key (copies, no aliasing)."""
+    merged = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = deep_merge(merged[key], value)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def _load_scenarios():
+    from rvmodel.analysis.scenario import Scenario
+
+    scenarios = {}
+    for name in config["scenarios"]:
+        path = scenario_file(name)
+        where = f"scenario {name!r} ({path})"
+        if not path.is_file():
+            raise WorkflowError(
+                f"scenarios: no scenario file for {name!r}: {path} does not exist "
+                f"(scenario_dir is {config['scenario_dir']!r})"
+            )
+        with open(path) as handle:
+            try:
+                data = yaml.safe_load(handle)
+            except yaml.YAMLError as error:
+                raise WorkflowError(f"{where}: not valid YAML: {error}")
+        if not isinstance(data, dict):
+            raise WorkflowError(f"{where}: expected a mapping at the top level, got {type(data).__name__}")
+        data = deep_merge(data, config["scenario_overrides"])
+        try:
+            validate(data, "../schemas/scenario.schema.yaml", set_default=False)
+        except WorkflowError as error:
+            raise WorkflowError(f"Error validating {where} (after scenario_overrides):", error)
+        try:
+            scenarios[name] = Scenario.from_dict(data, name=name)
+        except ValueError as error:
+            raise WorkflowError(f"Error validating {where} (after scenario_overrides): {error}")
+    return scenarios
+
+
+SCENARIOS = _load_scenarios()
+
+
+wildcard_constraints:
+    scenario="|".join(re.escape(name) for name in SCENARIOS),
+    kind="|".join(KINDS),
+    chunk=r"\d{4}",
+
+
+def design_rows(name, kind):
+    """Number of rows (model runs) of a scenario's design, known at parse time
+    so that the chunk jobs appear in a dry run (gather checks it against the
+    design actually sampled)."""
+    scenario = SCENARIOS[name]
+    if kind == "montecarlo":
+        return int(scenario.n_montecarlo)
+    from rvmodel.analysis.design import design_problem
+
+    problem = design_problem(scenario)
+    groups = problem.get("groups")
+    n_inputs = len(set(groups)) if groups else int(problem["num_vars"])
+    per_base = 2 * n_inputs + 2 if scenario.sobol.second_order else n_inputs + 2
+    return int(scenario.sobol.n_base) * per_base
+
+
+def n_chunks(name, kind):
+    return max(1, math.ceil(design_rows(name, kind) / CHUNK_SIZE))
+
+
+def chunk_files(wildcards):
+    return [
+        f"{RESULTS}/{wildcards.scenario}/chunks/{wildcards.kind}/chunk_{index:04d}.parquet"
+        for index in range(n_chunks(wildcards.scenario, wildcards.kind))
+    ]
+
+
+def scenario_dict(wildcards):
+    return SCENARIOS[wildcards.scenario].to_dict()
+
+
+PLOTS = ("local_ranking", "sensitivity_curves", "sobol_ranking", "te_distribution")
+TABLES = (
+    "design_sobol",
+    "design_montecarlo",
+    "results_sobol",
+    "results_montecarlo",
+    "local",
+    "sobol_indices",
+    "sobol_convergence",
+    "linear_vs_sobol",
+    "montecarlo_summary",
+)
+
+
+def scenario_outputs(name):
+    return (
+        [f"{RESULTS}/{name}/{table}.parquet" for table in TABLES]
+        + [f"{RESULTS}/{name}/plots/{plot}.png" for plot in PLOTS]
+        + [f"{RESULTS}/{name}/report.md"]
+    )
+
+
+def all_outputs():
+    return [path for name in SCENARIOS for path in scenario_outputs(name)]

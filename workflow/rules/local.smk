@@ -1,0 +1,19 @@
+# One-at-a-time sweep of each error type over the magnitudes, five-point
+# stencil (with the h/2 kink check) at each magnitude.
+
+
+rule local:
+    input:
+        scenario=rules.resolve_scenario.output[0],
+    output:
+        f"{RESULTS}/{{scenario}}/local.parquet",
+    threads: config["threads"]["local"]
+    resources:
+        mem_mb=1000,
+        runtime=60,
+    log:
+        f"{LOGS}/{{scenario}}/local.log",
+    benchmark:
+        f"{RESULTS}/{{scenario}}/benchmarks/local.tsv"
+    script:
+        "../scripts/local.py"

@@ -1,0 +1,17 @@
+# A short Markdown summary per scenario: the rankings side by side.
+
+
+rule report:
+    input:
+        scenario=rules.resolve_scenario.output[0],
+        local=rules.local.output[0],
+        indices=rules.sobol.output.indices,
+        linear_vs_sobol=rules.linear_vs_sobol.output[0],
+        montecarlo=rules.montecarlo.output[0],
+        plots=[f"{RESULTS}/{{scenario}}/plots/{plot}.png" for plot in PLOTS],
+    output:
+        f"{RESULTS}/{{scenario}}/report.md",
+    log:
+        f"{LOGS}/{{scenario}}/report.log",
+    script:
+        "../scripts/report.py"

@@ -1,0 +1,27 @@
+# The resolved scenario (scenario file + scenario_overrides) and the designs.
+
+
+rule resolve_scenario:
+    """Write the scenario as the workflow uses it; every later rule reads this
+    file, and a change of the scenario (params) reruns everything downstream."""
+    output:
+        f"{RESULTS}/{{scenario}}/scenario.yaml",
+    params:
+        scenario=scenario_dict,
+    log:
+        f"{LOGS}/{{scenario}}/resolve_scenario.log",
+    localrule: True
+    script:
+        "../scripts/resolve_scenario.py"
+
+
+rule sample:
+    """Design of error sets (Sobol' / Saltelli or Monte Carlo), one row per model run."""
+    input:
+        scenario=rules.resolve_scenario.output[0],
+    output:
+        f"{RESULTS}/{{scenario}}/design_{{kind}}.parquet",
+    log:
+        f"{LOGS}/{{scenario}}/sample_{{kind}}.log",
+    script:
+        "../scripts/sample.py"

@@ -1,0 +1,102 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >
+  Basic structure of a tolerance scenario (config/scenarios/*.yaml) after the
+  workflow's scenario_overrides are merged in.  Checked at parse time so that
+  a malformed scenario fails before any job runs; the full check (power-of-two
+  n_base, distribution bounds, ...) is rvmodel.analysis.scenario.Scenario's.
+type: object
+additionalProperties: false
+required: [error_types, spec_limit_arcsec]
+properties:
+  name: {type: string}
+  error_types:
+    description: Error types varied in the study, by id (spec section 8), magnitudes in um.
+    type: object
+    minProperties: 1
+    propertyNames: {$ref: "#/$defs/error_type_id"}
+    additionalProperties: {$ref: "#/$defs/error_type"}
+  operating:
+    type: object
+    additionalProperties: false
+    properties:
+      load_torque_n_m: {type: number, minimum: 0}
+      output_speed_rpm: {type: number, exclusiveMinimum: 0}
+  solver:
+    type: object
+    additionalProperties: false
+    properties:
+      name: {enum: [quasistatic, dynamic]}
+      steps_per_crank_rev: {type: integer, minimum: 4}
+  seeds:
+    type: object
+    additionalProperties: false
+    properties:
+      sobol: {type: integer, minimum: 0}
+      montecarlo: {type: integer, minimum: 0}
+  spec_limit_arcsec:
+    description: Upper specification limit of spec_metric, arcsec.
+    type: number
+    exclusiveMinimum: 0
+  spec_metric: {enum: [te_max_abs, te_p2p]}
+  cam_missing_phase_deg: {type: number}
+  local:
+    type: object
+    additionalProperties: false
+    properties:
+      magnitudes_um:
+        oneOf:
+          - type: array
+            minItems: 1
+            items: {type: number, exclusiveMinimum: 0}
+          - type: object
+            required: [start, stop, num]
+            additionalProperties: false
+            properties:
+              start: {type: number, exclusiveMinimum: 0}
+              stop: {type: number, exclusiveMinimum: 0}
+              num: {type: integer, minimum: 1}
+      rel_step: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.5}
+      nominal: {type: boolean}
+  sobol:
+    type: object
+    additionalProperties: false
+    properties:
+      n_base: {type: integer, minimum: 2}
+      second_order: {type: boolean}
+      n_resamples: {type: integer, minimum: 2}
+      conf_level: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      convergence_min_k: {type: integer, minimum: 1}
+  montecarlo:
+    type: object
+    additionalProperties: false
+    properties:
+      n_samples: {type: integer, minimum: 2}
+
+$defs:
+  error_type_id:
+    enum: [pin_radial, pin_pitch, pin_radius, disc_profile_radial, disc_pitch,
+           disc_bore, cam_eccentricity, carrier_hole, carrier_assembly,
+           carrier_clearance, cam_bore_clearance, crank_hole_clearance,
+           sun_eccentricity, sun_assembly, planet_eccentricity]
+  error_type:
+    type: object
+    additionalProperties: false
+    required: [distribution]
+    properties:
+      mode: {enum: [pattern, unit]}
+      distribution:
+        type: object
+        required: [kind]
+        properties:
+          kind: {enum: [uniform, normal, truncnorm]}
+          low: {type: number}
+          high: {type: number}
+          mean: {type: number}
+          sd: {type: number, exclusiveMinimum: 0}
+        allOf:
+          - if: {properties: {kind: {const: uniform}}}
+            then: {required: [low, high]}
+          - if: {properties: {kind: {const: normal}}}
+            then: {required: [mean, sd]}
+          - if: {properties: {kind: {const: truncnorm}}}
+            then: {required: [low, high, mean, sd]}

@@ -1,0 +1,60 @@
+"""Helpers shared by the rule scripts (imported after the thread caps are set)."""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+
+THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def cap_threads() -> None:
+    """One BLAS/OpenMP/numba thread per process: parallelism is joblib's."""
+    for name in THREAD_LIMITS:
+        os.environ[name] = "1"
+
+
+def start(snakemake) -> logging.Logger:
+    """Send this job's stderr (tracebacks included) and logging to its log file."""
+    log_path = snakemake.log[0]
+    os.makedirs(os.path.dirname(log_path) or ".", exist_ok=True)
+    stream = open(log_path, "w", buffering=1)
+    sys.stderr = stream
+    sys.stdout = stream
+    logging.basicConfig(stream=stream, level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", force=True)
+    logger = logging.getLogger(f"rvmodel.workflow.{snakemake.rule}")
+    logger.info("rule %s, wildcards %s, threads %s", snakemake.rule, dict(snakemake.wildcards), snakemake.threads)
+    return logger
+
+
+def load_scenario(path, name):
+    """The resolved scenario written by rule resolve_scenario."""
+    import yaml
+
+    from rvmodel.analysis.scenario import Scenario
+
+    with open(path) as handle:
+        data = yaml.safe_load(handle)
+    return Scenario.from_dict(data, name=name)
+
+
+def schema(obj, scenario):
+    """A schema constant, or a function of the scenario that returns one."""
+    return obj if not callable(obj) else obj(scenario)
+
+
+def metadata(scenario, **extra) -> dict:
+    """Provenance stored in every table: scenario name, hash and content."""
+    meta = {
+        "rvmodel.scenario": scenario.name,
+        "rvmodel.scenario_hash": scenario.hash(),
+        "rvmodel.config": scenario.to_dict(),
+    }
+    meta.update({f"rvmodel.{key}": value for key, value in extra.items()})
+    return meta
+
+
+def seed_of(scenario, kind: str) -> int:
+    """The scenario's seed of a design kind ('sobol' or 'montecarlo')."""
+    return {"sobol": scenario.seed_sobol, "montecarlo": scenario.seed_montecarlo}[kind]

@@ -1,0 +1,21 @@
+"""Rule montecarlo: yield, ppm and Cpk of the Monte Carlo runs, with the linear stacks."""
+
+import sys
+
+sys.path.insert(0, snakemake.scriptdir)  # noqa: F821
+from _common import cap_threads, load_scenario, metadata, schema, start  # noqa: E402
+
+cap_threads()
+log = start(snakemake)  # noqa: F821
+
+from rvmodel.analysis import schemas  # noqa: E402
+from rvmodel.analysis.montecarlo import monte_carlo_summary  # noqa: E402
+from rvmodel.tables import read_table, write_table  # noqa: E402
+
+scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
+results, _ = read_table(snakemake.input.results)  # noqa: F821
+local_table, _ = read_table(snakemake.input.local)  # noqa: F821
+summary = monte_carlo_summary(scenario, results, local_table=local_table)
+write_table(summary, snakemake.output[0], schema(schemas.MONTE_CARLO_SCHEMA, scenario),  # noqa: F821
+            metadata(scenario, seed=scenario.seed_montecarlo))
+log.info("monte carlo summary: %d rows", len(summary))
