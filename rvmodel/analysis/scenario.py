@@ -23,7 +23,7 @@ Format (every section but ``error_types`` and ``spec_limit_arcsec`` has defaults
     operating: {load_torque_n_m: 784, output_speed_rpm: 15}
     solver: {name: quasistatic, steps_per_crank_rev: 64}
     seeds: {sobol: 20240601, montecarlo: 7}
-    spec_limit_arcsec: 120             # upper limit of te_max_abs (spec_metric)
+    spec_limit_arcsec: 150             # upper limit of te_max_abs (spec_metric)
     spec_metric: te_max_abs            # or te_p2p
     cam_missing_phase_deg: 0           # the source's missing cam phase
     local: {magnitudes_um: {start: 0.5, stop: 15, num: 30}, rel_step: 0.05, nominal: true}
@@ -101,7 +101,7 @@ EXAMPLE_SCENARIO: dict = {
     # there (spec section 4); finite differences at small e want more.
     "solver": {"name": "quasistatic", "steps_per_crank_rev": 64},
     "seeds": {"sobol": 20240601, "montecarlo": 7},
-    "spec_limit_arcsec": 120.0,
+    "spec_limit_arcsec": 150.0,
     "spec_metric": "te_max_abs",
     "cam_missing_phase_deg": 0.0,
     "local": {"magnitudes_um": {"start": 0.5, "stop": 15.0, "num": 30}, "rel_step": 0.05, "nominal": True},

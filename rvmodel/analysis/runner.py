@@ -1,0 +1,130 @@
+"""Running the model over many error sets, in parallel and in a deterministic order.
+
+Every evaluation of a design is an independent run of
+:func:`rvmodel.run_metrics` at the scenario's operating point and solver
+resolution, so they are spread over ``n_jobs`` worker processes with joblib
+(backend ``loky``).  Results come back in the order of the inputs whatever
+the number of workers, and each run is a pure function of its error set, so
+``n_jobs`` never changes a number.
+
+Threads.  Each worker runs one model at a time; letting BLAS or numba start
+threads of their own inside each worker would oversubscribe the cores.  The
+workers are therefore started with ``inner_max_num_threads=1``, which sets
+``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``,
+``NUMBA_NUM_THREADS`` etc. to 1 before they import anything.
+
+Batching.  A quasi-static run costs about 3 ms per step per crank revolution
+(S = 64: about 0.2 s); sending tasks one by one would cost a round trip each
+at small S.  Tasks are sent in batches of about 0.2 s of work, but small
+enough that every worker gets several batches (load balance at the end).
+
+A run that fails to converge gives NaN metrics and ``newton_iterations_max``
+of -1, with a warning, so one bad corner of a large design does not discard
+the rest; the analyses refuse NaN outputs with a clear message.
+
+Example
+-------
+>>> from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
+>>> from rvmodel.analysis.catalogue import pattern_error_set
+>>> scenario = Scenario.from_dict({**EXAMPLE_SCENARIO, "solver": {"steps_per_crank_rev": 8}})
+>>> table = evaluate_error_sets([pattern_error_set("carrier_hole", e) for e in (1.0, 2.0)], scenario)
+>>> list(table.columns[:3]), len(table)
+(['sample_id', 'te_max_abs_arcsec', 'te_p2p_arcsec'], 2)
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import warnings
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ErrorSet
+
+__all__ = ["RESULT_METRICS", "evaluate_design", "evaluate_error_sets"]
+
+#: Metric columns of a results table, in order (``newton_iterations_max`` follows).
+RESULT_METRICS = ("te_max_abs_arcsec", "te_p2p_arcsec", "te_mean_arcsec", "te_rms_arcsec",
+                  "te_max_abs_urad", "te_p2p_urad", "te_mean_urad", "te_rms_urad")
+
+_SECONDS_PER_STEP = 3e-3   # measured cost of one quasi-static run per step per crank revolution
+_TARGET_BATCH_SECONDS = 0.2
+
+
+def _run_one(errors: ErrorSet, kwargs: dict) -> tuple:
+    """One model run (in a worker): the metric values, in RESULT_METRICS order, and the Newton record."""
+    from ..simulation import run_metrics
+    from ..solvers import ConvergenceError
+    try:
+        metrics = run_metrics(errors, **kwargs)
+    except (ConvergenceError, FloatingPointError, np.linalg.LinAlgError) as error:
+        return tuple([math.nan] * len(RESULT_METRICS)) + (-1,), f"{type(error).__name__}: {error}"
+    return tuple(float(metrics[name]) for name in RESULT_METRICS) + (int(metrics["newton_iterations_max"]),), None
+
+
+def _check_n_jobs(n_jobs) -> int:
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, numbers.Integral) or n_jobs < 1:
+        raise ValueError(f"n_jobs: expected an integer >= 1 (a worker count; -1 and 0 are refused), got {n_jobs!r}")
+    return int(n_jobs)
+
+
+def _batch_size(n_tasks: int, n_jobs: int, steps: int) -> int:
+    by_cost = max(1, round(_TARGET_BATCH_SECONDS / (_SECONDS_PER_STEP * steps)))
+    by_balance = max(1, n_tasks // (4 * n_jobs))
+    return int(min(by_cost, by_balance))
+
+
+def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, progress: bool = False) -> pd.DataFrame:
+    """Run the model once per error set: ``sample_id`` (0..n-1, the list order) and the metrics."""
+    n_jobs = _check_n_jobs(n_jobs)
+    error_sets = list(error_sets)
+    for index, errors in enumerate(error_sets):
+        if not isinstance(errors, ErrorSet):
+            raise ValueError(f"error_sets[{index}]: expected an ErrorSet, got {type(errors).__name__}")
+    kwargs = scenario.simulation_kwargs()
+
+    if n_jobs == 1:
+        outputs = (_run_one(errors, kwargs) for errors in error_sets)
+    else:
+        from joblib import Parallel, delayed, parallel_config
+        batch = _batch_size(len(error_sets), n_jobs, scenario.steps_per_crank_rev)
+        with parallel_config(backend="loky", inner_max_num_threads=1):
+            parallel = Parallel(n_jobs=n_jobs, batch_size=batch, return_as="generator")
+            outputs = parallel(delayed(_run_one)(errors, kwargs) for errors in error_sets)
+            outputs = list(_with_progress(outputs, len(error_sets), progress))
+    if n_jobs == 1:
+        outputs = list(_with_progress(outputs, len(error_sets), progress))
+
+    failures = [(i, message) for i, (_, message) in enumerate(outputs) if message is not None]
+    if failures:
+        warnings.warn(f"{len(failures)} of {len(outputs)} model runs failed (NaN metrics), first: "
+                      f"sample {failures[0][0]}: {failures[0][1]}", RuntimeWarning, stacklevel=2)
+    values = [row for row, _ in outputs]
+    table = pd.DataFrame(values, columns=list(RESULT_METRICS) + ["newton_iterations_max"])
+    table = table.astype({name: "float64" for name in RESULT_METRICS} | {"newton_iterations_max": "int64"})
+    table.insert(0, "sample_id", np.arange(len(table), dtype=np.int64))
+    return table
+
+
+def _with_progress(iterable, total: int, progress: bool):
+    if not progress:
+        return iterable
+    from tqdm.auto import tqdm
+    return tqdm(iterable, total=total, desc="model runs", unit="run", smoothing=0.05)
+
+
+def evaluate_design(scenario, design: pd.DataFrame, n_jobs: int = 1, progress: bool = False) -> pd.DataFrame:
+    """Run the model on every row of a design (:func:`~rvmodel.analysis.design.sample_design`).
+
+    Returns the results table: the design's ``sample_id`` and the metrics.
+    """
+    from .design import row_error_set
+    if not isinstance(design, pd.DataFrame) or "sample_id" not in design.columns:
+        raise ValueError("design: expected a DataFrame with a sample_id column (from sample_design)")
+    inputs = [c for c in design.columns if c != "sample_id"]
+    error_sets = [row_error_set(scenario, dict(zip(inputs, row))) for row in design[inputs].itertuples(index=False)]
+    table = evaluate_error_sets(error_sets, scenario, n_jobs=n_jobs, progress=progress)
+    table["sample_id"] = design["sample_id"].to_numpy(dtype=np.int64)
+    return table

@@ -1,0 +1,152 @@
+"""Scenario validation names the bad field; the design has the right groups and is seeded."""
+
+import copy
+import doctest
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rvmodel.analysis import scenario as scenario_module
+from rvmodel.analysis.catalogue import unit_inputs
+from rvmodel.analysis.design import design_problem, row_error_set, sample_design
+from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
+
+
+def _with(path, value):
+    data = copy.deepcopy(EXAMPLE_SCENARIO)
+    *parents, last = path.split(".")
+    node = data
+    for key in parents:
+        node = node[key]
+    node[last] = value
+    return data
+
+
+def test_docstring_examples_run():
+    failures, attempted = doctest.testmod(scenario_module)
+    assert attempted > 0 and failures == 0
+
+
+def test_example_round_trips_and_hashes_stably():
+    scenario = Scenario.from_dict(EXAMPLE_SCENARIO)
+    again = Scenario.from_dict(scenario.to_dict())
+    assert again == scenario and again.hash() == scenario.hash()
+    assert len(scenario.hash()) == 16
+    assert Scenario.from_dict(_with("seeds.sobol", 1)).hash() != scenario.hash()
+    kwargs = scenario.simulation_kwargs()
+    assert kwargs["solver"] == "quasistatic" and kwargs["steps_per_crank_rev"] == 64
+    assert kwargs["operating"].load_torque == 784.0
+
+
+@pytest.mark.parametrize("path, value, field", [
+    ("error_types.cam_eccentricity.distribution.high", -1.0, "scenario.error_types.cam_eccentricity.distribution.high"),
+    ("error_types.cam_eccentricity.mode", "random", "scenario.error_types.cam_eccentricity.mode"),
+    ("error_types.cam_eccentricity.distribution", {"kind": "beta"}, "scenario.error_types.cam_eccentricity.distribution.kind"),
+    ("error_types.pin_radial.distribution.sd", 0.0, "scenario.error_types.pin_radial.distribution.sd"),
+    ("error_types.carrier_clearance", {"distribution": {"kind": "normal", "mean": 5, "sd": 1}},
+     "scenario.error_types.carrier_clearance.distribution.kind"),
+    ("error_types.cam_bore_clearance.distribution.low", -1.0, "scenario.error_types.cam_bore_clearance.distribution.low"),
+    ("error_types.gear_wobble", {"distribution": {"kind": "normal", "mean": 0, "sd": 1}}, "scenario.error_types.gear_wobble"),
+    ("operating.load_torque_n_m", -5.0, "scenario.operating.load_torque_n_m"),
+    ("operating.speed", 3.0, "scenario.operating"),
+    ("solver.name", "euler", "scenario.solver.name"),
+    ("solver.steps_per_crank_rev", 2.5, "scenario.solver.steps_per_crank_rev"),
+    ("seeds.sobol", -1, "scenario.seeds.sobol"),
+    ("spec_limit_arcsec", "tight", "scenario.spec_limit_arcsec"),
+    ("local.magnitudes_um", [1.0, 0.0], "scenario.local.magnitudes_um[1]"),
+    ("local.rel_step", 0.7, "scenario.local.rel_step"),
+    ("local.nominal", "yes", "scenario.local.nominal"),
+    ("sobol.n_base", 100, "scenario.sobol.n_base"),
+    ("sobol.conf_level", 1.5, "scenario.sobol.conf_level"),
+    ("montecarlo.n_samples", 1, "scenario.montecarlo.n_samples"),
+])
+def test_validation_error_names_the_field(path, value, field):
+    with pytest.raises(ValueError) as info:
+        Scenario.from_dict(_with(path, value))
+    assert str(info.value).startswith(field + ":") or str(info.value).startswith(field + " ")
+    
+
+def test_missing_required_fields_are_named():
+    data = copy.deepcopy(EXAMPLE_SCENARIO)
+    del data["spec_limit_arcsec"]
+    with pytest.raises(ValueError, match=r"^scenario\.spec_limit_arcsec"):
+        Scenario.from_dict(data)
+
+
+def test_from_yaml_takes_the_file_stem_as_default_name(tmp_path):
+    import yaml
+    data = copy.deepcopy(EXAMPLE_SCENARIO)
+    del data["name"]
+    path = tmp_path / "tight_cams.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert Scenario.from_yaml(path).name == "tight_cams"
+    with pytest.raises(ValueError, match="no such file"):
+        Scenario.from_yaml(tmp_path / "absent.yaml")
+
+
+def test_distribution_moments():
+    scenario = Scenario.from_dict(EXAMPLE_SCENARIO)
+    uniform = scenario.error_types["cam_eccentricity"].distribution
+    assert uniform.nominal_um == pytest.approx(5.0) and uniform.half_width_um == pytest.approx(5.0)
+    assert uniform.std_um == pytest.approx(10 / np.sqrt(12))
+    normal = scenario.error_types["pin_radial"].distribution
+    assert normal.half_width_um == pytest.approx(4.5) and normal.std_um == pytest.approx(1.5)
+    truncated = scenario.error_types["carrier_hole"].distribution
+    assert 3.0 < truncated.nominal_um < 5.0 and truncated.std_um < 3.0  # cut at 0 shifts the mean up
+
+
+# -- design ----------------------------------------------------------------------------
+
+SMALL = dict(sobol={"n_base": 8, "n_resamples": 20})
+
+
+def test_unit_mode_design_has_one_group_per_error_type():
+    scenario = Scenario.from_dict({**EXAMPLE_SCENARIO, **SMALL})
+    problem = design_problem(scenario)
+    groups = problem["groups"]
+    assert list(dict.fromkeys(groups)) == list(scenario.error_types)
+    expected = ["cam_eccentricity_um", "cam_bore_clearance_um"] + unit_inputs("carrier_hole") + unit_inputs("pin_radial")
+    assert problem["names"] == expected
+    assert groups.count("pin_radial") == 40 and groups.count("carrier_hole") == 6
+    phases = [b for n, b, d in zip(problem["names"], problem["bounds"], problem["dists"]) if n.endswith("_phase_deg")]
+    assert phases == [[0.0, 360.0]] * 3
+
+    design = sample_design(scenario, "sobol")
+    assert list(design.columns) == ["sample_id"] + expected
+    assert design["sample_id"].dtype == np.int64 and design["sample_id"].tolist() == list(range(len(design)))
+    assert len(design) == 8 * (4 + 2)  # one Saltelli block per group, not per input
+    carrier = design[[n for n in unit_inputs("carrier_hole") if n.endswith("_um")]]
+    assert (carrier.to_numpy() >= 0).all() and (carrier.to_numpy() <= 10).all()
+
+
+def test_montecarlo_design_is_a_plain_seeded_draw():
+    scenario = Scenario.from_dict({**EXAMPLE_SCENARIO, "montecarlo": {"n_samples": 500}})
+    first = sample_design(scenario, "montecarlo")
+    pd.testing.assert_frame_equal(first, sample_design(scenario, "montecarlo"))
+    assert len(first) == 500
+    other = sample_design(scenario.replaced(seeds={"sobol": 1, "montecarlo": 99}), "montecarlo")
+    assert not np.allclose(first["cam_eccentricity_um"], other["cam_eccentricity_um"])
+    cam = first["cam_eccentricity_um"]
+    assert cam.between(0, 10).all() and abs(cam.mean() - 5) < 0.5
+    pins = first[unit_inputs("pin_radial")].to_numpy()
+    assert abs(pins.std() - 1.5) < 0.1
+    # independent draws: different pins are uncorrelated
+    assert abs(np.corrcoef(pins[:, 0], pins[:, 1])[0, 1]) < 0.2
+    with pytest.raises(ValueError, match="kind"):
+        sample_design(scenario, "latin")
+
+
+def test_sobol_design_is_deterministic():
+    scenario = Scenario.from_dict({**EXAMPLE_SCENARIO, **SMALL})
+    pd.testing.assert_frame_equal(sample_design(scenario, "sobol"), sample_design(scenario, "sobol"))
+
+
+def test_row_error_set_builds_the_combined_errors():
+    scenario = Scenario.from_dict({**EXAMPLE_SCENARIO, **SMALL})
+    row = sample_design(scenario, "montecarlo").iloc[3].to_dict()
+    errors = row_error_set(scenario, row)
+    np.testing.assert_allclose(errors.cam_eccentricity, row["cam_eccentricity_um"] * 1e-6)
+    np.testing.assert_allclose(errors.pin_radial * 1e6, [row[n] for n in unit_inputs("pin_radial")])
+    np.testing.assert_allclose(errors.carrier_hole_phase[1], np.radians(row["carrier_hole_crank2_phase_deg"]))
+    assert errors.disc_bore.sum() == 0.0
