@@ -15,5 +15,7 @@ rule local:
         f"{LOGS}/{{scenario}}/local.log",
     benchmark:
         f"{RESULTS}/{{scenario}}/benchmarks/local.tsv"
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/local.py"

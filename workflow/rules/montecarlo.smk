@@ -12,5 +12,7 @@ rule montecarlo:
         f"{RESULTS}/{{scenario}}/montecarlo_summary.parquet",
     log:
         f"{LOGS}/{{scenario}}/montecarlo.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/montecarlo.py"

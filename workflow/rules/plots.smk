@@ -10,6 +10,8 @@ rule plot_local_ranking:
         dpi=config["plots"]["dpi"],
     log:
         f"{LOGS}/{{scenario}}/plots/local_ranking.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/plot.py"
 
@@ -23,6 +25,8 @@ rule plot_sensitivity_curves:
         dpi=config["plots"]["dpi"],
     log:
         f"{LOGS}/{{scenario}}/plots/sensitivity_curves.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/plot.py"
 
@@ -36,6 +40,8 @@ rule plot_sobol_ranking:
         dpi=config["plots"]["dpi"],
     log:
         f"{LOGS}/{{scenario}}/plots/sobol_ranking.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/plot.py"
 
@@ -50,5 +56,7 @@ rule plot_te_distribution:
         dpi=config["plots"]["dpi"],
     log:
         f"{LOGS}/{{scenario}}/plots/te_distribution.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/plot.py"

@@ -13,5 +13,7 @@ rule report:
         f"{RESULTS}/{{scenario}}/report.md",
     log:
         f"{LOGS}/{{scenario}}/report.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/report.py"

@@ -11,6 +11,8 @@ rule resolve_scenario:
     log:
         f"{LOGS}/{{scenario}}/resolve_scenario.log",
     localrule: True
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/resolve_scenario.py"
 
@@ -23,5 +25,7 @@ rule sample:
         f"{RESULTS}/{{scenario}}/design_{{kind}}.parquet",
     log:
         f"{LOGS}/{{scenario}}/sample_{{kind}}.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/sample.py"

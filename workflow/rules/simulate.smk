@@ -21,6 +21,8 @@ rule simulate_chunk:
         f"{LOGS}/{{scenario}}/simulate_{{kind}}/chunk_{{chunk}}.log",
     benchmark:
         f"{RESULTS}/{{scenario}}/benchmarks/simulate_{{kind}}/chunk_{{chunk}}.tsv"
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/simulate_chunk.py"
 
@@ -35,5 +37,7 @@ rule gather:
         f"{RESULTS}/{{scenario}}/results_{{kind}}.parquet",
     log:
         f"{LOGS}/{{scenario}}/gather_{{kind}}.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/gather.py"

@@ -14,6 +14,8 @@ rule sobol:
         f"{LOGS}/{{scenario}}/sobol.log",
     benchmark:
         f"{RESULTS}/{{scenario}}/benchmarks/sobol.tsv"
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/sobol.py"
 
@@ -27,5 +29,7 @@ rule linear_vs_sobol:
         f"{RESULTS}/{{scenario}}/linear_vs_sobol.parquet",
     log:
         f"{LOGS}/{{scenario}}/linear_vs_sobol.log",
+    conda:
+        "../envs/rvmodel.yaml"
     script:
         "../scripts/linear_vs_sobol.py"

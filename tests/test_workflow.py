@@ -1,0 +1,249 @@
+"""End-to-end tests of the Snakemake workflow (issue 4).
+
+The workflow runs as a subprocess, exactly as a user runs it
+(``snakemake --cores 2 --directory <tmp> --snakefile <repo>/Snakefile
+--configfile <config>``), on a tiny study: three error types, 8 steps per
+crank revolution, Sobol' N = 8, in a temporary working directory.
+
+Checked: every table, plot, log and benchmark is produced and every table
+reads back with its schema; an interrupted run resumes without recomputing
+the finished chunks and ends with tables byte-identical to an uninterrupted
+run's; a bad config or scenario fails before any job runs, naming the field;
+``--lint`` is clean; dry runs work, with the SLURM profile too.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+SNAKEFILE = REPO / "Snakefile"
+SNAKEMAKE = [sys.executable, "-m", "snakemake"]
+
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("snakemake") is None, reason="snakemake is not installed")
+
+TABLES = ("design_sobol", "design_montecarlo", "results_sobol", "results_montecarlo", "local",
+          "sobol_indices", "sobol_convergence", "linear_vs_sobol", "montecarlo_summary")
+PLOTS = ("local_ranking", "sensitivity_curves", "sobol_ranking", "te_distribution")
+
+TINY_SCENARIO = {
+    "name": "tiny",
+    "error_types": {
+        "cam_eccentricity": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0.0, "high": 10.0}},
+        "cam_bore_clearance": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0.0, "high": 10.0}},
+        "carrier_hole": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0.0, "high": 10.0}},
+    },
+    "operating": {"load_torque_n_m": 784.0, "output_speed_rpm": 15.0},
+    "solver": {"name": "quasistatic", "steps_per_crank_rev": 8},
+    "seeds": {"sobol": 11, "montecarlo": 12},
+    "spec_metric": "te_p2p",
+    "spec_limit_arcsec": 40.0,
+    "local": {"magnitudes_um": [2.0, 6.0], "rel_step": 0.05, "nominal": True},
+    "sobol": {"n_base": 8, "second_order": False, "n_resamples": 20, "conf_level": 0.95},
+    "montecarlo": {"n_samples": 16},
+}
+# Sobol' design: 8 x (3 + 2) = 40 rows -> chunks of 16: 3 chunks; Monte Carlo: 16 rows -> 1 chunk.
+CHUNK_SIZE = 16
+N_SOBOL_CHUNKS = 3
+
+
+def tiny_config(root: Path, **changes) -> Path:
+    """Write the tiny scenario and a config running it under ``root``; return the config path."""
+    scenario = dict(TINY_SCENARIO)
+    scenario.update(changes.pop("scenario", {}))
+    (root / "scenarios").mkdir(parents=True, exist_ok=True)
+    (root / "scenarios" / "tiny.yaml").write_text(yaml.safe_dump(scenario, sort_keys=False))
+    config = {"scenarios": ["tiny"], "scenario_dir": str(root / "scenarios"), "chunk_size": CHUNK_SIZE,
+              "threads": {"simulate": 2, "local": 2}, "plots": {"dpi": 40}}
+    config.update(changes)
+    path = root / "tiny_config.yaml"
+    path.write_text(yaml.safe_dump(config, sort_keys=False))
+    return path
+
+
+def snakemake(workdir: Path, *args, configfile: Path | None = None, check: bool = True, timeout: float = 300):
+    command = [*SNAKEMAKE, "--snakefile", str(SNAKEFILE), "--directory", str(workdir)]
+    if configfile is not None:
+        command += ["--configfile", str(configfile)]
+    command += list(args)
+    done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=_env())
+    if check and done.returncode != 0:
+        raise AssertionError(f"{' '.join(command)} failed ({done.returncode}):\n{done.stdout}\n{done.stderr}")
+    return done
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env.pop("SNAKEMAKE_PROFILE", None)
+    return env
+
+
+def outputs(workdir: Path, name: str = "tiny") -> dict[str, Path]:
+    base = workdir / "results" / name
+    files = {table: base / f"{table}.parquet" for table in TABLES}
+    files.update({f"plot_{plot}": base / "plots" / f"{plot}.png" for plot in PLOTS})
+    files["report"] = base / "report.md"
+    return files
+
+
+def expected_schema(table: str, scenario):
+    from rvmodel.analysis import schemas
+
+    name = {"design_sobol": "DESIGN_SCHEMA", "design_montecarlo": "DESIGN_SCHEMA",
+            "results_sobol": "RESULTS_SCHEMA", "results_montecarlo": "RESULTS_SCHEMA", "local": "LOCAL_SCHEMA",
+            "sobol_indices": "SOBOL_SCHEMA", "sobol_convergence": "CONVERGENCE_SCHEMA",
+            "linear_vs_sobol": "LINEAR_VS_SOBOL_SCHEMA", "montecarlo_summary": "MONTE_CARLO_SCHEMA"}[table]
+    schema = getattr(schemas, name)
+    return schema(scenario) if callable(schema) else schema
+
+
+def comparable_files(workdir: Path) -> dict[str, bytes]:
+    """Every table (chunks included) and the report, by path relative to the results folder."""
+    base = workdir / "results" / "tiny"
+    files = sorted(base.rglob("*.parquet")) + [base / "report.md", base / "scenario.yaml"]
+    return {str(path.relative_to(base)): path.read_bytes() for path in files}
+
+
+@pytest.fixture(scope="module")
+def clean_run(tmp_path_factory):
+    """One uninterrupted run of the tiny study."""
+    root = tmp_path_factory.mktemp("clean")
+    config = tiny_config(root)
+    started = time.monotonic()
+    done = snakemake(root, "--cores", "2", configfile=config)
+    return root, config, done, time.monotonic() - started
+
+
+def test_clean_run_produces_every_output_with_its_schema(clean_run):
+    from rvmodel.analysis.scenario import Scenario
+    from rvmodel.tables import read_table
+
+    root, _, _, _ = clean_run
+    scenario = Scenario.from_yaml(root / "results" / "tiny" / "scenario.yaml")
+    for key, path in outputs(root).items():
+        assert path.is_file() and path.stat().st_size > 0, key
+        if key in TABLES:
+            frame, meta = read_table(path, expected_schema(key, scenario))
+            assert len(frame) > 0, key
+            assert meta["rvmodel.scenario_hash"] == scenario.hash(), key
+    chunks = sorted((root / "results" / "tiny" / "chunks" / "sobol").glob("chunk_*.parquet"))
+    assert [p.name for p in chunks] == [f"chunk_{i:04d}.parquet" for i in range(N_SOBOL_CHUNKS)]
+    design, _ = read_table(root / "results" / "tiny" / "design_sobol.parquet")
+    results, _ = read_table(root / "results" / "tiny" / "results_sobol.parquet")
+    assert list(results["sample_id"]) == list(design["sample_id"]) and len(design) == 40
+    assert results["newton_iterations_max"].min() > 0
+    # the pngs are images
+    for plot in PLOTS:
+        assert (root / "results" / "tiny" / "plots" / f"{plot}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # every rule logs, the heavy ones are benchmarked
+    logs = root / "logs" / "tiny"
+    assert (logs / "local.log").is_file() and (logs / "sobol.log").is_file() and (logs / "report.log").is_file()
+    assert len(list((logs / "simulate_sobol").glob("chunk_*.log"))) == N_SOBOL_CHUNKS
+    bench = root / "results" / "tiny" / "benchmarks"
+    assert (bench / "local.tsv").is_file() and len(list((bench / "simulate_sobol").glob("*.tsv"))) == N_SOBOL_CHUNKS
+    report = (root / "results" / "tiny" / "report.md").read_text()
+    for type_id in TINY_SCENARIO["error_types"]:
+        assert type_id in report
+
+
+def test_rerun_does_nothing(clean_run):
+    root, config, _, _ = clean_run
+    done = snakemake(root, "--cores", "2", "-n", configfile=config)
+    assert "Nothing to be done" in done.stdout + done.stderr
+
+
+def test_interrupted_run_resumes_and_equals_clean_run(clean_run, tmp_path):
+    root, _, _, _ = clean_run
+    config = tiny_config(tmp_path)
+    chunk_dir = tmp_path / "results" / "tiny" / "chunks" / "sobol"
+
+    # 1. only the first chunk (and what it needs)
+    snakemake(tmp_path, "--cores", "2", "results/tiny/chunks/sobol/chunk_0000.parquet", configfile=config)
+    first = chunk_dir / "chunk_0000.parquet"
+    first_mtime = first.stat().st_mtime_ns
+    assert not (chunk_dir / "chunk_0001.parquet").exists()
+
+    # 2. the whole study, interrupted (SIGINT, as Ctrl-C) once a second chunk is done
+    command = [*SNAKEMAKE, "--snakefile", str(SNAKEFILE), "--directory", str(tmp_path),
+               "--configfile", str(config), "--cores", "1"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=_env())
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if len(list(chunk_dir.glob("chunk_*.parquet"))) >= 2:
+            break
+        time.sleep(0.05)
+    interrupted = process.poll() is None
+    if interrupted:
+        process.send_signal(signal.SIGINT)
+    process.communicate(timeout=120)
+    assert interrupted, "the run finished before it could be interrupted"
+    assert not (tmp_path / "results" / "tiny" / "report.md").exists()
+    kept = {p.name: p.stat().st_mtime_ns for p in chunk_dir.glob("chunk_*.parquet")}
+    assert len(kept) >= 2 and kept["chunk_0000.parquet"] == first_mtime
+    # no half-written file is left behind
+    assert not list((tmp_path / "results").rglob("*.tmp"))
+
+    # 3. rerun: only the missing chunks are computed
+    done = snakemake(tmp_path, "--cores", "2", configfile=config)
+    log = done.stdout + done.stderr
+    recomputed = log.count("rule simulate_chunk:") + log.count("localrule simulate_chunk:")
+    missing = N_SOBOL_CHUNKS + 1 - len(kept)  # + the Monte Carlo chunk
+    assert recomputed == missing, log
+    for name, mtime in kept.items():
+        assert (chunk_dir / name).stat().st_mtime_ns == mtime, f"{name} was recomputed"
+
+    # 4. every table (and the report) equals the uninterrupted run's, byte for byte
+    clean, resumed = comparable_files(root), comparable_files(tmp_path)
+    assert sorted(clean) == sorted(resumed)
+    different = [name for name in clean if clean[name] != resumed[name]]
+    assert not different
+
+
+@pytest.mark.parametrize("change, field", [
+    ({"chunk_size": 0}, "chunk_size"),
+    ({"threads": {"simulate": "two"}}, "simulate"),
+    ({"scenarios": ["no_such_scenario"]}, "no_such_scenario"),
+    ({"scenario_overrides": {"sobol": {"n_base": 100}}}, "scenario.sobol.n_base"),
+    ({"scenario": {"error_types": {"cam_eccentricity": {"distribution": {"kind": "gauss"}}}}}, "kind"),
+    ({"scenario": {"local": {"rel_step": 0.7}}}, "rel_step"),
+    ({"scenario": {"seeds": {"sobol": 1, "montecarlo": 2, "mc": 3}}}, "mc"),
+])
+def test_bad_config_fails_before_any_job_naming_the_field(tmp_path, change, field):
+    config = tiny_config(tmp_path, **change)
+    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False, timeout=120)
+    assert done.returncode != 0
+    assert field in done.stderr, done.stderr
+    assert not (tmp_path / "results").exists() and not (tmp_path / "logs").exists()
+
+
+def test_lint_is_clean(tmp_path):
+    done = snakemake(REPO, "--lint", check=False, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "Lints for" not in done.stdout + done.stderr, done.stdout + done.stderr
+
+
+def test_dry_run_of_the_default_and_full_configs(tmp_path):
+    for configfile in (REPO / "config" / "config.yaml", REPO / "config" / "full.yaml"):
+        done = snakemake(tmp_path, "-n", "--cores", "2", configfile=configfile, timeout=120)
+        text = done.stdout + done.stderr
+        assert "simulate_chunk" in text and "report" in text
+        for name in ("source_study", "tight", "loose"):
+            assert f"results/{name}/report.md" in text
+
+
+@pytest.mark.skipif(importlib.util.find_spec("snakemake_executor_plugin_slurm") is None,
+                    reason="snakemake-executor-plugin-slurm is not installed")
+def test_dry_run_with_the_slurm_profile(tmp_path):
+    done = snakemake(tmp_path, "-n", "--profile", str(REPO / "workflow" / "profiles" / "slurm"),
+                     configfile=REPO / "config" / "config.yaml", timeout=120)
+    text = done.stdout + done.stderr
+    assert "simulate_chunk" in text and "group" in text.lower()
