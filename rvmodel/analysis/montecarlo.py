@@ -1,0 +1,105 @@
+"""Monte Carlo tolerance result: the spread of the TE metrics over a population of reducers.
+
+From the results of a plain random draw of the scenario's errors
+(:func:`~rvmodel.analysis.design.sample_design` (scenario, 'montecarlo'),
+never the Saltelli cross rows, which are not a random sample), per metric
+(``te_max_abs``, ``te_p2p``, arcsec): mean, standard deviation, the 0.135 %,
+50 % and 99.865 % percentiles (the non-parametric mean -+ 3 sigma), and
+against the upper spec limit ``scenario.spec_limit_arcsec`` the yield, the
+empirical and normal-fit ppm out of spec and ``Cpk = (USL - mean) / (3 sd)``
+(:func:`rvmodel.analysis.tolerance.tolerance_summary`).  The limit applies to
+``scenario.spec_metric`` (column ``spec_metric``); the other metric's
+capability figures are against the same number, for comparison only.
+
+Beside it, the designer's linear stacks from the local sensitivities
+(when a local table with nominal-set rows is given): the metric at the
+nominal set plus
+
+* worst case: ``sum_i |S_i| t_i``, ``t_i`` the tolerance half-width of type i
+  about its nominal (:attr:`~rvmodel.analysis.scenario.Distribution.half_width_um`);
+* RSS: ``3 sqrt(sum_i (S_i sigma_i)**2)``, ``sigma_i`` the standard deviation
+  of type i's distribution (the +3 sigma point of the linearised metric).
+
+``S_i`` are the nominal-set sensitivities (``'nominal:<type>'`` rows of
+:func:`~rvmodel.analysis.local.local_sensitivity`), i.e. of each type's pattern
+at the nominal set; without such rows the stack columns are NaN.  For
+unit-mode types the pattern sensitivity is a proxy, so the stacks are the
+source's (pattern) view beside the population's.
+
+Reference: Montgomery (2013), Introduction to Statistical Quality Control,
+7th ed., section 8.3; Fortini (1967), Dimensioning for Interchangeable
+Manufacture (worst-case and RSS stacks).
+
+Example
+-------
+>>> import pandas as pd
+>>> from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
+>>> scenario = Scenario.from_dict(EXAMPLE_SCENARIO)        # spec limit 150 arcsec
+>>> results = pd.DataFrame({"te_max_abs_arcsec": [140.0, 145.0, 155.0, 130.0],
+...                         "te_p2p_arcsec": [20.0, 25.0, 30.0, 15.0]})
+>>> summary = monte_carlo_summary(scenario, results)
+>>> summary.loc[0, "metric"], float(summary.loc[0, "yield_pct"])
+('te_max_abs', 75.0)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from .local import NOMINAL_PREFIX
+from .tolerance import rss_stack, tolerance_summary, worst_case_stack
+
+__all__ = ["MONTE_CARLO_COLUMNS", "monte_carlo_summary"]
+
+METRICS = ("te_max_abs", "te_p2p")
+MONTE_CARLO_COLUMNS = ["metric", "spec_metric", "n_samples", "mean_arcsec", "std_arcsec", "p0_135_arcsec",
+                       "p50_arcsec", "p99_865_arcsec", "spec_limit_arcsec", "yield_pct", "out_of_spec_ppm",
+                       "out_of_spec_normal_ppm", "cpk", "nominal_arcsec", "worst_case_arcsec", "rss_arcsec"]
+
+
+def _stacks(scenario, local_table: pd.DataFrame | None, metric: str) -> tuple[float, float, float]:
+    """(metric at the nominal set, worst-case stack, RSS stack), arcsec; NaN without nominal rows."""
+    if local_table is None:
+        return math.nan, math.nan, math.nan
+    types = list(scenario.error_types)
+    rows = local_table.set_index("error_type")
+    wanted = [NOMINAL_PREFIX + t for t in types]
+    if not all(w in rows.index for w in wanted):
+        return math.nan, math.nan, math.nan
+    slopes = rows.loc[wanted, f"s_{metric}_arcsec_per_um"].to_numpy(dtype=float)
+    nominal = float(rows.loc[wanted[0], f"{metric}_arcsec"])
+    distributions = [scenario.error_types[t].distribution for t in types]
+    half_widths = np.array([d.half_width_um for d in distributions])
+    stds = np.array([d.std_um for d in distributions])
+    worst = worst_case_stack(slopes, half_widths, nominal=nominal)
+    # tolerances = 3 sigma with tolerance_sigmas = 3: each type with its own distribution's sigma
+    rss = rss_stack(slopes, 3.0 * stds, nominal=nominal, tolerance_sigmas=3.0, result_sigmas=3.0)
+    return nominal, worst, rss
+
+
+def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per metric (``te_max_abs``, ``te_p2p``): the statistics above (columns
+    :data:`MONTE_CARLO_COLUMNS`)."""
+    rows = []
+    for metric in METRICS:
+        column = f"{metric}_arcsec"
+        if column not in results.columns:
+            raise ValueError(f"results: missing column {column!r}")
+        samples = results[column].to_numpy(dtype=float)
+        failed = int((~np.isfinite(samples)).sum())
+        if failed:
+            raise ValueError(f"results.{column}: {failed} failed runs (NaN); rerun or drop them explicitly")
+        summary = tolerance_summary(samples, usl=scenario.spec_limit_arcsec)
+        nominal, worst, rss = _stacks(scenario, local_table, metric)
+        rows.append({
+            "metric": metric, "spec_metric": metric == scenario.spec_metric, "n_samples": summary.n,
+            "mean_arcsec": summary.mean, "std_arcsec": summary.std, "p0_135_arcsec": summary.p0_135,
+            "p50_arcsec": summary.p50, "p99_865_arcsec": summary.p99_865, "spec_limit_arcsec": summary.usl,
+            "yield_pct": 100.0 * summary.yield_fraction, "out_of_spec_ppm": summary.ppm_out_of_spec,
+            "out_of_spec_normal_ppm": summary.ppm_out_of_spec_normal, "cpk": summary.cpk,
+            "nominal_arcsec": nominal, "worst_case_arcsec": worst, "rss_arcsec": rss,
+        })
+    return pd.DataFrame(rows, columns=MONTE_CARLO_COLUMNS).astype({"n_samples": "int64", "spec_metric": "bool"})

@@ -1,0 +1,148 @@
+"""Ranked plots of the analyses (matplotlib, Agg backend: files only, no display).
+
+* :func:`plot_local_ranking`: tornado / Pareto chart of the local
+  sensitivities at a reference magnitude, ``max |TE|`` and peak-to-peak side
+  by side, each ranked on its own; bars from unreliable stencils (kinks)
+  are hatched.
+* :func:`plot_sensitivity_curves`: S(e) per error type, both metrics,
+  unreliable points as open markers.
+* :func:`plot_sobol_ranking`: total indices with confidence bars, and S1,
+  both metrics, ranked.
+* :func:`plot_te_distribution`: histogram of the Monte Carlo ``max |TE|``
+  (the scenario's spec metric) with the spec limit.
+
+Every function writes ``path`` (format from its suffix) and returns it.
+
+Example
+-------
+>>> import pandas as pd, tempfile, pathlib
+>>> from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
+>>> results = pd.DataFrame({"te_max_abs_arcsec": [140.0, 145.0, 155.0], "te_p2p_arcsec": [20.0, 25.0, 30.0]})
+>>> with tempfile.TemporaryDirectory() as tmp:
+...     path = plot_te_distribution(results, Scenario.from_dict(EXAMPLE_SCENARIO), pathlib.Path(tmp) / "te.png")
+...     path.stat().st_size > 0
+True
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # before pyplot: no display in workers or CI
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .local import NOMINAL_PREFIX  # noqa: E402
+
+__all__ = ["plot_local_ranking", "plot_sensitivity_curves", "plot_sobol_ranking", "plot_te_distribution"]
+
+_METRIC_TITLES = {"te_max_abs": "max |TE|", "te_p2p": "peak-to-peak TE"}
+
+
+def _save(figure, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # no timestamp in the file, so reruns give identical bytes
+    figure.savefig(path, dpi=120, bbox_inches="tight", metadata={"Software": None} if path.suffix == ".png" else None)
+    plt.close(figure)
+    return path
+
+
+def _single(local_table: pd.DataFrame) -> pd.DataFrame:
+    single = local_table[~local_table["error_type"].str.startswith(NOMINAL_PREFIX)]
+    if single.empty:
+        raise ValueError("local_table: no single-type rows to plot")
+    return single
+
+
+def plot_local_ranking(local_table: pd.DataFrame, path, magnitude_um: float | None = None) -> Path:
+    """Tornado chart of |S| at ``magnitude_um`` (default: the median of the grid; the
+    nearest grid point is used), both metrics side by side, unreliable bars hatched."""
+    single = _single(local_table)
+    grid = np.sort(single["magnitude_um"].unique())
+    target = float(np.median(grid)) if magnitude_um is None else float(magnitude_um)
+    reference = grid[np.argmin(np.abs(grid - target))]
+    at = single[single["magnitude_um"] == reference]
+    figure, axes = plt.subplots(1, 2, figsize=(11, 0.45 * len(at) + 1.8), constrained_layout=True)
+    for axis, metric in zip(axes, _METRIC_TITLES):
+        ranked = at.assign(size=at[f"s_{metric}_arcsec_per_um"].abs()).sort_values("size")
+        reliable = ranked[f"reliable_{metric}"].to_numpy()
+        bars = axis.barh(ranked["label"], ranked["size"],
+                         color=np.where(ranked[f"s_{metric}_arcsec_per_um"] >= 0, "tab:blue", "tab:orange"))
+        for bar, ok in zip(bars, reliable):
+            if not ok:
+                bar.set_hatch("//")
+                bar.set_edgecolor("black")
+        axis.set_xlabel("|S| (arcsec/um)")
+        axis.set_title(f"{_METRIC_TITLES[metric]} at e = {reference:g} um")
+        axis.grid(axis="x", alpha=0.3)
+    figure.suptitle("Local sensitivity (blue: S > 0, orange: S < 0, hatched: stencil straddles a kink)",
+                    fontsize=10)
+    return _save(figure, path)
+
+
+def plot_sensitivity_curves(local_table: pd.DataFrame, path) -> Path:
+    """S(e) of every error type, one panel per metric; open markers where unreliable."""
+    single = _single(local_table)
+    figure, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    for axis, metric in zip(axes, _METRIC_TITLES):
+        column = f"s_{metric}_arcsec_per_um"
+        for type_id, curve in single.groupby("error_type", sort=False):
+            curve = curve.sort_values("magnitude_um")
+            line, = axis.plot(curve["magnitude_um"], curve[column], "-", label=curve["label"].iloc[0])
+            bad = ~curve[f"reliable_{metric}"].to_numpy()
+            axis.plot(curve["magnitude_um"][~bad], curve[column][~bad], "o", ms=3, color=line.get_color())
+            axis.plot(curve["magnitude_um"][bad], curve[column][bad], "o", ms=5, mfc="none", color=line.get_color())
+        axis.axhline(0.0, color="grey", lw=0.8)
+        axis.set_xlabel("error magnitude e (um)")
+        axis.set_ylabel(f"S of {_METRIC_TITLES[metric]} (arcsec/um)")
+        axis.set_title(_METRIC_TITLES[metric])
+        axis.grid(alpha=0.3)
+    axes[1].legend(fontsize=7, loc="best")
+    figure.suptitle("Five-point sensitivity S(e), open markers: unreliable (kink)", fontsize=10)
+    return _save(figure, path)
+
+
+def plot_sobol_ranking(indices: pd.DataFrame, path) -> Path:
+    """Total indices ST with confidence bars and first-order S1, ranked by ST, both metrics."""
+    figure, axes = plt.subplots(1, 2, figsize=(11, 0.45 * indices["error_type"].nunique() + 1.8),
+                                constrained_layout=True)
+    for axis, metric in zip(axes, _METRIC_TITLES):
+        table = indices[indices["metric"] == metric].sort_values("st")
+        if table.empty:
+            raise ValueError(f"indices: no rows for metric {metric!r}")
+        y = np.arange(len(table))
+        axis.barh(y + 0.2, table["st"], height=0.4, xerr=table["st_conf"], capsize=3, label="ST (total)",
+                  color="tab:blue")
+        axis.barh(y - 0.2, table["s1"], height=0.4, xerr=table["s1_conf"], capsize=3, label="S1 (first order)",
+                  color="tab:grey")
+        axis.set_yticks(y, table["label"])
+        axis.set_xlim(left=min(0.0, float((table[["s1", "st"]].min().min()))))
+        axis.set_xlabel("Sobol' index")
+        axis.set_title(_METRIC_TITLES[metric])
+        axis.grid(axis="x", alpha=0.3)
+    axes[0].legend(fontsize=8, loc="lower right")
+    figure.suptitle("Global sensitivity (bars: bootstrap confidence intervals)", fontsize=10)
+    return _save(figure, path)
+
+
+def plot_te_distribution(results: pd.DataFrame, scenario, path) -> Path:
+    """Histogram of the Monte Carlo spec metric (``max |TE|`` by default) with the spec limit."""
+    column = f"{scenario.spec_metric}_arcsec"
+    values = results[column].to_numpy(dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        raise ValueError(f"results.{column}: no finite values to plot")
+    limit = scenario.spec_limit_arcsec
+    figure, axis = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    axis.hist(values, bins=max(10, min(60, int(np.sqrt(values.size)) * 2)), color="tab:blue", alpha=0.8)
+    axis.axvline(limit, color="tab:red", lw=2, label=f"spec limit {limit:g} arcsec")
+    out = float(np.mean(values > limit)) * 100
+    axis.set_xlabel(f"{_METRIC_TITLES[scenario.spec_metric]} (arcsec)")
+    axis.set_ylabel("reducers")
+    axis.set_title(f"{scenario.name}: {values.size} Monte Carlo units, {out:.2f} % above the limit")
+    axis.legend()
+    return _save(figure, path)

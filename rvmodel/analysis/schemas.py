@@ -1,0 +1,88 @@
+"""Explicit pyarrow schemas of the analysis tables, and their provenance metadata.
+
+Every table is written with :func:`write_analysis_table`, i.e. through
+:func:`rvmodel.tables.write_table` with its schema here and the metadata of
+:func:`table_metadata` (scenario hash, seed, n_base, the scenario itself,
+package versions; no timestamps, so reruns are byte-identical).
+
+The design's columns depend on the scenario's inputs, so its schema is built
+per scenario by :func:`DESIGN_SCHEMA`.
+
+Example
+-------
+>>> from rvmodel.tables import check_unit_suffixes
+>>> check_unit_suffixes(SOBOL_SCHEMA, unitless=UNITLESS["sobol"])["st_conf"] is None
+True
+"""
+
+from __future__ import annotations
+
+import pyarrow as pa
+
+from ..tables import write_table
+from .design import design_inputs
+from .globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, SECOND_ORDER_COLUMNS
+from .local import LOCAL_COLUMNS
+from .montecarlo import MONTE_CARLO_COLUMNS
+from .runner import RESULT_METRICS
+
+__all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "SOBOL_SECOND_ORDER_SCHEMA",
+           "CONVERGENCE_SCHEMA", "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "UNITLESS", "table_metadata",
+           "write_analysis_table"]
+
+_F, _I, _S, _B = pa.float64(), pa.int64(), pa.string(), pa.bool_()
+
+
+def _schema(columns, types: dict) -> pa.Schema:
+    schema = pa.schema([pa.field(name, types[name], nullable=False) for name in columns])
+    assert schema.names == list(columns)
+    return schema
+
+
+def DESIGN_SCHEMA(scenario) -> pa.Schema:  # noqa: N802 (a schema "constant" built per scenario)
+    """``sample_id`` then one float64 per input of the scenario."""
+    return pa.schema([pa.field("sample_id", _I, nullable=False)]
+                     + [pa.field(name, _F, nullable=False) for name, _ in design_inputs(scenario)])
+
+
+RESULTS_SCHEMA = _schema(["sample_id", *RESULT_METRICS, "newton_iterations_max"],
+                         {"sample_id": _I, "newton_iterations_max": _I} | {m: _F for m in RESULT_METRICS})
+
+LOCAL_SCHEMA = _schema(LOCAL_COLUMNS, {c: _F for c in LOCAL_COLUMNS[2:10]} | {c: _B for c in LOCAL_COLUMNS[10:]}
+                       | {"error_type": _S, "label": _S})
+
+SOBOL_SCHEMA = _schema(INDEX_COLUMNS, {"error_type": _S, "label": _S, "metric": _S}
+                       | {c: _F for c in ("s1", "s1_conf", "st", "st_conf")})
+
+CONVERGENCE_SCHEMA = _schema(CONVERGENCE_COLUMNS, {"n_base": _I, "error_type": _S, "label": _S, "metric": _S}
+                             | {c: _F for c in ("s1", "s1_conf", "st", "st_conf")})
+
+SOBOL_SECOND_ORDER_SCHEMA = _schema(SECOND_ORDER_COLUMNS, {"error_type_1": _S, "error_type_2": _S, "metric": _S,
+                                                           "s2": _F, "s2_conf": _F})
+
+LINEAR_VS_SOBOL_SCHEMA = _schema(LINEAR_VS_SOBOL_COLUMNS,
+                                 {"error_type": _S, "label": _S, "metric": _S, "mode": _S, "disagree": _B}
+                                 | {c: _F for c in ("s_arcsec_per_um", "std_um", "linear_pct", "st",
+                                                    "sobol_share_pct")})
+
+MONTE_CARLO_SCHEMA = _schema(MONTE_CARLO_COLUMNS, {"metric": _S, "spec_metric": _B, "n_samples": _I}
+                             | {c: _F for c in MONTE_CARLO_COLUMNS[3:]})
+
+#: Float columns that are dimensionless by design, per table (for rvmodel.tables.check_unit_suffixes).
+UNITLESS = {"design": [], "results": [], "local": [], "sobol": ["s1", "s1_conf", "st", "st_conf"],
+            "convergence": ["s1", "s1_conf", "st", "st_conf"], "sobol_second_order": ["s2", "s2_conf"],
+            "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"]}
+
+
+def table_metadata(scenario, kind: str | None = None) -> dict:
+    """Provenance of a table: scenario hash, the seed and n_base relevant to ``kind``
+    ('sobol', 'montecarlo' or None), and the full scenario."""
+    seed = {"sobol": scenario.seed_sobol, "montecarlo": scenario.seed_montecarlo}.get(kind)
+    n_base = scenario.sobol.n_base if kind == "sobol" else (scenario.n_montecarlo if kind == "montecarlo" else None)
+    return {"rvmodel.scenario_hash": scenario.hash(), "rvmodel.scenario": scenario.name,
+            "rvmodel.seed": seed, "rvmodel.n_base": n_base, "rvmodel.config": scenario.to_dict()}
+
+
+def write_analysis_table(df, path, schema: pa.Schema, scenario, kind: str | None = None):
+    """Write an analysis table with its schema and :func:`table_metadata`."""
+    return write_table(df, path, schema, table_metadata(scenario, kind))
