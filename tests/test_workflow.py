@@ -71,10 +71,9 @@ def tiny_config(root: Path, **changes) -> Path:
 
 
 def snakemake(workdir: Path, *args, configfile: Path | None = None, check: bool = True, timeout: float = 300):
-    command = [*SNAKEMAKE, "--snakefile", str(SNAKEFILE), "--directory", str(workdir)]
-    if configfile is not None:
+    command = [*SNAKEMAKE, "--snakefile", str(SNAKEFILE), "--directory", str(workdir), *args]
+    if configfile is not None:  # last: --configfile takes several values
         command += ["--configfile", str(configfile)]
-    command += list(args)
     done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=_env())
     if check and done.returncode != 0:
         raise AssertionError(f"{' '.join(command)} failed ({done.returncode}):\n{done.stdout}\n{done.stderr}")
@@ -209,13 +208,13 @@ def test_interrupted_run_resumes_and_equals_clean_run(clean_run, tmp_path):
 
 
 @pytest.mark.parametrize("change, field", [
-    ({"chunk_size": 0}, "chunk_size"),
-    ({"threads": {"simulate": "two"}}, "simulate"),
+    ({"chunk_size": 0}, "config.chunk_size"),
+    ({"threads": {"simulate": "two"}}, "config.threads.simulate"),
     ({"scenarios": ["no_such_scenario"]}, "no_such_scenario"),
     ({"scenario_overrides": {"sobol": {"n_base": 100}}}, "scenario.sobol.n_base"),
-    ({"scenario": {"error_types": {"cam_eccentricity": {"distribution": {"kind": "gauss"}}}}}, "kind"),
-    ({"scenario": {"local": {"rel_step": 0.7}}}, "rel_step"),
-    ({"scenario": {"seeds": {"sobol": 1, "montecarlo": 2, "mc": 3}}}, "mc"),
+    ({"scenario": {"error_types": {"cam_eccentricity": {"distribution": {"kind": "gauss"}}}}}, "scenario.error_types.cam_eccentricity.distribution.kind"),
+    ({"scenario": {"local": {"rel_step": 0.7}}}, "scenario.local.rel_step"),
+    ({"scenario": {"seeds": {"sobol": 1, "montecarlo": 2, "mc": 3}}}, "scenario.seeds"),
 ])
 def test_bad_config_fails_before_any_job_naming_the_field(tmp_path, change, field):
     config = tiny_config(tmp_path, **change)

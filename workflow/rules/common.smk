@@ -25,7 +25,20 @@ THREAD_LIMITS = {
 os.environ.update(THREAD_LIMITS)
 
 
-validate(config, "../schemas/config.schema.yaml")
+def _field_error(error, what):
+    """Name the offending field first ('config.threads.simulate: ...'), keeping
+    jsonschema's full report below."""
+    cause = error.__cause__ or error.__context__
+    if not hasattr(cause, "absolute_path"):
+        return error
+    field = ".".join([what, *map(str, cause.absolute_path)])
+    return WorkflowError(f"{field}: {cause.message}\n\n{error}")
+
+
+try:
+    validate(config, "../schemas/config.schema.yaml")
+except WorkflowError as error:
+    raise _field_error(error, "config")
 
 KINDS = ("sobol", "montecarlo")
 RESULTS = config["results_dir"]
@@ -81,7 +94,7 @@ def _load_scenarios():
         try:
             validate(data, "../schemas/scenario.schema.yaml", set_default=False)
         except WorkflowError as error:
-            raise WorkflowError(f"Error validating {where} (after scenario_overrides):", error)
+            raise WorkflowError(f"Error validating {where} (after scenario_overrides):\n{_field_error(error, 'scenario')}")
         try:
             scenarios[name] = Scenario.from_dict(data, name=name)
         except ValueError as error:

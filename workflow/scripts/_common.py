@@ -44,13 +44,12 @@ def schema(obj, scenario):
     return obj if not callable(obj) else obj(scenario)
 
 
-def metadata(scenario, **extra) -> dict:
-    """Provenance stored in every table: scenario name, hash and content."""
-    meta = {
-        "rvmodel.scenario": scenario.name,
-        "rvmodel.scenario_hash": scenario.hash(),
-        "rvmodel.config": scenario.to_dict(),
-    }
+def metadata(scenario, kind=None, **extra) -> dict:
+    """Provenance stored in every table: rvmodel's table_metadata (scenario name, hash,
+    content, seed and size of ``kind``) plus ``extra`` as ``rvmodel.<key>``."""
+    from rvmodel.analysis.schemas import table_metadata
+
+    meta = table_metadata(scenario, kind)
     meta.update({f"rvmodel.{key}": value for key, value in extra.items()})
     return meta
 

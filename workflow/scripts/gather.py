@@ -3,7 +3,7 @@
 import sys
 
 sys.path.insert(0, snakemake.scriptdir)  # noqa: F821
-from _common import cap_threads, load_scenario, metadata, schema, seed_of, start  # noqa: E402
+from _common import cap_threads, load_scenario, metadata, schema, start  # noqa: E402
 
 cap_threads()
 log = start(snakemake)  # noqa: F821
@@ -29,5 +29,5 @@ if list(results["sample_id"]) != list(design["sample_id"]):
                      f"{len(design)} rows of the {kind} design")
 # No chunking in the metadata: the table is the same whatever the chunk size.
 write_table(results, snakemake.output[0], schema(schemas.RESULTS_SCHEMA, scenario),  # noqa: F821
-            metadata(scenario, kind=kind, seed=seed_of(scenario, kind), n_rows=len(results)))
+            metadata(scenario, kind, n_rows=len(results)))
 log.info("gathered %d chunks, %d rows", len(frames), len(results))

@@ -17,5 +17,5 @@ results, _ = read_table(snakemake.input.results)  # noqa: F821
 local_table, _ = read_table(snakemake.input.local)  # noqa: F821
 summary = monte_carlo_summary(scenario, results, local_table=local_table)
 write_table(summary, snakemake.output[0], schema(schemas.MONTE_CARLO_SCHEMA, scenario),  # noqa: F821
-            metadata(scenario, seed=scenario.seed_montecarlo))
+            metadata(scenario, "montecarlo"))
 log.info("monte carlo summary: %d rows", len(summary))

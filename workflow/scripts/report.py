@@ -101,11 +101,14 @@ text = [
     "",
     "## Linearised variance shares vs Sobol'",
     "",
-    markdown(linear),
+    markdown(linear[[c for c in ("error_type", "metric", "mode", "linear_pct", "sobol_share_pct", "disagree")
+                     if c in linear.columns]] if "metric" in linear.columns else linear),
     "",
     "## Monte Carlo against the specification",
     "",
-    markdown(summary),
+    markdown(summary[[c for c in ("metric", "spec_metric", "n_samples", "mean_arcsec", "p99_865_arcsec",
+                                  "spec_limit_arcsec", "yield_pct", "cpk", "worst_case_arcsec", "rss_arcsec")
+                      if c in summary.columns]]),
     "",
     "## Plots",
     "",

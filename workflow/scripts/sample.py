@@ -17,5 +17,5 @@ scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)
 design = sample_design(scenario, kind)
 seed = seed_of(scenario, kind)
 write_table(design, snakemake.output[0], schema(schemas.DESIGN_SCHEMA, scenario),  # noqa: F821
-            metadata(scenario, kind=kind, seed=seed, n_rows=len(design)))
+            metadata(scenario, kind, n_rows=len(design)))
 log.info("%s design: %d rows, seed %s", kind, len(design), seed)

@@ -24,5 +24,5 @@ log.info("%s chunk %d: rows %d..%d of %d, n_jobs %d", kind, chunk, chunk * size,
          chunk * size + len(part) - 1, len(design), snakemake.threads)  # noqa: F821
 results = evaluate_design(scenario, part, n_jobs=snakemake.threads, progress=False)  # noqa: F821
 write_table(results, snakemake.output[0], schema(schemas.RESULTS_SCHEMA, scenario),  # noqa: F821
-            metadata(scenario, kind=kind, chunk=chunk, chunk_size=size))
+            metadata(scenario, kind, chunk=chunk, chunk_size=size))
 log.info("wrote %d results", len(results))

@@ -16,7 +16,7 @@ scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)
 design, _ = read_table(snakemake.input.design)  # noqa: F821
 results, _ = read_table(snakemake.input.results)  # noqa: F821
 indices, convergence = sobol_indices(scenario, design, results)
-meta = metadata(scenario, seed=scenario.seed_sobol)
+meta = metadata(scenario, "sobol")
 write_table(indices, snakemake.output.indices, schema(schemas.SOBOL_SCHEMA, scenario), meta)  # noqa: F821
 write_table(convergence, snakemake.output.convergence,  # noqa: F821
             schema(schemas.CONVERGENCE_SCHEMA, scenario), meta)
