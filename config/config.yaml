@@ -33,4 +33,3 @@ threads:
   local: 2
 results_dir: results
 logs_dir: logs
-plots: {dpi: 110}

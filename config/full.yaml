@@ -24,4 +24,3 @@ threads:
   local: 4
 results_dir: results
 logs_dir: logs
-plots: {dpi: 150}

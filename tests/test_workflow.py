@@ -63,7 +63,7 @@ def tiny_config(root: Path, **changes) -> Path:
     (root / "scenarios").mkdir(parents=True, exist_ok=True)
     (root / "scenarios" / "tiny.yaml").write_text(yaml.safe_dump(scenario, sort_keys=False))
     config = {"scenarios": ["tiny"], "scenario_dir": str(root / "scenarios"), "chunk_size": CHUNK_SIZE,
-              "threads": {"simulate": 2, "local": 2}, "plots": {"dpi": 40}}
+              "threads": {"simulate": 2, "local": 2}}
     config.update(changes)
     path = root / "tiny_config.yaml"
     path.write_text(yaml.safe_dump(config, sort_keys=False))

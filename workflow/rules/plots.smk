@@ -6,8 +6,6 @@ rule plot_local_ranking:
         local=rules.local.output[0],
     output:
         f"{RESULTS}/{{scenario}}/plots/local_ranking.png",
-    params:
-        dpi=config["plots"]["dpi"],
     log:
         f"{LOGS}/{{scenario}}/plots/local_ranking.log",
     conda:
@@ -21,8 +19,6 @@ rule plot_sensitivity_curves:
         local=rules.local.output[0],
     output:
         f"{RESULTS}/{{scenario}}/plots/sensitivity_curves.png",
-    params:
-        dpi=config["plots"]["dpi"],
     log:
         f"{LOGS}/{{scenario}}/plots/sensitivity_curves.log",
     conda:
@@ -36,8 +32,6 @@ rule plot_sobol_ranking:
         indices=rules.sobol.output.indices,
     output:
         f"{RESULTS}/{{scenario}}/plots/sobol_ranking.png",
-    params:
-        dpi=config["plots"]["dpi"],
     log:
         f"{LOGS}/{{scenario}}/plots/sobol_ranking.log",
     conda:
@@ -52,8 +46,6 @@ rule plot_te_distribution:
         results=f"{RESULTS}/{{scenario}}/results_montecarlo.parquet",
     output:
         f"{RESULTS}/{{scenario}}/plots/te_distribution.png",
-    params:
-        dpi=config["plots"]["dpi"],
     log:
         f"{LOGS}/{{scenario}}/plots/te_distribution.log",
     conda:

@@ -64,16 +64,6 @@ properties:
     type: string
     minLength: 1
     default: logs
-  plots:
-    type: object
-    additionalProperties: false
-    properties:
-      dpi:
-        type: integer
-        minimum: 30
-        maximum: 600
-        default: 120
-    default: {}
 
 $defs:
   overrides:

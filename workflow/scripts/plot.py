@@ -3,7 +3,7 @@
 import sys
 
 sys.path.insert(0, snakemake.scriptdir)  # noqa: F821
-from _common import cap_threads, start  # noqa: E402
+from _common import cap_threads, load_scenario, start  # noqa: E402
 
 cap_threads()
 log = start(snakemake)  # noqa: F821
@@ -24,7 +24,8 @@ elif rule == "plot_sensitivity_curves":
 elif rule == "plot_sobol_ranking":
     plots.plot_sobol_ranking(read_table(snakemake.input.indices)[0], out)  # noqa: F821
 elif rule == "plot_te_distribution":
-    plots.plot_te_distribution(read_table(snakemake.input.results)[0], out)  # noqa: F821
+    scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
+    plots.plot_te_distribution(read_table(snakemake.input.results)[0], scenario, out)  # noqa: F821
 else:
     raise ValueError(f"plot.py does not draw for rule {rule!r}")
 log.info("wrote %s", out)

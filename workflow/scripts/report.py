@@ -64,9 +64,15 @@ def sobol_ranking(indices: pd.DataFrame) -> pd.DataFrame:
         part.columns = [f"{c} {name}" for c in part.columns]
         frames.append(part)
     table = pd.concat(frames, axis=1).reset_index()
-    key = next((c for c in table.columns if c.startswith(f"{total} ") and "p2p" in c), table.columns[1])
-    table.insert(1, "rank", table[key].rank(ascending=False, method="min").astype(int))
-    return table.sort_values(["rank", who]).reset_index(drop=True)
+    ranks = {}
+    for label, tag in (("rank p2p", "p2p"), ("rank max_abs", "max_abs")):
+        key = next((c for c in table.columns if c.startswith(f"{total} ") and tag in c), None)
+        if key is not None:
+            ranks[label] = table[key].rank(ascending=False, method="min").astype(int)
+    for position, (label, rank) in enumerate(ranks.items(), start=1):
+        table.insert(position, label, rank)
+    order = list(ranks)[:1] or [who]
+    return table.sort_values([*order, who]).reset_index(drop=True)
 
 
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
