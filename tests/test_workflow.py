@@ -163,7 +163,8 @@ def test_rerun_does_nothing(clean_run):
 def test_interrupted_run_resumes_and_equals_clean_run(clean_run, tmp_path):
     root, _, _, _ = clean_run
     config = tiny_config(tmp_path)
-    chunk_dir = tmp_path / "results" / "tiny" / "chunks" / "sobol"
+    chunk_root = tmp_path / "results" / "tiny" / "chunks"
+    chunk_dir = chunk_root / "sobol"
 
     # 1. only the first chunk (and what it needs)
     snakemake(tmp_path, "--cores", "2", "results/tiny/chunks/sobol/chunk_0000.parquet", configfile=config)
@@ -171,34 +172,38 @@ def test_interrupted_run_resumes_and_equals_clean_run(clean_run, tmp_path):
     first_mtime = first.stat().st_mtime_ns
     assert not (chunk_dir / "chunk_0001.parquet").exists()
 
-    # 2. the whole study, interrupted (SIGINT, as Ctrl-C) once a second chunk is done
+    # 2. the whole study on one core, interrupted (SIGINT, as Ctrl-C) once it has
+    #    finished two more chunks (read from its log, so the chunks are recorded
+    #    as complete; a chunk running at that moment is killed mid-way)
     command = [*SNAKEMAKE, "--snakefile", str(SNAKEFILE), "--directory", str(tmp_path),
-               "--configfile", str(config), "--cores", "1"]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=_env())
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and process.poll() is None:
-        if len(list(chunk_dir.glob("chunk_*.parquet"))) >= 2:
-            break
-        time.sleep(0.05)
-    interrupted = process.poll() is None
-    if interrupted:
-        process.send_signal(signal.SIGINT)
-    process.communicate(timeout=120)
-    assert interrupted, "the run finished before it could be interrupted"
+               "--cores", "1", "--configfile", str(config)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=_env(),
+                               bufsize=1)
+    finished, interrupted, lines = 0, False, []
+    for line in process.stdout:
+        lines.append(line)
+        if "(Rule: simulate_chunk)" in line and line.startswith("Finished"):
+            finished += 1
+            if finished == 2:
+                process.send_signal(signal.SIGINT)
+                interrupted = True
+    process.wait(timeout=120)
+    assert interrupted, "the run finished before it could be interrupted:\n" + "".join(lines)
     assert not (tmp_path / "results" / "tiny" / "report.md").exists()
-    kept = {p.name: p.stat().st_mtime_ns for p in chunk_dir.glob("chunk_*.parquet")}
-    assert len(kept) >= 2 and kept["chunk_0000.parquet"] == first_mtime
+    kept = {p: p.stat().st_mtime_ns for p in chunk_root.rglob("chunk_*.parquet")}
+    assert len(kept) == 3 and kept[first] == first_mtime, sorted(kept)
     # no half-written file is left behind
     assert not list((tmp_path / "results").rglob("*.tmp"))
 
     # 3. rerun: only the missing chunks are computed
     done = snakemake(tmp_path, "--cores", "2", configfile=config)
     log = done.stdout + done.stderr
-    recomputed = log.count("rule simulate_chunk:") + log.count("localrule simulate_chunk:")
+    for path, mtime in kept.items():
+        assert path.stat().st_mtime_ns == mtime, f"{path} was recomputed"
+    recomputed = sorted({line.split("chunk_")[1][:4] + line.split("/chunks/")[1][:4]
+                         for line in log.splitlines() if line.strip().startswith("output:") and "/chunks/" in line})
     missing = N_SOBOL_CHUNKS + 1 - len(kept)  # + the Monte Carlo chunk
-    assert recomputed == missing, log
-    for name, mtime in kept.items():
-        assert (chunk_dir / name).stat().st_mtime_ns == mtime, f"{name} was recomputed"
+    assert missing >= 1 and len(recomputed) == missing, (recomputed, log)
 
     # 4. every table (and the report) equals the uninterrupted run's, byte for byte
     clean, resumed = comparable_files(root), comparable_files(tmp_path)

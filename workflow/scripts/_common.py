@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
 
 THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
@@ -16,7 +17,10 @@ def cap_threads() -> None:
 
 
 def start(snakemake) -> logging.Logger:
-    """Send this job's stderr (tracebacks included) and logging to its log file."""
+    """Send this job's stderr (tracebacks included) and logging to its log file, and
+    turn SIGTERM (how Snakemake and SLURM cancel a job) into SystemExit, so that an
+    atomic write in progress removes its temporary file."""
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     log_path = snakemake.log[0]
     os.makedirs(os.path.dirname(log_path) or ".", exist_ok=True)
     stream = open(log_path, "w", buffering=1)
