@@ -240,7 +240,7 @@ def test_dry_run_of_the_default_and_full_configs(tmp_path):
         done = snakemake(tmp_path, "-n", "--cores", "2", configfile=configfile, timeout=120)
         text = done.stdout + done.stderr
         assert "simulate_chunk" in text and "report" in text
-        for name in ("source_study", "tight", "loose"):
+        for name in yaml.safe_load(configfile.read_text())["scenarios"]:
             assert f"results/{name}/report.md" in text
 
 
