@@ -250,4 +250,6 @@ def test_dry_run_with_the_slurm_profile(tmp_path):
     done = snakemake(tmp_path, "-n", "--profile", str(REPO / "workflow" / "profiles" / "slurm"),
                      configfile=REPO / "config" / "config.yaml", timeout=120)
     text = done.stdout + done.stderr
-    assert "simulate_chunk" in text and "group" in text.lower()
+    assert "Using profile" in text and "simulate_chunk" in text
+    # the chunk jobs and the small jobs are bundled into group jobs
+    assert "Group job chunks" in text and "Group job post" in text
