@@ -1,7 +1,8 @@
-# Software of every rule, for `snakemake --sdm conda` (not needed when
-# rvmodel is installed in the running environment: `pip install -e .`).
-# The project itself is installed into the environment from the repository
-# (the pip path is relative to this file).
+# Software of every rule, for `snakemake --sdm conda` (not needed when the
+# running environment has rvmodel's dependencies: `pip install -e .`).
+# rvmodel itself is not installed here: the rule scripts import the
+# repository's own package (workflow/scripts/_common.py puts the repository
+# root on sys.path).  Keep in step with pyproject.toml's dependencies.
 channels:
   - conda-forge
   - nodefaults
@@ -18,6 +19,3 @@ dependencies:
   - pyyaml>=6
   - jsonschema>=4
   - tqdm>=4.66
-  - pip
-  - pip:
-      - -e ../..

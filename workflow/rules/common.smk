@@ -7,6 +7,7 @@ import copy
 import math
 import os
 import re
+import sys
 from pathlib import Path
 
 import yaml
@@ -49,6 +50,11 @@ CHUNK_SIZE = config["chunk_size"]
 def _repo_root():
     base = Path(workflow.basedir)
     return base if (base / "workflow" / "rules").is_dir() else base.parent
+
+
+# Parse-time validation imports rvmodel: use this checkout's.
+if str(_repo_root()) not in sys.path:
+    sys.path.insert(1, str(_repo_root()))
 
 
 def scenario_file(name):

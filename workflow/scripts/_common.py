@@ -6,6 +6,11 @@ import logging
 import os
 import signal
 import sys
+from pathlib import Path
+
+# The rvmodel of this checkout (repository root = two levels up), whatever is
+# installed in the job's environment (e.g. a conda env of workflow/envs/).
+sys.path.insert(1, str(Path(__file__).resolve().parents[2]))
 
 THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
