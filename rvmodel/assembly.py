@@ -39,15 +39,16 @@ def _law(law, constant, p):
     """Force, tangent and second derivative of a force law at penetration p > 0."""
     if law == LINEAR:
         return constant * p, constant, 0.0
-    f = (constant * p) ** (10.0 / 9.0)
-    fp = (10.0 / 9.0) * f / p
-    return f, fp, fp / (9.0 * p)
+    x = constant * p
+    ninth = x ** (1.0 / 9.0)
+    fp = (10.0 / 9.0) * constant * ninth
+    return x * ninth, fp, fp / (9.0 * p)
 
 
 @njit(cache=True)
 def _damper(zeta, fp, fpp, p, m_eq, ramp_depth):
     """Damping coefficient c(p) = 2 zeta sqrt(fp m_eq) s(p / ramp) and dc/dp."""
-    if fp <= 0.0:
+    if fp <= 0.0 or m_eq <= 0.0:
         return 0.0, 0.0
     x = p / ramp_depth
     if x >= 1.0:
@@ -90,6 +91,35 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
     G = np.empty((2, 6))
     for e in range(kind.shape[0]):
         nl = n_local[e]
+        if kind[e] == SCALAR and nl == 3 and not damping:
+            # a disc-pin contact in statics: the hot path, written out for its three DOFs
+            d0 = dofs[e, 0]
+            d1 = dofs[e, 1]
+            d2 = dofs[e, 2]
+            a0 = A[e, 0, 0]
+            a1 = A[e, 0, 1]
+            a2 = A[e, 0, 2]
+            g = b[e, 0] + a0 * q[d0] + a1 * q[d1] + a2 * q[d2]
+            if g <= 0.0 and compression_only[e]:
+                continue
+            f, fp, fpp = _law(law[e], constant[e], g)
+            F[d0] += f * a0
+            F[d1] += f * a1
+            F[d2] += f * a2
+            if want_tangent:
+                k0 = fp * a0
+                k1 = fp * a1
+                k2 = fp * a2
+                K[d0, d0] += a0 * k0
+                K[d0, d1] += a0 * k1
+                K[d0, d2] += a0 * k2
+                K[d1, d0] += a1 * k0
+                K[d1, d1] += a1 * k1
+                K[d1, d2] += a1 * k2
+                K[d2, d0] += a2 * k0
+                K[d2, d1] += a2 * k1
+                K[d2, d2] += a2 * k2
+            continue
         if kind[e] == SCALAR:
             g = b[e, 0]
             for m in range(nl):
@@ -204,9 +234,13 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
 def solve_dense(K, rhs, x):
     """x = K^-1 rhs by Gaussian elimination with partial pivoting (K, rhs copied).
     Returns False if K is singular to working precision."""
-    n = rhs.shape[0]
-    M = K.copy()
-    y = rhs.copy()
+    return solve_dense_inplace(K.copy(), rhs.copy(), x)
+
+
+@njit(cache=True)
+def solve_dense_inplace(M, y, x):
+    """As :func:`solve_dense`, overwriting M and y (the Newton loop's own work arrays)."""
+    n = y.shape[0]
     for col in range(n):
         pivot = col
         best = abs(M[col, col])
@@ -232,6 +266,39 @@ def solve_dense(K, rhs, x):
         for k in range(r + 1, n):
             s -= M[r, k] * x[k]
         x[r] = s / M[r, r]
+    return True
+
+
+@njit(cache=True)
+def cholesky_solve_inplace(M, y, x):
+    """x = M^-1 y for symmetric positive definite M (the static tangent: the Hessian of a
+    convex energy plus the regularisation), overwriting M's lower triangle and y.
+    Returns False if M is not positive definite to working precision."""
+    n = y.shape[0]
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= M[j, k] * M[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        M[j, j] = d
+        inv = 1.0 / d
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= M[i, k] * M[j, k]
+            M[i, j] = s * inv
+    for i in range(n):
+        s = y[i]
+        for k in range(i):
+            s -= M[i, k] * y[k]
+        y[i] = s / M[i, i]
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= M[k, i] * x[k]
+        x[i] = s / M[i, i]
     return True
 
 
@@ -283,12 +350,20 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                      damping, True, v, F, K, R, force_scale)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
+    rhs = np.empty(n)
     for iteration in range(1, max_iter + 1):
         if norm <= ftol:
             return NEWTON_CONVERGED, iteration - 1, norm
         for i in range(n):
-            R_t[i] = -R[i]
-        if not solve_dense(K, R_t, dq):
+            rhs[i] = -R[i]
+        # K is rebuilt at the trial point, so the solve may overwrite it.  Without damping
+        # the tangent is symmetric positive definite (convex statics, or statics plus the
+        # Newmark mass term), so Cholesky serves; damping makes it unsymmetric.
+        if damping:
+            solved = solve_dense_inplace(K, rhs, dq)
+        else:
+            solved = cholesky_solve_inplace(K, rhs, dq)
+        if not solved:
             return NEWTON_NOT_FINITE, iteration, norm
         step = 0.0
         for i in range(n):
@@ -309,9 +384,10 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
             return NEWTON_LINE_SEARCH_FAILED, iteration, norm
         for i in range(n):
             q[i] = trial[i]
-            R[i] = R_t[i]
-            for k in range(n):
-                K[i, k] = K_t[i, k]
+        # the trial point's residual and tangent become the current ones
+        R, R_t = R_t, R
+        K, K_t = K_t, K
+        F, F_t = F_t, F
         norm = norm_t
         if alpha == 1.0 and step <= xtol:
             return NEWTON_CONVERGED, iteration, norm

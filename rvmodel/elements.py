@@ -155,11 +155,12 @@ def _fourier(cos_coeff, sin_coeff, n_orders, theta):
 
 
 @njit(cache=True)
-def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins,
+def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
                      profile, profile_orders, A, b):
     """Fill A (N_ELEMENTS, 2, 6) and b (N_ELEMENTS, 2) at carrier angle theta_c.
 
-    geo = [R_dc, R_e, r_bs, r_bp, alpha_op, R_z, r_pin, z_b, z_c, ratio, eccentric_ratio].
+    geo = [R_dc, R_e, r_bs, r_bp, alpha_op, R_z, r_pin, z_b, z_c, ratio, eccentric_ratio];
+    pin_directions (40, 2) = (cos phi_k, sin phi_k).
     err_polar rows (magnitude, phase): 0 sun ecc., 1 sun assembly, 2-4 planet ecc. i,
     5-10 cam ecc. (j, i), 11-16 disc bore (j, i), 17-19 carrier hole i, 20 carrier assembly.
     err_pins (40, 3): radial, tangential, radius errors.  profile (2 discs, 4, orders):
@@ -229,8 +230,8 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_angles, err_p
         # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k
         px, py = r_e * z_b * cc, r_e * z_b * sc
         ox, oy = r_e * cc, r_e * sc
-        for k in range(pin_angles.shape[0]):
-            cp, sp = math.cos(pin_angles[k]), math.sin(pin_angles[k])
+        for k in range(pin_directions.shape[0]):
+            cp, sp = pin_directions[k, 0], pin_directions[k, 1]
             vx, vy = r_z * cp - px, r_z * sp - py
             norm = math.sqrt(vx * vx + vy * vy)
             nx, ny = vx / norm, vy / norm

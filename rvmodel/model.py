@@ -34,7 +34,7 @@ class ReducerModel:
     geo: np.ndarray
     planet_angles: np.ndarray
     disc_phases: np.ndarray
-    pin_angles: np.ndarray
+    pin_directions: np.ndarray
     err_polar: np.ndarray
     err_pins: np.ndarray
     profile: np.ndarray
@@ -58,7 +58,7 @@ class ReducerModel:
         return A, b
 
     def fill_geometry(self, theta_c, A, b):
-        element_geometry(theta_c, self.geo, self.planet_angles, self.disc_phases, self.pin_angles,
+        element_geometry(theta_c, self.geo, self.planet_angles, self.disc_phases, self.pin_directions,
                          self.err_polar, self.err_pins, self.profile, self.profile_orders, A, b)
 
     def gaps(self, q: np.ndarray, theta_c: float) -> np.ndarray:
@@ -192,7 +192,7 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
     return ReducerModel(
         parameters=parameters, errors=errors, operating=operating, geo=geo,
         planet_angles=np.array(g.planet_angles, float), disc_phases=np.array(g.disc_phases, float),
-        pin_angles=g.pin_angles.astype(float), err_polar=err_polar, err_pins=err_pins,
+        pin_directions=np.column_stack([np.cos(g.pin_angles), np.sin(g.pin_angles)]), err_polar=err_polar, err_pins=err_pins,
         profile=np.ascontiguousarray(profile), profile_orders=profile_orders,
         table=element_table(parameters.stiffness.si(), errors), mass=mass, regularisation=regularisation,
         load=load, length_scale=length_scale, sun_rotation_coefficient=sun_rotation_coefficient)

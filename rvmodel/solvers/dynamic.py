@@ -54,23 +54,23 @@ def _nominal_acceleration(theta_c, geo, planet_angles, disc_phases, omega, out):
 
 
 @njit(cache=True)
-def _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins,
+def _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
                         profile, profile_orders, A, b, Adot, bdot, Ap, bp):
     h = 1e-7
-    element_geometry(theta + h, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins, profile,
+    element_geometry(theta + h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
                      profile_orders, Ap, bp)
-    element_geometry(theta - h, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins, profile,
+    element_geometry(theta - h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
                      profile_orders, Adot, bdot)
     scale = omega / (2.0 * h)
     Adot[:, :, :] = (Ap - Adot) * scale
     bdot[:, :] = (bp - bdot) * scale
-    element_geometry(theta, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins, profile,
+    element_geometry(theta, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
                      profile_orders, A, b)
 
 
 @njit(cache=True)
 def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, gamma, beta, geo, planet_angles,
-                   disc_phases, pin_angles, err_polar, err_pins, profile, profile_orders, mass, f_ext, kind, law,
+                   disc_phases, pin_directions, err_polar, err_pins, profile, profile_orders, mass, f_ext, kind, law,
                    constant, clearance, compression_only, dofs, n_local, zeta, ramp_depth, regularisation,
                    length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
     n_el = kind.shape[0]
@@ -95,7 +95,7 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
     c1 = gamma / (beta * dt)
     for step in range(1, n_steps + 1):
         theta = theta0 + step * dtheta
-        _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_angles, err_polar, err_pins,
+        _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
                             profile, profile_orders, A, b, Adot, bdot, Ap, bp)
         reduced_masses(A, kind, dofs, n_local, inverse_mass, m_eq)
         _nominal_acceleration(theta, geo, planet_angles, disc_phases, omega, a_nom)
@@ -185,7 +185,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     p = model.parameters
     failed, status, res = _newmark_sweep(
         theta0, dtheta, n_run_in + n - 1, n_run_in, q0, v0, a0, model.carrier_speed, gamma, beta, model.geo,
-        model.planet_angles, model.disc_phases, model.pin_angles, model.err_polar, model.err_pins, model.profile,
+        model.planet_angles, model.disc_phases, model.pin_directions, model.err_polar, model.err_pins, model.profile,
         model.profile_orders, model.mass, model.load, t.kind, t.law, t.constant, t.clearance, t.compression_only,
         t.dofs, t.n_local, p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
         xtol, ftol, max_iter, q_out, iterations, residuals)
