@@ -46,6 +46,15 @@ def _law(law, constant, p):
 
 
 @njit(cache=True)
+def _energy(law, f, p):
+    """Elastic energy stored at penetration p > 0 with force f: k p^2 / 2, or
+    (9/19) p f for the Palmgren law (the integral of (C s)^(10/9) ds)."""
+    if law == LINEAR:
+        return 0.5 * f * p
+    return (9.0 / 19.0) * f * p
+
+
+@njit(cache=True)
 def _damper(zeta, fp, fpp, p, m_eq, ramp_depth):
     """Damping coefficient c(p) = 2 zeta sqrt(fp m_eq) s(p / ramp) and dc/dp."""
     if fp <= 0.0 or m_eq <= 0.0:
@@ -79,10 +88,13 @@ def reduced_masses(A, kind, dofs, n_local, inverse_mass, out):
 def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, compression_only,
                    dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K):
     """F = sum over elements of the generalised element force (+ regularisation);
-    K = dF/dq, with v = v(q) of slope c1 (0 in statics).  Returns nothing."""
+    K = dF/dq, with v = v(q) of slope c1 (0 in statics).  Returns the elastic energy
+    (regularisation included; damping is not conservative and has none)."""
     n = q.shape[0]
+    energy = 0.0
     for i in range(n):
         F[i] = regularisation[i] * q[i]
+        energy += 0.5 * regularisation[i] * q[i] * q[i]
     if want_tangent:
         K[:, :] = 0.0
         for i in range(n):
@@ -103,6 +115,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
             if g <= 0.0 and compression_only[e]:
                 continue
             f, fp, fpp = _law(law[e], constant[e], g)
+            energy += _energy(law[e], f, g)
             F[d0] += f * a0
             F[d1] += f * a1
             F[d2] += f * a2
@@ -127,6 +140,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
             if g <= 0.0 and compression_only[e]:
                 continue
             f, fp, fpp = _law(law[e], constant[e], g)
+            energy += _energy(law[e], f, g)
             phi = f
             c = 0.0
             dc = 0.0
@@ -169,6 +183,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
             # a plain linear spring (the sun support): F = k d + c w, always engaged
             k = constant[e]
             c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
+            energy += 0.5 * k * (dx * dx + dy * dy)
             fx = k * dx + c * wx
             fy = k * dy + c * wy
             for m in range(nl):
@@ -191,6 +206,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
         nx = dx / radius
         ny = dy / radius
         f, fp, fpp = _law(law[e], constant[e], p)
+        energy += _energy(law[e], f, p)
         phi = f
         c = 0.0
         dc = 0.0
@@ -228,6 +244,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
         for m in range(nl):
             for k2 in range(nl):
                 K[dofs[e, m], dofs[e, k2]] += A[e, 0, m] * G[0, k2] + A[e, 1, m] * G[1, k2]
+    return energy
 
 
 @njit(cache=True)
@@ -306,20 +323,24 @@ def cholesky_solve_inplace(M, y, x):
 def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law, constant,
               clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping,
               want_tangent, v, F, K, R, force_scale):
-    """R(q) = M (c0 q + acc_const) + F_int(q, c1 q + vel_const) - f_ext; returns the
-    scaled residual norm (rotational rows divided by a reference length)."""
+    """R(q) = M (c0 q + acc_const) + F_int(q, c1 q + vel_const) - f_ext.
+
+    Returns the scaled residual max-norm (rotational rows divided by a reference
+    length) and the potential whose gradient R is when there is no damping:
+    elastic energy + M (c0 q^2 / 2 + acc_const q) - f_ext q."""
     n = q.shape[0]
     for i in range(n):
         v[i] = c1 * q[i] + vel_const[i]
-    internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, compression_only,
-                   dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K)
+    potential = internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, compression_only,
+                               dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K)
     norm = 0.0
     for i in range(n):
         R[i] = F[i] + mass[i] * (c0 * q[i] + acc_const[i]) - f_ext[i]
+        potential += mass[i] * (0.5 * c0 * q[i] + acc_const[i]) * q[i] - f_ext[i] * q[i]
         if want_tangent:
             K[i, i] += mass[i] * c0
         norm = max(norm, abs(R[i]) / force_scale[i])
-    return norm
+    return norm, potential
 
 
 @njit(cache=True)
@@ -345,9 +366,9 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     force_scale = np.empty(n)
     for i in range(n):
         force_scale[i] = length_scale[i]
-    norm = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law, constant,
-                     clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation,
-                     damping, True, v, F, K, R, force_scale)
+    norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law,
+                                constant, clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth,
+                                regularisation, damping, True, v, F, K, R, force_scale)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
     rhs = np.empty(n)
@@ -366,19 +387,29 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         if not solved:
             return NEWTON_NOT_FINITE, iteration, norm
         step = 0.0
+        slope = 0.0  # directional derivative of the potential along dq (< 0: descent)
         for i in range(n):
             step = max(step, abs(dq[i]) * length_scale[i])
+            slope += R[i] * dq[i]
         alpha = 1.0
         accepted = False
         for _ in range(40):
             for i in range(n):
                 trial[i] = q[i] + alpha * dq[i]
-            norm_t = _residual(trial, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law,
-                               constant, clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth,
-                               regularisation, damping, True, v, F_t, K_t, R_t, force_scale)
-            if math.isfinite(norm_t) and (norm_t <= (1.0 - 1e-4 * alpha) * norm or alpha * step <= xtol):
-                accepted = True
-                break
+            norm_t, potential_t = _residual(trial, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
+                                            kind, law, constant, clearance, compression_only, dofs, n_local, m_eq,
+                                            zeta, ramp_depth, regularisation, damping, True, v, F_t, K_t, R_t,
+                                            force_scale)
+            if math.isfinite(norm_t):
+                if alpha * step <= xtol or norm_t <= (1.0 - 1e-4 * alpha) * norm:
+                    accepted = True
+                elif not damping and potential_t <= potential + 1e-4 * alpha * slope:
+                    # Without damping R is the gradient of a convex potential: a sufficient
+                    # decrease of the potential (Armijo) is progress even where the residual's
+                    # max-norm grows, as it does far from equilibrium at contact changes.
+                    accepted = True
+                if accepted:
+                    break
             alpha *= 0.5
         if not accepted:
             return NEWTON_LINE_SEARCH_FAILED, iteration, norm
@@ -389,6 +420,7 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         K, K_t = K_t, K
         F, F_t = F_t, F
         norm = norm_t
+        potential = potential_t
         if alpha == 1.0 and step <= xtol:
             return NEWTON_CONVERGED, iteration, norm
     return NEWTON_MAX_ITER, max_iter, norm

@@ -100,9 +100,10 @@ class ReducerModel:
         return F - load_factor * self.load
 
     def internal(self, q, v, c1, A, b, Adot, bdot, m_eq, damping, F, K, want_tangent=True):
+        """Fill F (and K) with the internal force and its tangent; returns the elastic energy."""
         t = self.table
         p = self.parameters
-        internal_force(q, v, c1, A, b, Adot, bdot, t.kind, t.law, t.constant, t.clearance, t.compression_only,
+        return internal_force(q, v, c1, A, b, Adot, bdot, t.kind, t.law, t.constant, t.clearance, t.compression_only,
                        t.dofs, t.n_local, m_eq, p.damping_ratio, p.damping_ramp_depth, self.regularisation,
                        damping, want_tangent, F, K)
 

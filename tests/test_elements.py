@@ -146,3 +146,44 @@ def test_metrics_of_a_known_signal():
     assert m["te_rms_urad"] == pytest.approx(np.sqrt(np.mean(te**2)) * 1e6)
     assert [order for order, _ in leading_orders(te, 2)] == [40, 3]
     assert math.isnan(harmonic_amplitudes(te, [600])[600])  # beyond Nyquist: not resolved
+
+
+def test_internal_force_is_the_gradient_of_the_elastic_energy():
+    """The quasi-static line search descends this energy; it must be the potential of F."""
+    errors = ErrorSet.from_dict({"cam_bore_clearance": {"clearance_um": 1.0}, "carrier_clearance": {"clearance_um": 2},
+                                 "cam_eccentricity": {"magnitude_um": 3.0, "phase_deg": 90}})
+    model = build_model(errors=errors)
+    from rvmodel.solvers import static_equilibrium
+    q, _ = static_equilibrium(model, 0.4)
+    A, b = model.geometry_at(0.4)
+    zeros = np.zeros(N_DOF)
+
+    def energy_and_force(qq):
+        F = np.empty(N_DOF)
+        K = np.empty((N_DOF, N_DOF))
+        energy = model.internal(qq, zeros, 0.0, A, b, A * 0, b * 0, np.zeros(N_ELEMENTS), False, F, K)
+        return energy, F
+
+    _, F0 = energy_and_force(q)
+    for k in range(N_DOF):
+        h = 1e-10 if model.length_scale[k] == 1.0 else 2e-9
+        dq = np.zeros(N_DOF)
+        dq[k] = h
+        numeric = (energy_and_force(q + dq)[0] - energy_and_force(q - dq)[0]) / (2 * h)
+        assert numeric == pytest.approx(F0[k], rel=1e-5, abs=1e-6 * np.abs(F0).max()), k
+
+
+@pytest.mark.parametrize("magnitudes_um", [
+    # Monte Carlo draws of the source study on which a residual-norm line search stalled
+    (4.50, 8.46, 4.95, 4.09, 9.68, 2.71, 11.21, 3.09, 14.47, 3.95),
+    (12.32, 9.40, 4.89, 7.23, 4.18, 5.40, 0.48, 1.10, 11.39, 7.20),
+    (15.0,) * 10,
+])
+def test_large_combined_errors_converge_at_rated_load(magnitudes_um):
+    """All ten error types of the source study together: the first angle is far from
+    the bilateral start, and the energy line search must still get there."""
+    from rvmodel.analysis.catalogue import SECTION_6_TYPES, pattern_errors, combine_errors
+    errors = combine_errors(*[pattern_errors(t, e) for t, e in zip(SECTION_6_TYPES, magnitudes_um)])
+    result = solve_quasistatic(build_model(errors=errors), steps_per_crank_rev=8)
+    assert np.all(np.isfinite(result.te))
+    assert np.allclose(result.input_torque() * 81, 784.0, rtol=1e-6)
