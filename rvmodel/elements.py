@@ -159,7 +159,8 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
                      profile, profile_orders, A, b):
     """Fill A (N_ELEMENTS, 2, 6) and b (N_ELEMENTS, 2) at carrier angle theta_c.
 
-    geo = [R_dc, R_e, r_bs, r_bp, alpha_op, R_z, r_pin, z_b, z_c, ratio, eccentric_ratio];
+    geo = [R_dc, R_e, r_bs, r_bp, alpha_op, R_z, r_pin, z_b, z_c, ratio, eccentric_ratio,
+    equidistant modification, radial-shift modification];
     pin_directions (40, 2) = (cos phi_k, sin phi_k).
     err_polar rows (magnitude, phase): 0 sun ecc., 1 sun assembly, 2-4 planet ecc. i,
     5-10 cam ecc. (j, i), 11-16 disc bore (j, i), 17-19 carrier hole i, 20 carrier assembly.
@@ -168,6 +169,7 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
     """
     r_dc, r_e, r_bs, r_bp, alpha_op, r_z, r_pin, z_b, z_c, ratio, ecc_ratio = (
         geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10])
+    equidistant, radial_shift = geo[11], geo[12]
     A[:, :, :] = 0.0
     b[:, :] = 0.0
     theta_s = ratio * theta_c
@@ -243,7 +245,8 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
             # pin-centre error (radial, tangential) and pin-radius error
             dcx = err_pins[k, 0] * cp - err_pins[k, 1] * sp
             dcy = err_pins[k, 0] * sp + err_pins[k, 1] * cp
-            gap = -(nx * dcx + ny * dcy) + err_pins[k, 2]
+            # pin errors, less the initial clearance c_jk of a modified profile
+            gap = -(nx * dcx + ny * dcy) + err_pins[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp)
             if profile_orders[j] > 0:
                 # disc-profile error at the contact, in the disc's body frame
                 qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy

@@ -44,6 +44,15 @@ class RVGeometry:
     Defaults are those of the RV-80E.  ``planet_angles`` (phi_i) and
     ``disc_phases`` (psi_j) place the three cranks on the carrier and the two
     eccentrics on each crank.
+
+    The disc profile may be modified (default: unmodified, as in the source):
+    ``equidistant_modification`` is the generating pin radius less the pin radius
+    (positive: thinner teeth, backlash), ``radial_shift_modification`` the
+    generating pin-circle radius less the pin-circle radius (negative: backlash).
+    To first order in the modifications the initial clearance along the contact
+    normal of pin k is c_k = equidistant - radial_shift (e_r(phi_k) . n_k); the
+    textbook formula of the modified-profile backlash is this less the rigid disc
+    rotation that closes the first contact, which the model solves for itself.
     """
 
     module: float = 1.75e-3
@@ -62,6 +71,8 @@ class RVGeometry:
     pin_radius: float = 3e-3
     pin_face_width: float = 24e-3
     eccentricity: float = 1.5e-3
+    equidistant_modification: float = 0.0
+    radial_shift_modification: float = 0.0
 
     def __post_init__(self):
         for name in ("module", "sun_face_width", "disc_face_width", "pin_circle_radius",
@@ -88,7 +99,9 @@ class RVGeometry:
         """
         converted = {}
         for key, value in values.items():
-            if key.endswith("_mm"):
+            if key.endswith("_um"):
+                converted[key[:-3]] = value * 1e-6
+            elif key.endswith("_mm"):
                 converted[key[:-3]] = value * 1e-3
             elif key.endswith("_deg"):
                 name = key[:-4]

@@ -148,7 +148,8 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
     g = parameters.geometry
     geo = np.array([g.crank_axis_radius, g.eccentricity, g.sun_base_radius, g.planet_base_radius,
                     g.operating_pressure_angle, g.pin_circle_radius, g.pin_radius, float(g.pin_count),
-                    float(g.disc_teeth), g.ratio, g.eccentric_ratio])
+                    float(g.disc_teeth), g.ratio, g.eccentric_ratio, g.equidistant_modification,
+                    g.radial_shift_modification])
     err_polar = np.zeros((21, 2))
     err_polar[0] = errors.sun_eccentricity, errors.sun_eccentricity_phase
     err_polar[1] = errors.sun_assembly, errors.sun_assembly_phase

@@ -187,3 +187,20 @@ def test_large_combined_errors_converge_at_rated_load(magnitudes_um):
     result = solve_quasistatic(build_model(errors=errors), steps_per_crank_rev=8)
     assert np.all(np.isfinite(result.te))
     assert np.allclose(result.input_torque() * 81, 784.0, rtol=1e-6)
+
+
+def test_profile_modifications_are_the_clearances_they_imply():
+    """Equidistant modification dr is a uniform clearance along every contact normal, the
+    same gap as every pin smaller by dr; a radial shift dR of the generating pin circle is
+    the same gap as every pin moved inward by dR."""
+    from rvmodel import RVGeometry, ReducerParameters
+    dr, dR = 4e-6, -3e-6
+    modified = ReducerParameters(geometry=RVGeometry(equidistant_modification=dr, radial_shift_modification=dR))
+    model = build_model(modified)
+    smaller_pins = build_model(errors=ErrorSet(pin_radius=np.full(40, -dr), pin_radial=np.full(40, -dR)))
+    for theta in (0.0, 0.77):
+        assert np.allclose(model.geometry_at(theta)[1], smaller_pins.geometry_at(theta)[1], rtol=0, atol=1e-18)
+    ideal = solve_quasistatic(build_model(), steps_per_crank_rev=8).te
+    with_backlash = solve_quasistatic(model, steps_per_crank_rev=8).te
+    # the backlash is taken up by the disc before it carries load: more wind-up
+    assert np.all(with_backlash < ideal - 1e-6)
