@@ -157,3 +157,22 @@ def test_swapping_the_discs_with_their_errors_changes_no_metric():
     # and the errors matter: without the swap of the errors the metrics change
     unswapped = te_metrics(quasistatic_te(errors=errors, parameters=ReducerParameters(geometry=geometry)).te)
     assert abs(unswapped["te_p2p_arcsec"] - original["te_p2p_arcsec"]) > 1e-4
+
+
+@pytest.mark.parametrize("load_inertia, low, high", [(0.0, 1500.0, 3000.0), (0.5, 150.0, 500.0)])
+def test_first_torsional_mode_is_where_the_spec_expects_it(load_inertia, low, high):
+    """Masses and tangent stiffness together: the mode dominated by carrier rotation is at
+    about 2 kHz without a load inertia and a few hundred Hz with a real load (spec section 4)."""
+    import scipy.linalg
+    from rvmodel.solvers import static_equilibrium
+    model = build_model(operating=OperatingPoint(load_inertia=load_inertia))
+    q, _ = static_equilibrium(model, 0.0)
+    A, b = model.geometry_at(0.0)
+    F = np.empty(20)
+    K = np.empty((20, 20))
+    model.internal(q, np.zeros(20), 0.0, A, b, A * 0, b * 0, np.zeros(N_ELEMENTS), False, F, K)
+    eigenvalues, shapes = scipy.linalg.eigh(K, np.diag(model.mass))
+    carrier_share = np.abs(shapes[19]) * np.sqrt(model.mass[19])  # mass-normalised participation
+    torsional = np.argmax(carrier_share)
+    frequency = np.sqrt(eigenvalues[torsional]) / (2 * np.pi)
+    assert low < frequency < high
