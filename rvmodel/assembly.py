@@ -28,14 +28,14 @@ from numba import njit
 
 from .elements import SCALAR, LINEAR
 
-__all__ = ["internal_force", "reduced_masses", "solve_dense", "newton_solve",
+__all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newton_solve",
            "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
 
 NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def _law(law, constant, p):
+def force_law(law, constant, p):
     """Force, tangent and second derivative of a force law at penetration p > 0."""
     if law == LINEAR:
         return constant * p, constant, 0.0
@@ -114,7 +114,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
             g = b[e, 0] + a0 * q[d0] + a1 * q[d1] + a2 * q[d2]
             if g <= 0.0 and compression_only[e]:
                 continue
-            f, fp, fpp = _law(law[e], constant[e], g)
+            f, fp, fpp = force_law(law[e], constant[e], g)
             energy += _energy(law[e], f, g)
             F[d0] += f * a0
             F[d1] += f * a1
@@ -139,7 +139,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
                 g += A[e, 0, m] * q[dofs[e, m]]
             if g <= 0.0 and compression_only[e]:
                 continue
-            f, fp, fpp = _law(law[e], constant[e], g)
+            f, fp, fpp = force_law(law[e], constant[e], g)
             energy += _energy(law[e], f, g)
             phi = f
             c = 0.0
@@ -205,7 +205,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
             continue
         nx = dx / radius
         ny = dy / radius
-        f, fp, fpp = _law(law[e], constant[e], p)
+        f, fp, fpp = force_law(law[e], constant[e], p)
         energy += _energy(law[e], f, p)
         phi = f
         c = 0.0

@@ -16,7 +16,7 @@ import numpy as np
 
 from .elements import (N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
                        crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS)
-from .assembly import internal_force, reduced_masses
+from .assembly import internal_force, reduced_masses, force_law
 from .errors import ErrorSet
 from .parameters import ReducerParameters, OperatingPoint
 
@@ -74,16 +74,11 @@ class ReducerModel:
 
     def element_forces(self, q: np.ndarray, theta_c: float) -> np.ndarray:
         """Elastic force magnitude (N) of every element at q (no damping)."""
-        A, b = self.geometry_at(theta_c)
         t = self.table
         forces = np.zeros(N_ELEMENTS)
-        for e in range(N_ELEMENTS):
-            local = q[t.dofs[e, :t.n_local[e]]]
-            d = A[e, :, :t.n_local[e]] @ local + b[e]
-            p = d[0] if t.kind[e] == 0 else math.hypot(d[0], d[1]) - t.clearance[e]
-            if p > 0 or (t.kind[e] == 1 and t.law[e] == 0 and t.clearance[e] == 0):
-                p = abs(p)
-                forces[e] = t.constant[e] * p if t.law[e] == 0 else (t.constant[e] * p) ** (10 / 9)
+        for e, penetration in enumerate(self.gaps(q, theta_c)):
+            if penetration > 0:
+                forces[e] = force_law(t.law[e], t.constant[e], penetration)[0]
         return forces
 
     def input_torque(self, q: np.ndarray, theta_c: float) -> float:
