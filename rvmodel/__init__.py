@@ -9,6 +9,11 @@ are separate modules.
 
 from importlib.metadata import version as _version, PackageNotFoundError as _NotFound
 
+from ._jit_cache import configure_numba_cache as _configure_numba_cache
+
+# before any kernel module is imported: its @njit(cache=True) reads the cache directory
+NUMBA_CACHE = _configure_numba_cache()
+
 from .geometry import RVGeometry
 from .parameters import ReducerParameters, OperatingPoint, ContactStiffness, BodyInertia, estimate_inertia
 from .errors import ErrorSet

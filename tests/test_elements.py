@@ -204,3 +204,18 @@ def test_profile_modifications_are_the_clearances_they_imply():
     with_backlash = solve_quasistatic(model, steps_per_crank_rev=8).te
     # the backlash is taken up by the disc before it carries load: more wind-up
     assert np.all(with_backlash < ideal - 1e-6)
+
+
+def test_numba_cache_is_keyed_by_every_kernel_source():
+    """A cached time loop embeds the Newton code it calls from another file: the cache
+    directory must change whenever any kernel file changes."""
+    import numba
+    import rvmodel
+    from rvmodel._jit_cache import kernel_source_hash, KERNEL_FILES
+    from pathlib import Path
+    assert numba.config.CACHE_DIR == rvmodel.NUMBA_CACHE
+    assert Path(rvmodel.NUMBA_CACHE).name == kernel_source_hash()
+    root = Path(rvmodel.__file__).parent
+    assert all((root / name).is_file() for name in KERNEL_FILES)
+    kernels = {p.relative_to(root).as_posix() for p in root.rglob("*.py") if "@njit" in p.read_text()}
+    assert kernels <= set(KERNEL_FILES)  # no kernel file escapes the hash

@@ -1,0 +1,52 @@
+"""Where numba keeps the compiled kernels.
+
+numba's on-disk cache is keyed by each function's own source file, but a cached
+kernel also contains the code of the kernels it calls from other files
+(the solvers' time loops call the Newton iteration in assembly.py, which calls
+the force laws).  Edit assembly.py alone and the cached time loops would still
+run the old Newton code.  So the cache lives in a directory named by a hash of
+every kernel source file and the numba version: any change to any kernel
+starts a fresh cache.
+
+The base directory is ``$RVMODEL_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else
+``~/.cache/rvmodel/numba`` (a temporary directory if that is not writable).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+KERNEL_FILES = ("elements.py", "assembly.py", "solvers/quasistatic.py", "solvers/dynamic.py")
+
+
+def kernel_source_hash() -> str:
+    import numba
+
+    root = Path(__file__).parent
+    digest = hashlib.sha256(numba.__version__.encode())
+    for name in KERNEL_FILES:
+        digest.update(name.encode())
+        digest.update((root / name).read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def configure_numba_cache() -> str:
+    """Point numba's cache at the directory of this version of the kernels; returns it."""
+    import numba
+
+    base = os.environ.get("RVMODEL_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
+    if not base:
+        base = os.path.join(os.path.expanduser("~"), ".cache", "rvmodel", "numba")
+    path = os.path.join(base, kernel_source_hash())
+    try:
+        os.makedirs(path, exist_ok=True)
+        if not os.access(path, os.W_OK):
+            raise PermissionError(path)
+    except OSError:
+        path = os.path.join(tempfile.gettempdir(), "rvmodel-numba", kernel_source_hash())
+        os.makedirs(path, exist_ok=True)
+    numba.config.CACHE_DIR = path
+    return path
