@@ -1,6 +1,7 @@
 """Element laws, the Newton tangent, error-set validation and metrics."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -217,5 +218,6 @@ def test_numba_cache_is_keyed_by_every_kernel_source():
     assert Path(rvmodel.NUMBA_CACHE).name == kernel_source_hash()
     root = Path(rvmodel.__file__).parent
     assert all((root / name).is_file() for name in KERNEL_FILES)
-    kernels = {p.relative_to(root).as_posix() for p in root.rglob("*.py") if "@njit" in p.read_text()}
+    kernels = {p.relative_to(root).as_posix() for p in root.rglob("*.py")
+               if re.search(r"^@njit", p.read_text(), re.MULTILINE)}
     assert kernels <= set(KERNEL_FILES)  # no kernel file escapes the hash
