@@ -103,8 +103,8 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
     G = np.empty((2, 6))
     for e in range(kind.shape[0]):
         nl = n_local[e]
-        if kind[e] == SCALAR and nl == 3 and not damping:
-            # a disc-pin contact in statics: the hot path, written out for its three DOFs
+        if kind[e] == SCALAR and nl == 3:
+            # a disc-pin contact: the hot path, written out for its three DOFs
             d0 = dofs[e, 0]
             d1 = dofs[e, 1]
             d2 = dofs[e, 2]
@@ -116,13 +116,29 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
                 continue
             f, fp, fpp = force_law(law[e], constant[e], g)
             energy += _energy(law[e], f, g)
-            F[d0] += f * a0
-            F[d1] += f * a1
-            F[d2] += f * a2
-            if want_tangent:
+            phi = f
+            if damping:
+                e0 = Adot[e, 0, 0]
+                e1 = Adot[e, 0, 1]
+                e2 = Adot[e, 0, 2]
+                gdot = (bdot[e, 0] + a0 * v[d0] + a1 * v[d1] + a2 * v[d2]
+                        + e0 * q[d0] + e1 * q[d1] + e2 * q[d2])
+                c, dc = _damper(zeta, fp, fpp, g, m_eq[e], ramp_depth)
+                phi += c * gdot
+                if phi <= 0.0:
+                    continue
+                slope = fp + dc * gdot
+                k0 = slope * a0 + c * (c1 * a0 + e0)
+                k1 = slope * a1 + c * (c1 * a1 + e1)
+                k2 = slope * a2 + c * (c1 * a2 + e2)
+            else:
                 k0 = fp * a0
                 k1 = fp * a1
                 k2 = fp * a2
+            F[d0] += phi * a0
+            F[d1] += phi * a1
+            F[d2] += phi * a2
+            if want_tangent:
                 K[d0, d0] += a0 * k0
                 K[d0, d1] += a0 * k1
                 K[d0, d2] += a0 * k2
