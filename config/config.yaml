@@ -12,7 +12,8 @@
 #   Monte Carlo  n_samples                             =  200 runs
 #   local        10 types x 4 magnitudes x 7 + nominal ~  350 runs
 # i.e. ~1300 runs, 30..60 s on 2 cores; with the start-up of each job (~2 s)
-# about 1.5 min per scenario.  32 steps per crank revolution (the top of the
+# about 1 min per scenario (measured: 3 min 19 s for the three, 67 jobs).
+# 32 steps per crank revolution (the top of the
 # sensible 16..32 range for a quick run) resolve the disc-pin meshing well
 # enough for the rankings and are where every combined error set of these
 # scenarios converged (at 24 a few of source_study's did not); the metrics
