@@ -83,7 +83,7 @@ def test_parallel_runs_give_identical_tables(table, scenario):
 
 def test_kink_is_flagged(monkeypatch, scenario):
     """A fake model with a kink at e = 6 um in max |TE| (two peaks swapping) and a smooth p2p."""
-    def fake(error_sets, scenario, n_jobs=1, progress=False):
+    def fake(error_sets, scenario, n_jobs=1, progress=False, simulation_kwargs=None):
         e = np.array([s.cam_eccentricity[0, 0] * 1e6 for s in error_sets])
         max_abs = np.maximum(2.0 * e, 18.0 - e)
         p2p = 0.1 * e**2
@@ -106,3 +106,23 @@ def test_runner_rejects_bad_n_jobs(scenario):
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="n_jobs"):
             evaluate_error_sets([pattern_error_set("cam_eccentricity", 1.0)], scenario, n_jobs=bad)
+
+
+def test_local_study_can_run_at_its_own_resolution():
+    """local.steps_per_crank_rev changes the resolution of the stencil runs only."""
+    from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
+    from rvmodel.analysis.local import local_sensitivity
+    base = {**EXAMPLE_SCENARIO, "solver": {"name": "quasistatic", "steps_per_crank_rev": 8},
+            "error_types": {"cam_eccentricity": EXAMPLE_SCENARIO["error_types"]["cam_eccentricity"]}}
+    coarse = Scenario.from_dict({**base, "local": {"magnitudes_um": [2.0], "nominal": False}})
+    finer = Scenario.from_dict({**base, "local": {"magnitudes_um": [2.0], "nominal": False, "steps_per_crank_rev": 16}})
+    assert finer.simulation_kwargs()["steps_per_crank_rev"] == 8
+    assert finer.local_simulation_kwargs()["steps_per_crank_rev"] == 16
+    assert Scenario.from_dict(finer.to_dict()).local.steps_per_crank_rev == 16
+    a = local_sensitivity(coarse)["te_p2p_arcsec"].iloc[0]
+    b = local_sensitivity(finer)["te_p2p_arcsec"].iloc[0]
+    from rvmodel import simulate, te_metrics
+    from rvmodel.analysis.catalogue import pattern_error_set
+    expected = te_metrics(simulate(pattern_error_set("cam_eccentricity", 2.0), steps_per_crank_rev=16).te)
+    assert b == pytest.approx(expected["te_p2p_arcsec"], rel=1e-12)
+    assert a != b

@@ -25,11 +25,15 @@ type varied at a time.  These rows have ``error_type = 'nominal:<type>'`` and
 step is taken relative to the tolerance half-width instead,
 ``h = rel_step * half_width``.
 
-Resolution.  The finite differences must be taken at a resolution where the
-metrics are converged: spec section 4 expects about 400 steps per crank
-revolution for small ``e`` (the model's convergence study records it); the
-scenario's ``solver.steps_per_crank_rev`` is used as given, and tests use a
-coarse one only to check the machinery.
+Resolution.  The finite differences must be taken at a resolution where they
+are converged, which for a maximum over sampled angles is finer than where the
+maximum itself is: ``local.steps_per_crank_rev`` (default: the scenario's
+solver resolution) sets it.  ``benchmarks/fd_convergence.py`` records S against
+the resolution for every type at e = 0.5 and 10 um: at 64 and at 128 steps per
+crank revolution the sensitivities of the leading types are within 2.6 % of
+those at 400, most within 0.5 %; the largest differences are where the peak
+that governs the maximum moves between sampled angles (cam eccentricity and
+pin pitch at 10 um).  Tests use a coarse resolution only to check the machinery.
 
 All model runs of a study (7 per point: the stencils at ``h`` and ``h/2``
 share ``e +- h``, plus the centre) are gathered into one call of
@@ -136,7 +140,8 @@ def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) 
             if (p, a) not in index:
                 index[(p, a)] = len(runs)
                 runs.append(point.errors_at(float(a)))
-    results = evaluate_error_sets(runs, scenario, n_jobs=n_jobs, progress=progress)
+    results = evaluate_error_sets(runs, scenario, n_jobs=n_jobs, progress=progress,
+                                  simulation_kwargs=scenario.local_simulation_kwargs())
     if results[list(_DIFFERENTIATED)].isna().any().any():
         raise ValueError("local sensitivity: some model runs failed (NaN metrics); see the warning above")
     values = results[list(_DIFFERENTIATED)].to_numpy()

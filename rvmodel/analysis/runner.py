@@ -76,20 +76,24 @@ def _batch_size(n_tasks: int, n_jobs: int, steps: int) -> int:
     return int(min(by_cost, by_balance))
 
 
-def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, progress: bool = False) -> pd.DataFrame:
-    """Run the model once per error set: ``sample_id`` (0..n-1, the list order) and the metrics."""
+def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, progress: bool = False,
+                        simulation_kwargs: dict | None = None) -> pd.DataFrame:
+    """Run the model once per error set: ``sample_id`` (0..n-1, the list order) and the metrics.
+
+    ``simulation_kwargs`` (default ``scenario.simulation_kwargs()``) are passed to
+    :func:`rvmodel.run_metrics`."""
     n_jobs = _check_n_jobs(n_jobs)
     error_sets = list(error_sets)
     for index, errors in enumerate(error_sets):
         if not isinstance(errors, ErrorSet):
             raise ValueError(f"error_sets[{index}]: expected an ErrorSet, got {type(errors).__name__}")
-    kwargs = scenario.simulation_kwargs()
+    kwargs = scenario.simulation_kwargs() if simulation_kwargs is None else simulation_kwargs
 
     if n_jobs == 1:
         outputs = (_run_one(errors, kwargs) for errors in error_sets)
     else:
         from joblib import Parallel, delayed, parallel_config
-        batch = _batch_size(len(error_sets), n_jobs, scenario.steps_per_crank_rev)
+        batch = _batch_size(len(error_sets), n_jobs, kwargs["steps_per_crank_rev"])
         with parallel_config(backend="loky", inner_max_num_threads=1):
             parallel = Parallel(n_jobs=n_jobs, batch_size=batch, return_as="generator")
             outputs = parallel(delayed(_run_one)(errors, kwargs) for errors in error_sets)

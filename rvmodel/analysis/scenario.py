@@ -228,16 +228,23 @@ class ErrorVariation:
 
 @dataclass(frozen=True)
 class LocalSettings:
-    """The local (five-point) study: magnitude grid (um), relative step, nominal-set study on/off."""
+    """The local (five-point) study: magnitude grid (um), relative step, nominal-set study on/off,
+    and optionally its own resolution ``steps_per_crank_rev`` (finite differences of a
+    maximum over sampled angles converge more slowly than the maximum itself; see
+    benchmarks/fd_convergence.py).  None: the scenario's solver resolution."""
 
     magnitudes_um: tuple[float, ...]
     rel_step: float = 0.05
     nominal: bool = True
     grid: dict | None = None  # the {start, stop, num} form, kept for to_dict
+    steps_per_crank_rev: int | None = None
 
     def to_dict(self) -> dict:
         grid = dict(self.grid) if self.grid is not None else list(self.magnitudes_um)
-        return {"magnitudes_um": grid, "rel_step": self.rel_step, "nominal": self.nominal}
+        out = {"magnitudes_um": grid, "rel_step": self.rel_step, "nominal": self.nominal}
+        if self.steps_per_crank_rev is not None:
+            out["steps_per_crank_rev"] = self.steps_per_crank_rev
+        return out
 
 
 @dataclass(frozen=True)
@@ -353,7 +360,7 @@ class Scenario:
     @staticmethod
     def _local(data) -> LocalSettings:
         where = "scenario.local"
-        data = _mapping(data, where, {"magnitudes_um", "rel_step", "nominal"})
+        data = _mapping(data, where, {"magnitudes_um", "rel_step", "nominal", "steps_per_crank_rev"})
         raw = data.get("magnitudes_um", {"start": 0.5, "stop": 15.0, "num": 30})
         grid = None
         if isinstance(raw, dict):
@@ -380,7 +387,10 @@ class Scenario:
         if not 0 < rel_step < 0.5:
             raise ValueError(f"{where}.rel_step: expected 0 < rel_step < 0.5, got {rel_step}")
         nominal = _boolean(data.get("nominal", True), f"{where}.nominal")
-        return LocalSettings(magnitudes, rel_step, nominal, grid)
+        steps = data.get("steps_per_crank_rev")
+        if steps is not None:
+            steps = _integer(steps, f"{where}.steps_per_crank_rev", 4)
+        return LocalSettings(magnitudes, rel_step, nominal, grid, steps)
 
     @staticmethod
     def _sobol(data) -> SobolSettings:
@@ -440,6 +450,13 @@ class Scenario:
         from ..parameters import OperatingPoint  # the model's own validation applies
         return {"operating": OperatingPoint(load_torque=self.load_torque_n_m, output_speed_rpm=self.output_speed_rpm),
                 "solver": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev}
+
+    def local_simulation_kwargs(self) -> dict:
+        """As :meth:`simulation_kwargs`, at the local study's own resolution if it has one."""
+        kwargs = self.simulation_kwargs()
+        if self.local.steps_per_crank_rev is not None:
+            kwargs["steps_per_crank_rev"] = self.local.steps_per_crank_rev
+        return kwargs
 
     def replaced(self, **changes) -> "Scenario":
         """A copy with top-level sections of the dict form replaced, re-validated

@@ -57,6 +57,7 @@ properties:
               num: {type: integer, minimum: 1}
       rel_step: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.5}
       nominal: {type: boolean}
+      steps_per_crank_rev: {type: integer, minimum: 4}
   sobol:
     type: object
     additionalProperties: false
