@@ -366,7 +366,9 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     """Solve R(q) = 0 in place by Newton's method with a backtracking line search.
 
     Converged when a full Newton step is below ``xtol`` (m; rotations times a
-    reference length) or the scaled residual is below ``ftol`` (N).
+    reference length), when Newton's error estimate theta / (1 - theta) * step
+    (theta the contraction of two successive full steps) is, or when the scaled
+    residual is below ``ftol`` (N).
     Returns (status, iterations, scaled residual norm).
     """
     n = q.shape[0]
@@ -388,6 +390,7 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
     rhs = np.empty(n)
+    previous_step = 0.0
     for iteration in range(1, max_iter + 1):
         if norm <= ftol:
             return NEWTON_CONVERGED, iteration - 1, norm
@@ -407,6 +410,15 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         for i in range(n):
             step = max(step, abs(dq[i]) * length_scale[i])
             slope += R[i] * dq[i]
+        # Newton's error estimate: with the contraction theta = step / previous full step,
+        # the error left after this step is at most theta / (1 - theta) * step.  Below xtol
+        # the step is taken without evaluating the residual once more.
+        if previous_step > 0.0:
+            theta = step / previous_step
+            if theta < 0.5 and theta / (1.0 - theta) * step <= xtol:
+                for i in range(n):
+                    q[i] += dq[i]
+                return NEWTON_CONVERGED, iteration, norm
         alpha = 1.0
         accepted = False
         for _ in range(40):
@@ -439,4 +451,5 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         potential = potential_t
         if alpha == 1.0 and step <= xtol:
             return NEWTON_CONVERGED, iteration, norm
+        previous_step = step if alpha == 1.0 else 0.0
     return NEWTON_MAX_ITER, max_iter, norm
