@@ -143,15 +143,18 @@ def element_table(stiffness_si: dict, errors) -> ElementTable:
 
 
 @njit(cache=True)
-def _fourier(cos_coeff, sin_coeff, n_orders, theta):
-    """sum_n c_n cos(n theta) + s_n sin(n theta), by the angle-addition recurrence."""
-    value = cos_coeff[0]
-    c1, s1 = math.cos(theta), math.sin(theta)
+def _profile_deviation(coefficients, n_orders, c1, s1):
+    """Radial and pitch deviation sum_n c_n cos(n theta) + s_n sin(n theta) of a disc profile
+    at the body angle theta with cos theta = c1, sin theta = s1 (angle-addition recurrence;
+    coefficients rows: radial cos, radial sin, pitch cos, pitch sin)."""
+    radial = coefficients[0, 0]
+    pitch = coefficients[2, 0]
     cn, sn = 1.0, 0.0
     for n in range(1, n_orders):
         cn, sn = cn * c1 - sn * s1, sn * c1 + cn * s1
-        value += cos_coeff[n] * cn + sin_coeff[n] * sn
-    return value
+        radial += coefficients[0, n] * cn + coefficients[1, n] * sn
+        pitch += coefficients[2, n] * cn + coefficients[3, n] * sn
+    return radial, pitch
 
 
 @njit(cache=True)
@@ -174,6 +177,7 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
     b[:, :] = 0.0
     theta_s = ratio * theta_c
     theta_crank = ecc_ratio * theta_c  # absolute crank angle theta_c + theta_p
+    cos_c, sin_c = math.cos(theta_c), math.sin(theta_c)
 
     # sun support: d = d_s - A_s e(gamma_s)
     A[0, 0, 0] = 1.0
@@ -249,11 +253,13 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
             gap = -(nx * dcx + ny * dcy) + err_pins[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp)
             if profile_orders[j] > 0:
                 # disc-profile error at the contact, in the disc's body frame
+                # (ca, sa): direction of the contact point from the disc centre, fixed frame;
+                # the body angle is that direction less the disc rotation theta_c
                 qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy
-                body_angle = math.atan2(qy, qx) - theta_c
-                radial_dev = _fourier(profile[j, 0], profile[j, 1], profile_orders[j], body_angle)
-                pitch_dev = _fourier(profile[j, 2], profile[j, 3], profile_orders[j], body_angle)
-                ca, sa = math.cos(body_angle + theta_c), math.sin(body_angle + theta_c)
+                reach = math.sqrt(qx * qx + qy * qy)
+                ca, sa = qx / reach, qy / reach
+                radial_dev, pitch_dev = _profile_deviation(profile[j], profile_orders[j],
+                                                           ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c)
                 gap += nx * (radial_dev * ca - pitch_dev * sa) + ny * (radial_dev * sa + pitch_dev * ca)
             b[e, 0] = gap
 

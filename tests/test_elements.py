@@ -221,3 +221,32 @@ def test_numba_cache_is_keyed_by_every_kernel_source():
     kernels = {p.relative_to(root).as_posix() for p in root.rglob("*.py")
                if re.search(r"^@njit", p.read_text(), re.MULTILINE)}
     assert kernels <= set(KERNEL_FILES)  # no kernel file escapes the hash
+
+
+def test_disc_profile_error_enters_the_pin_gap_at_the_contacts_body_angle():
+    """The gap's profile term, recomputed independently: contact point Q = C_k - r_pin n,
+    body angle atan2(Q - O_d) - theta_d, deviation (radial e_r + pitch e_t) projected on n."""
+    errors = ErrorSet.from_dict({
+        "disc_profile_radial": {"harmonics": [{"order": 2, "amplitude_um": 3},
+                                              {"order": 5, "amplitude_um": 1, "phase_deg": 30, "disc": 2}]},
+        "disc_pitch": {"harmonics": [{"order": 3, "amplitude_um": 2, "phase_deg": 10}]}})
+    model = build_model(errors=errors)
+    g = model.parameters.geometry
+    orders = np.arange(20)
+    for theta in (0.0, 0.3, 2.2, 5.9):
+        _, b = model.geometry_at(theta)
+        for j in range(2):
+            chi = g.eccentric_ratio * theta + g.disc_phases[j]
+            e_chi = np.array([np.cos(chi), np.sin(chi)])
+            for k in range(40):
+                pin = g.pin_circle_radius * np.array([np.cos(g.pin_angles[k]), np.sin(g.pin_angles[k])])
+                n = (pin - g.eccentricity * g.pin_count * e_chi)
+                n /= np.linalg.norm(n)
+                contact = pin - g.pin_radius * n - g.eccentricity * e_chi
+                body = np.arctan2(contact[1], contact[0]) - theta
+                radial = (errors.disc_profile_radial_cos[j] @ np.cos(orders * body)
+                          + errors.disc_profile_radial_sin[j] @ np.sin(orders * body))
+                pitch = errors.disc_pitch_cos[j] @ np.cos(orders * body) + errors.disc_pitch_sin[j] @ np.sin(orders * body)
+                e_r = np.array([np.cos(body + theta), np.sin(body + theta)])
+                e_t = np.array([-e_r[1], e_r[0]])
+                assert b[13 + 40 * j + k, 0] == pytest.approx(n @ (radial * e_r + pitch * e_t), abs=1e-18)
