@@ -43,6 +43,7 @@ import pyarrow.parquet as pq
 
 __all__ = [
     "UNITS",
+    "atomic_write",
     "VERSIONED_PACKAGES",
     "check_unit_suffixes",
     "column_unit",
@@ -402,14 +403,22 @@ def _encode_metadata(metadata: Mapping) -> dict[bytes, bytes]:
     return encoded
 
 
-def _write_atomically(table: pa.Table, path: Path) -> None:
+def atomic_write(path, write, mode: str = "wb") -> Path:
+    """Write a file so that readers see the old file or the whole new one, never a part:
+    ``write(handle)`` fills a temporary file in the same directory, which is synced and
+    renamed over ``path`` (the temporary file is removed on failure).  ``mode`` is "wb"
+    or "w" (text, UTF-8).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     # Same directory, so os.replace is a rename within one filesystem;
     # O_EXCL with mode 0o666 gives a fresh file with the usual umask applied.
     temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
     descriptor = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
-        with os.fdopen(descriptor, "wb") as sink:
-            pq.write_table(table, sink, **_PARQUET_OPTIONS)
+        text = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
+        with os.fdopen(descriptor, mode, **text) as sink:
+            write(sink)
             sink.flush()
             os.fsync(sink.fileno())
         os.replace(temporary, path)
@@ -417,6 +426,11 @@ def _write_atomically(table: pa.Table, path: Path) -> None:
         temporary.unlink(missing_ok=True)
         raise
     _fsync_directory(path.parent)
+    return path
+
+
+def _write_atomically(table: pa.Table, path: Path) -> None:
+    atomic_write(path, lambda sink: pq.write_table(table, sink, **_PARQUET_OPTIONS))
 
 
 def _fsync_directory(directory: Path) -> None:

@@ -61,12 +61,12 @@ Example
 from __future__ import annotations
 
 import os
-import uuid
 from pathlib import Path
 from typing import Iterable
 
 import pandas as pd
 
+from ..tables import atomic_write
 from .globalsa import INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, METRICS
 from .local import LOCAL_COLUMNS, NOMINAL_PREFIX
 from .montecarlo import MONTE_CARLO_COLUMNS
@@ -242,17 +242,4 @@ def write_report(path, text: str) -> Path:
     """
     if not isinstance(text, str):
         raise ValueError(f"text must be a str, got {type(text).__name__}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    descriptor = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(descriptor, "w", encoding="utf-8", newline="") as sink:
-            sink.write(text)
-            sink.flush()
-            os.fsync(sink.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda sink: sink.write(text), mode="w")
