@@ -32,6 +32,9 @@ __all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newt
            "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
 
 NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
+# Reassociation and fused multiply-add in the assembly loops; NaN and infinity keep their
+# IEEE meaning, so the Newton loop's finiteness checks still hold.
+FAST = {"reassoc", "contract", "arcp", "nsz"}
 
 
 @njit(cache=True)
@@ -84,7 +87,7 @@ def reduced_masses(A, kind, dofs, n_local, inverse_mass, out):
         out[e] = rows / total if total > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, compression_only,
                    dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K):
     """F = sum over elements of the generalised element force (+ regularisation);
@@ -302,7 +305,7 @@ def solve_dense_inplace(M, y, x):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def cholesky_solve_inplace(M, y, x):
     """x = M^-1 y for symmetric positive definite M (the static tangent: the Hessian of a
     convex energy plus the regularisation), overwriting M's lower triangle and y.
