@@ -85,4 +85,5 @@ def te_metrics(te, orders=DEFAULT_ORDERS) -> dict[str, float]:
         out[f"{name}_urad"] = value * URAD_PER_RAD
     for order, amplitude in harmonic_amplitudes(te, orders).items():
         out[f"te_order_{order}_arcsec"] = amplitude * ARCSEC_PER_RAD
+        out[f"te_order_{order}_urad"] = amplitude * URAD_PER_RAD
     return out

@@ -29,7 +29,7 @@ METRICS_SCHEMA = pa.schema(
     [("solver", pa.string()), ("steps_per_crank_rev", pa.int64()), ("load_torque_n_m", pa.float64()),
      ("output_speed_rpm", pa.float64())]
     + [(f"{name}_{unit}", pa.float64()) for name in METRIC_NAMES for unit in ("arcsec", "urad")]
-    + [(f"te_order_{order}_arcsec", pa.float64()) for order in DEFAULT_ORDERS]
+    + [(f"te_order_{order}_{unit}", pa.float64()) for order in DEFAULT_ORDERS for unit in ("arcsec", "urad")]
     + [("newton_iterations_max", pa.int64())])
 
 STIFFNESS_SCHEMA = pa.schema([

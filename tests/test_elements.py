@@ -142,6 +142,7 @@ def test_metrics_of_a_known_signal():
     assert m["te_mean_urad"] == pytest.approx(-50.0, abs=1e-9)
     assert m["te_order_40_arcsec"] == pytest.approx(2e-6 * ARCSEC_PER_RAD, rel=1e-9)
     assert m["te_order_3_arcsec"] == pytest.approx(1e-6 * ARCSEC_PER_RAD, rel=1e-9)
+    assert m["te_order_40_urad"] == pytest.approx(2.0, rel=1e-9)
     assert m["te_max_abs_urad"] == pytest.approx(np.max(np.abs(te)) * 1e6)
     assert m["te_p2p_arcsec"] == pytest.approx(np.ptp(te) * ARCSEC_PER_RAD)
     assert m["te_rms_urad"] == pytest.approx(np.sqrt(np.mean(te**2)) * 1e6)
