@@ -51,6 +51,11 @@ def test_summary_of_a_tiny_run(scenario, run):
         assert row.mean_arcsec == pytest.approx(values.mean())
         assert row.std_arcsec == pytest.approx(values.std(ddof=1))
         assert row.p0_135_arcsec <= row.p50_arcsec <= row.p99_865_arcsec
+        if not row.spec_metric:
+            # the limit is set for the spec metric only
+            assert np.isnan([row.spec_limit_arcsec, row.yield_pct, row.out_of_spec_ppm, row.cpk]).all()
+            continue
+        assert row.spec_limit_arcsec == scenario.spec_limit_arcsec
         assert row.yield_pct == pytest.approx(100 * (values <= scenario.spec_limit_arcsec).mean())
         assert row.out_of_spec_ppm == pytest.approx(1e4 * (100 - row.yield_pct))
         assert row.cpk == pytest.approx((scenario.spec_limit_arcsec - row.mean_arcsec) / (3 * row.std_arcsec))

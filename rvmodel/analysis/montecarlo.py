@@ -8,8 +8,9 @@ never the Saltelli cross rows, which are not a random sample), per metric
 against the upper spec limit ``scenario.spec_limit_arcsec`` the yield, the
 empirical and normal-fit ppm out of spec and ``Cpk = (USL - mean) / (3 sd)``
 (:func:`rvmodel.analysis.tolerance.tolerance_summary`).  The limit applies to
-``scenario.spec_metric`` (column ``spec_metric``); the other metric's
-capability figures are against the same number, for comparison only.
+``scenario.spec_metric`` (column ``spec_metric``) only: the other metric's
+row has its spread but NaN limit, yield, ppm and Cpk, since a limit set for
+the peak-to-peak means nothing for max |TE|, which contains the wind-up.
 
 Beside it, the designer's linear stacks from the local sensitivities
 (when a local table with nominal-set rows is given): the metric at the
@@ -94,12 +95,16 @@ def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFra
             raise ValueError(f"results.{column}: {failed} failed runs (NaN); rerun or drop them explicitly")
         summary = tolerance_summary(samples, usl=scenario.spec_limit_arcsec)
         nominal, worst, rss = _stacks(scenario, local_table, metric)
+        judged = metric == scenario.spec_metric
         rows.append({
-            "metric": metric, "spec_metric": metric == scenario.spec_metric, "n_samples": summary.n,
+            "metric": metric, "spec_metric": judged, "n_samples": summary.n,
             "mean_arcsec": summary.mean, "std_arcsec": summary.std, "p0_135_arcsec": summary.p0_135,
-            "p50_arcsec": summary.p50, "p99_865_arcsec": summary.p99_865, "spec_limit_arcsec": summary.usl,
-            "yield_pct": 100.0 * summary.yield_fraction, "out_of_spec_ppm": summary.ppm_out_of_spec,
-            "out_of_spec_normal_ppm": summary.ppm_out_of_spec_normal, "cpk": summary.cpk,
+            "p50_arcsec": summary.p50, "p99_865_arcsec": summary.p99_865,
+            "spec_limit_arcsec": summary.usl if judged else np.nan,
+            "yield_pct": 100.0 * summary.yield_fraction if judged else np.nan,
+            "out_of_spec_ppm": summary.ppm_out_of_spec if judged else np.nan,
+            "out_of_spec_normal_ppm": summary.ppm_out_of_spec_normal if judged else np.nan,
+            "cpk": summary.cpk if judged else np.nan,
             "nominal_arcsec": nominal, "worst_case_arcsec": worst, "rss_arcsec": rss,
         })
     return pd.DataFrame(rows, columns=MONTE_CARLO_COLUMNS).astype({"n_samples": "int64", "spec_metric": "bool"})

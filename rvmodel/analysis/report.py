@@ -101,10 +101,11 @@ def _rank(values: pd.Series) -> pd.Series:
 
 
 def _markdown_table(frame: pd.DataFrame, digits: int = 3) -> str:
-    """``frame`` as a Markdown pipe table, floats to ``digits`` significant digits."""
+    """``frame`` as a Markdown pipe table, floats to ``digits`` significant digits
+    (NaN, a figure that does not apply, as a dash)."""
     def cell(value):
         if isinstance(value, float):
-            return f"{value:.{digits}g}"
+            return "-" if value != value else f"{value:.{digits}g}"
         return str(value)
     lines = ["| " + " | ".join(map(str, frame.columns)) + " |", "|" + "---|" * len(frame.columns)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
