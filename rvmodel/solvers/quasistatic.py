@@ -35,17 +35,16 @@ def _bilateral_start(model: ReducerModel, A, b, f_ext) -> np.ndarray:
     """Solution of the model with every contact bilateral and linearised at a secant
     stiffness: a start from which Newton converges at any load."""
     t = model.table
-    K = np.diag(model.regularisation.astype(float))
-    rhs = f_ext.copy()
-    for e in range(N_ELEMENTS):
-        k = t.constant[e] if t.law[e] == LINEAR else (
-            (t.constant[e] * SECANT_PENETRATION) ** (10 / 9) / SECANT_PENETRATION)
-        dofs = t.dofs[e, :t.n_local[e]]
-        rows = 2 if t.kind[e] == VECTOR else 1
-        for r in range(rows):
-            a = A[e, r, :t.n_local[e]]
-            K[np.ix_(dofs, dofs)] += k * np.outer(a, a)
-            rhs[dofs] -= k * b[e, r] * a
+    secant = np.where(t.law == LINEAR, t.constant,
+                      (t.constant * SECANT_PENETRATION) ** (10 / 9) / SECANT_PENETRATION)
+    # rows of the gaps as full DOF vectors: gap_r = rows[e, r] . q + b[e, r]
+    rows = np.zeros((N_ELEMENTS, 2, N_DOF))
+    element, local = np.nonzero(t.dofs >= 0)
+    for r in range(2):
+        rows[element, r, t.dofs[element, local]] = A[element, r, local]
+    rows[t.kind != VECTOR, 1, :] = 0.0  # scalar elements have one gap row
+    K = np.diag(model.regularisation.astype(float)) + np.einsum("e,erk,erl->kl", secant, rows, rows)
+    rhs = f_ext - np.einsum("e,er,erk->k", secant, b * (rows.any(axis=2)), rows)
     return np.linalg.solve(K, rhs)
 
 
