@@ -43,7 +43,7 @@ def force_law(law, constant, p):
     if law == LINEAR:
         return constant * p, constant, 0.0
     x = constant * p
-    ninth = x ** (1.0 / 9.0)
+    ninth = math.exp(math.log(x) * (1.0 / 9.0))  # x^(1/9); faster than pow here
     fp = (10.0 / 9.0) * constant * ninth
     return x * ninth, fp, fp / (9.0 * p)
 
