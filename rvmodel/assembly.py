@@ -28,7 +28,7 @@ from numba import njit
 
 from .elements import SCALAR, LINEAR
 
-__all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newton_solve",
+__all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newton_solve", "newton_workspace",
            "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
 
 NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
@@ -362,37 +362,36 @@ def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, ki
     return norm, potential
 
 
+def newton_workspace(n):
+    """Work arrays of :func:`newton_solve` for ``n`` DOFs."""
+    return np.empty((8, n)), np.empty((2, n, n))
+
+
 @njit(cache=True)
 def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law, constant,
                  clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation,
-                 damping, length_scale, xtol, ftol, max_iter):
+                 damping, length_scale, xtol, ftol, max_iter, vectors, matrices):
     """Solve R(q) = 0 in place by Newton's method with a backtracking line search.
 
     Converged when a full Newton step is below ``xtol`` (m; rotations times a
     reference length), when Newton's error estimate theta / (1 - theta) * step
     (theta the contraction of two successive full steps) is, or when the scaled
     residual is below ``ftol`` (N).
+    ``vectors`` (8, n) and ``matrices`` (2, n, n) are work arrays
+    (:func:`newton_workspace`), allocated once per sweep rather than once per step.
     Returns (status, iterations, scaled residual norm).
     """
     n = q.shape[0]
-    v = np.empty(n)
-    F = np.empty(n)
-    K = np.empty((n, n))
-    R = np.empty(n)
-    dq = np.empty(n)
-    trial = np.empty(n)
-    F_t = np.empty(n)
-    K_t = np.empty((n, n))
-    R_t = np.empty(n)
-    force_scale = np.empty(n)
-    for i in range(n):
-        force_scale[i] = length_scale[i]
+    v, F, R, dq, trial, F_t, R_t, rhs = (vectors[0], vectors[1], vectors[2], vectors[3], vectors[4],
+                                         vectors[5], vectors[6], vectors[7])
+    K = matrices[0]
+    K_t = matrices[1]
+    force_scale = length_scale
     norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law,
                                 constant, clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth,
                                 regularisation, damping, True, v, F, K, R, force_scale)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
-    rhs = np.empty(n)
     previous_step = 0.0
     for iteration in range(1, max_iter + 1):
         if norm <= ftol:

@@ -90,6 +90,8 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
     v = v0.copy()
     a = a0.copy()
     q_prev = np.empty(n)
+    vectors = np.empty((8, n))
+    matrices = np.empty((2, n, n))
     dt = dtheta / omega
     c0 = 1.0 / (beta * dt * dt)
     c1 = gamma / (beta * dt)
@@ -106,7 +108,8 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
             q[i] = q[i] + dt * v[i] + 0.5 * dt * dt * a[i]
         status, iters, res = newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind,
                                           law, constant, clearance, compression_only, dofs, n_local, m_eq, zeta,
-                                          ramp_depth, regularisation, True, length_scale, xtol, ftol, max_iter)
+                                          ramp_depth, regularisation, True, length_scale, xtol, ftol, max_iter,
+                                          vectors, matrices)
         if status != 0:
             return step, status, res
         for i in range(n):

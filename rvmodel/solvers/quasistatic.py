@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..assembly import newton_solve, NEWTON_CONVERGED
+from ..assembly import newton_solve, newton_workspace, NEWTON_CONVERGED
 from ..elements import N_DOF, N_ELEMENTS, VECTOR, LINEAR, element_geometry
 from ..model import ReducerModel
 from .result import SolverResult, ConvergenceError
@@ -56,7 +56,7 @@ def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter, mass=None, acc_const=No
                         0.0, zeros, f_ext, A, b, A, b, t.kind, t.law, t.constant, t.clearance,
                         t.compression_only, t.dofs, t.n_local, np.zeros(N_ELEMENTS), p.damping_ratio,
                         p.damping_ramp_depth, model.regularisation, False, model.length_scale,
-                        xtol, ftol, max_iter)
+                        xtol, ftol, max_iter, *newton_workspace(N_DOF))
 
 
 def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray | None = None,
@@ -98,6 +98,8 @@ def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_pola
     b = np.empty((n_el, 2))
     m_eq = np.zeros(n_el)
     zeros = np.zeros(q0.shape[0])
+    vectors = np.empty((8, q0.shape[0]))
+    matrices = np.empty((2, q0.shape[0], q0.shape[0]))
     q = q0.copy()
     for step in range(angles.shape[0]):
         if step >= 3:
@@ -110,7 +112,8 @@ def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_pola
                          profile, profile_orders, A, b)
         status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, kind, law,
                                           constant, clearance, compression_only, dofs, n_local, m_eq, zeta,
-                                          ramp_depth, regularisation, False, length_scale, xtol, ftol, max_iter)
+                                          ramp_depth, regularisation, False, length_scale, xtol, ftol, max_iter,
+                                          vectors, matrices)
         iterations[step] = iters
         residuals[step] = res
         if status != 0:
