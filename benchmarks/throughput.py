@@ -253,8 +253,8 @@ def main():
             target = TARGETS[solver]
             print(f"{name:22s} {solver:11s} {t1 * 1e3:13.1f} {1 / t1:12.2f} {r1:14.2f} {r2:15.2f} {eff:10.1%} "
                   f"{target:12.0f}  {'PASS' if r2 >= target else 'BELOW'} ({r2 / target:.2f} x target)")
-    print(f"efficiency = 2-worker throughput / (2 x 1-worker throughput), both in the same loky pool; "
-          f"against the in-process 1-core figure it is "
+    print("efficiency = 2-worker throughput / (2 x 1-worker throughput), both in the same loky pool; "
+          "against the in-process 1-core figure it is "
           + ", ".join(f"{n.split()[0]}/{s[:5]} {parallel_figures[2, n, s]['rate'] / (2 / single[n, s]):.0%}"
                       for n in CASES for s in SOLVE))
     worker_hwm = max(f["hwm_mb"] for f in parallel_figures.values())

@@ -170,7 +170,7 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
     err_pins (40, 3): radial, tangential, radius errors.  profile (2 discs, 4, orders):
     radial cos, radial sin, pitch cos, pitch sin.
     """
-    r_dc, r_e, r_bs, r_bp, alpha_op, r_z, r_pin, z_b, z_c, ratio, ecc_ratio = (
+    r_dc, r_e, _, r_bp, alpha_op, r_z, r_pin, z_b, z_c, ratio, ecc_ratio = (
         geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10])
     equidistant, radial_shift = geo[11], geo[12]
     A[:, :, :] = 0.0

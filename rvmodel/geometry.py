@@ -15,7 +15,7 @@ crank axes), the base radii and the overall ratio.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 import math
 

@@ -1,7 +1,5 @@
 """The command line writes what it promises, with units in every column."""
 
-import subprocess
-import sys
 
 import numpy as np
 import pytest

@@ -6,8 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from rvmodel import ErrorSet, OperatingPoint, build_model, solve_quasistatic, ConvergenceError, te_metrics
-from rvmodel.assembly import internal_force
+from rvmodel import ErrorSet, build_model, solve_quasistatic, ConvergenceError, te_metrics
 from rvmodel.elements import N_DOF, N_ELEMENTS, ELEMENT_GROUPS
 from rvmodel.metrics import harmonic_amplitudes, leading_orders, ARCSEC_PER_RAD
 from rvmodel.parameters import ContactStiffness
@@ -79,7 +78,6 @@ def test_tangent_is_the_derivative_of_the_force(damping):
         return F, K
 
     F0, K0 = force(q)
-    scale = np.where(model.length_scale > 1, 1.0, 1.0)
     for k in range(N_DOF):
         h = 1e-10 if model.length_scale[k] == 1.0 else 1e-10 / 0.05
         dq = np.zeros(N_DOF)

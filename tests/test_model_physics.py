@@ -1,6 +1,5 @@
 """Consistency checks of the model (spec section 7), each a real assertion."""
 
-from dataclasses import replace
 import math
 
 import numpy as np

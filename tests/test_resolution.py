@@ -1,7 +1,6 @@
 """The default resolutions are converged: within 1 % of the doubled resolution on max |TE|
 (the full study is benchmarks/convergence.py)."""
 
-import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, OperatingPoint, simulate, te_metrics

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..assembly import newton_solve, internal_force, reduced_masses
+from ..assembly import newton_solve, reduced_masses
 from ..elements import N_DOF, element_geometry
 from ..model import ReducerModel, nominal_acceleration
 from .quasistatic import output_angles, static_equilibrium
