@@ -44,7 +44,7 @@ from numba import njit
 __all__ = [
     "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry",
     "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "DOF_NAMES", "ELEMENT_GROUPS",
-    "rigid_mechanism_motion",
+    "rigid_mechanism_motion", "nominal_acceleration",
 ]
 
 N_DOF = 20
@@ -269,6 +269,24 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
     A[e, 1, 1] = 1.0
     b[e, 0] = -err_polar[20, 0] * math.cos(err_polar[20, 1])
     b[e, 1] = -err_polar[20, 0] * math.sin(err_polar[20, 1])
+
+
+@njit(cache=True)
+def nominal_acceleration(theta_c, geo, planet_angles, disc_phases, omega, out):
+    """Fill ``out`` (20) with the acceleration of every reference point along the
+    theoretical motion (fixed frame): the crank centres' R_dc w^2 and the discs'
+    R_e (39 w)^2, both centripetal; rotations turn at constant speed."""
+    r_dc, r_e, ecc_ratio = geo[0], geo[1], geo[10]
+    out[:] = 0.0
+    for i in range(3):
+        radial = theta_c + planet_angles[i]
+        out[2 + 3 * i] = -r_dc * omega * omega * math.cos(radial)
+        out[3 + 3 * i] = -r_dc * omega * omega * math.sin(radial)
+    w = ecc_ratio * omega
+    for j in range(2):
+        chi = ecc_ratio * theta_c + disc_phases[j]
+        out[11 + 3 * j] = -r_e * w * w * math.cos(chi)
+        out[12 + 3 * j] = -r_e * w * w * math.sin(chi)
 
 
 def rigid_mechanism_motion(geometry, theta_c: float) -> tuple[np.ndarray, float]:

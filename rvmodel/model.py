@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from .elements import (N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
-                       crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS)
+                       crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration)
 from .assembly import internal_force, reduced_masses, force_law
 from .errors import ErrorSet
 from .parameters import ReducerParameters, OperatingPoint
@@ -110,23 +110,9 @@ class ReducerModel:
 
     def nominal_acceleration(self, theta_c: float) -> np.ndarray:
         """Acceleration of every reference point along the theoretical motion (fixed frame)."""
-        return nominal_acceleration(theta_c, self.geo, self.planet_angles, self.disc_phases, self.carrier_speed)
-
-
-def nominal_acceleration(theta_c, geo, planet_angles, disc_phases, omega):
-    r_dc, r_e, ecc_ratio = geo[0], geo[1], geo[10]
-    acc = np.zeros(N_DOF)
-    for i in range(N_CRANKS):
-        x, y, _ = crank_dofs(i)
-        radial = theta_c + planet_angles[i]
-        acc[x] = -r_dc * omega**2 * math.cos(radial)
-        acc[y] = -r_dc * omega**2 * math.sin(radial)
-    for j in range(2):
-        x, y, _ = disc_dofs(j)
-        chi = ecc_ratio * theta_c + disc_phases[j]
-        acc[x] = -r_e * (ecc_ratio * omega) ** 2 * math.cos(chi)
-        acc[y] = -r_e * (ecc_ratio * omega) ** 2 * math.sin(chi)
-    return acc
+        out = np.empty(N_DOF)
+        nominal_acceleration(theta_c, self.geo, self.planet_angles, self.disc_phases, self.carrier_speed, out)
+        return out
 
 
 def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | None = None,

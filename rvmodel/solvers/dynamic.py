@@ -20,8 +20,8 @@ import numpy as np
 from numba import njit
 
 from ..assembly import newton_solve, reduced_masses
-from ..elements import N_DOF, element_geometry
-from ..model import ReducerModel, nominal_acceleration
+from ..elements import N_DOF, N_ELEMENTS, element_geometry, nominal_acceleration
+from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
 from .result import SolverResult, ConvergenceError
 
@@ -39,24 +39,9 @@ def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _nominal_acceleration(theta_c, geo, planet_angles, disc_phases, omega, out):
-    r_dc, r_e, ecc_ratio = geo[0], geo[1], geo[10]
-    out[:] = 0.0
-    for i in range(3):
-        radial = theta_c + planet_angles[i]
-        out[2 + 3 * i] = -r_dc * omega * omega * np.cos(radial)
-        out[3 + 3 * i] = -r_dc * omega * omega * np.sin(radial)
-    w = ecc_ratio * omega
-    for j in range(2):
-        chi = ecc_ratio * theta_c + disc_phases[j]
-        out[11 + 3 * j] = -r_e * w * w * np.cos(chi)
-        out[12 + 3 * j] = -r_e * w * w * np.sin(chi)
-
-
-@njit(cache=True)
 def _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
                         profile, profile_orders, A, b, Adot, bdot, Ap, bp):
-    h = 1e-7
+    h = GEOMETRY_RATE_STEP
     element_geometry(theta + h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
                      profile_orders, Ap, bp)
     element_geometry(theta - h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
@@ -100,7 +85,7 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
         _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
                             profile, profile_orders, A, b, Adot, bdot, Ap, bp)
         reduced_masses(A, kind, dofs, n_local, inverse_mass, m_eq)
-        _nominal_acceleration(theta, geo, planet_angles, disc_phases, omega, a_nom)
+        nominal_acceleration(theta, geo, planet_angles, disc_phases, omega, a_nom)
         for i in range(n):
             q_prev[i] = q[i]
             acc_const[i] = -c0 * q[i] - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i] + a_nom[i]
@@ -130,23 +115,22 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
     omega = model.carrier_speed
 
     def loaded(angle, guess):
-        f_ext = model.load - model.mass * nominal_acceleration(angle, model.geo, model.planet_angles,
-                                                               model.disc_phases, omega)
+        f_ext = model.load - model.mass * model.nominal_acceleration(angle)
         return static_equilibrium(model, angle, f_ext=f_ext, q_guess=guess, xtol=xtol, ftol=ftol,
                                   max_iter=max_iter)[0]
 
     q0 = loaded(theta, None)
     v0 = (loaded(theta + dtheta, q0) - loaded(theta - dtheta, q0)) / (2 * dtheta) * omega
-    A, b = model.geometry_at(theta)
-    Ap, bp = model.geometry_at(theta + GEOMETRY_RATE_STEP)
-    Am, bm = model.geometry_at(theta - GEOMETRY_RATE_STEP)
-    rate = omega / (2 * GEOMETRY_RATE_STEP)
+    A = np.empty((N_ELEMENTS, 2, 6))
+    b = np.empty((N_ELEMENTS, 2))
+    Adot, bdot = np.empty_like(A), np.empty_like(b)
+    _geometry_and_rates(theta, omega, model.geo, model.planet_angles, model.disc_phases, model.pin_directions,
+                        model.err_polar, model.err_pins, model.profile, model.profile_orders, A, b, Adot, bdot,
+                        np.empty_like(A), np.empty_like(b))
     F = np.empty(N_DOF)
     K = np.empty((N_DOF, N_DOF))
-    model.internal(q0, v0, 0.0, A, b, (Ap - Am) * rate, (bp - bm) * rate, model.reduced_masses(A), True, F, K,
-                   want_tangent=False)
-    a_nom = nominal_acceleration(theta, model.geo, model.planet_angles, model.disc_phases, omega)
-    a0 = (model.load - F) / model.mass - a_nom
+    model.internal(q0, v0, 0.0, A, b, Adot, bdot, model.reduced_masses(A), True, F, K, want_tangent=False)
+    a0 = (model.load - F) / model.mass - model.nominal_acceleration(theta)
     return q0, v0, a0
 
 

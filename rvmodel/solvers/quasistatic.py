@@ -48,12 +48,11 @@ def _bilateral_start(model: ReducerModel, A, b, f_ext) -> np.ndarray:
     return np.linalg.solve(K, rhs)
 
 
-def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter, mass=None, acc_const=None):
+def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
     t = model.table
     p = model.parameters
     zeros = np.zeros(N_DOF)
-    return newton_solve(q, model.mass if mass is None else mass, 0.0, zeros if acc_const is None else acc_const,
-                        0.0, zeros, f_ext, A, b, A, b, t.kind, t.law, t.constant, t.clearance,
+    return newton_solve(q, model.mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, t.kind, t.law, t.constant, t.clearance,
                         t.compression_only, t.dofs, t.n_local, np.zeros(N_ELEMENTS), p.damping_ratio,
                         p.damping_ramp_depth, model.regularisation, False, model.length_scale,
                         xtol, ftol, max_iter, *newton_workspace(N_DOF))
