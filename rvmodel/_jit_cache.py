@@ -19,7 +19,7 @@ import os
 import tempfile
 from pathlib import Path
 
-KERNEL_FILES = ("elements.py", "assembly.py", "solvers/quasistatic.py", "solvers/dynamic.py")
+KERNEL_FILES = ("_jit.py", "elements.py", "assembly.py", "solvers/quasistatic.py", "solvers/dynamic.py")
 
 
 def kernel_source_hash() -> str:

@@ -24,31 +24,52 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from .elements import SCALAR, LINEAR
+from ._jit import kernel, FAST, float_bits, bits_float
+
+from .elements import SCALAR, LINEAR, PIN0, CARRIER_BEARING, N_DISCS
 
 __all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newton_solve", "newton_workspace",
            "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
 
 NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
-# Reassociation and fused multiply-add in the assembly loops; NaN and infinity keep their
-# IEEE meaning, so the Newton loop's finiteness checks still hold.
-FAST = {"reassoc", "contract", "arcp", "nsz"}
 
 
-@njit(cache=True)
+@kernel(fastmath=FAST, inline="always")
+def _halley_ninth_root_step(y, x):
+    y4 = (y * y) * (y * y)
+    y9 = y4 * y4 * y
+    return y * (10.0 * x + 8.0 * y9) / (8.0 * x + 10.0 * y9)
+
+
+@kernel(fastmath=FAST, inline="always")
+def ninth_root(x):
+    """x^(1/9) for a normal float x > 0, to a few ulp, in a form LLVM vectorises.
+
+    The guess halves the work of a logarithm: the IEEE bits of a float are
+    roughly 2^52 (log2 x + 1023), so bits(x) / 9 + (8/9) 1023 2^52 are roughly
+    the bits of x^(1/9) (relative error below 6 %).  Three Halley steps for
+    y^9 = x, each cubing the relative error (constant (81 - 1) / 12), take it
+    below 1e-20, so the result is x^(1/9) correctly rounded or next to it.
+    exp(log(x) / 9) is as accurate but calls libm, which stops the loop over
+    the pins from vectorising.
+    """
+    y = bits_float(np.int64(float(float_bits(x)) * (1.0 / 9.0) + (8.0 / 9.0) * 1023.0 * 4503599627370496.0))
+    return _halley_ninth_root_step(_halley_ninth_root_step(_halley_ninth_root_step(y, x), x), x)
+
+
+@kernel()
 def force_law(law, constant, p):
     """Force, tangent and second derivative of a force law at penetration p > 0."""
     if law == LINEAR:
         return constant * p, constant, 0.0
     x = constant * p
-    ninth = math.exp(math.log(x) * (1.0 / 9.0))  # x^(1/9); faster than pow here
+    ninth = ninth_root(x)
     fp = (10.0 / 9.0) * constant * ninth
     return x * ninth, fp, fp / (9.0 * p)
 
 
-@njit(cache=True)
+@kernel()
 def _energy(law, f, p):
     """Elastic energy stored at penetration p > 0 with force f: k p^2 / 2, or
     (9/19) p f for the Palmgren law (the integral of (C s)^(10/9) ds)."""
@@ -57,7 +78,7 @@ def _energy(law, f, p):
     return (9.0 / 19.0) * f * p
 
 
-@njit(cache=True)
+@kernel()
 def _damper(zeta, fp, fpp, p, m_eq, ramp_depth):
     """Damping coefficient c(p) = 2 zeta sqrt(fp m_eq) s(p / ramp) and dc/dp."""
     if fp <= 0.0 or m_eq <= 0.0:
@@ -73,12 +94,20 @@ def _damper(zeta, fp, fpp, p, m_eq, ramp_depth):
     return c, dc
 
 
-@njit(cache=True)
-def reduced_masses(A, kind, dofs, n_local, inverse_mass, out):
+@kernel()
+def reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, out):
     """m_eq = 1 / (a^T M^-1 a) for scalar elements; for vector elements the
     direction average 2 / trace(A M^-1 A^T), so that damping depends on the
-    penetration only (see docs/model.md)."""
+    penetration only (see docs/model.md).  The pin contacts' rows are read from
+    ``pins`` (as in :func:`internal_force`)."""
     for e in range(A.shape[0]):
+        if PIN0 <= e < CARRIER_BEARING:
+            k = e - PIN0
+            d = dofs[e, 0]
+            total = (pins[0, k] ** 2 * inverse_mass[d] + pins[1, k] ** 2 * inverse_mass[d + 1]
+                     + pins[2, k] ** 2 * inverse_mass[d + 2])
+            out[e] = 1.0 / total if total > 0.0 else 0.0
+            continue
         total = 0.0
         rows = 1 if kind[e] == SCALAR else 2
         for r in range(rows):
@@ -87,12 +116,115 @@ def reduced_masses(A, kind, dofs, n_local, inverse_mass, out):
         out[e] = rows / total if total > 0.0 else 0.0
 
 
-@njit(cache=True, fastmath=FAST)
-def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, compression_only,
+@kernel(fastmath=FAST)
+def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth, damping, want_tangent, F, K):
+    """Add the 40 Palmgren contacts of disc j to F (and K); returns their elastic energy.
+
+    ``pins`` (4, 80): the gap row of every pin contact, n_x, n_y, lever (on the
+    disc's x, y, u) and the gap offset b; ``pin_rates`` their time derivatives.
+    The loop is written branch-free (selects, no libm calls) so that LLVM runs
+    it on SIMD lanes: the pins are most of the model's elements.
+    """
+    d0 = 11 + 3 * j
+    q0, q1, q2 = q[d0], q[d0 + 1], q[d0 + 2]
+    v0, v1, v2 = v[d0], v[d0 + 1], v[d0 + 2]
+    energy = 0.0
+    f0 = f1 = f2 = 0.0
+    k00 = k01 = k02 = k10 = k11 = k12 = k20 = k21 = k22 = 0.0
+    for e in range(40 * j, 40 * j + 40):
+        a0, a1, a2 = pins[0, e], pins[1, e], pins[2, e]
+        g = pins[3, e] + a0 * q0 + a1 * q1 + a2 * q2
+        touching = g > 0.0
+        p = g if touching else 1.0  # a harmless stand-in where the pin is free
+        x = constant[e] * p
+        ninth = ninth_root(x)
+        fp = (10.0 / 9.0) * constant[e] * ninth
+        phi = x * ninth
+        energy += (9.0 / 19.0) * phi * p if touching else 0.0
+        if damping:
+            e0, e1, e2 = pin_rates[0, e], pin_rates[1, e], pin_rates[2, e]
+            gdot = pin_rates[3, e] + a0 * v0 + a1 * v1 + a2 * v2 + e0 * q0 + e1 * q1 + e2 * q2
+            fpp = fp / (9.0 * p)
+            ramp = p / ramp_depth
+            inside = ramp < 1.0
+            s = ramp * ramp * (3.0 - 2.0 * ramp) if inside else 1.0
+            ds = 6.0 * ramp * (1.0 - ramp) / ramp_depth if inside else 0.0
+            root = math.sqrt(fp * m_eq[e])
+            c = 2.0 * zeta * root * s
+            dc = 2.0 * zeta * (0.5 * fpp * m_eq[e] / root * s + root * ds) if root > 0.0 else 0.0
+            phi += c * gdot
+            touching = touching & (phi > 0.0)
+            slope = fp + dc * gdot
+            r0 = slope * a0 + c * (c1 * a0 + e0)
+            r1 = slope * a1 + c * (c1 * a1 + e1)
+            r2 = slope * a2 + c * (c1 * a2 + e2)
+        else:
+            r0, r1, r2 = fp * a0, fp * a1, fp * a2
+        if not touching:
+            phi = r0 = r1 = r2 = 0.0
+        f0 += phi * a0
+        f1 += phi * a1
+        f2 += phi * a2
+        k00 += a0 * r0
+        k01 += a0 * r1
+        k02 += a0 * r2
+        k10 += a1 * r0
+        k11 += a1 * r1
+        k12 += a1 * r2
+        k20 += a2 * r0
+        k21 += a2 * r1
+        k22 += a2 * r2
+    F[d0] += f0
+    F[d0 + 1] += f1
+    F[d0 + 2] += f2
+    if want_tangent:
+        K[d0, d0] += k00
+        K[d0, d0 + 1] += k01
+        K[d0, d0 + 2] += k02
+        K[d0 + 1, d0] += k10
+        K[d0 + 1, d0 + 1] += k11
+        K[d0 + 1, d0 + 2] += k12
+        K[d0 + 2, d0] += k20
+        K[d0 + 2, d0 + 1] += k21
+        K[d0 + 2, d0 + 2] += k22
+    return energy
+
+
+@kernel(fastmath=FAST, inline="always")
+def _add_outer(K, dofs, e, A, G, rows, nl):
+    """K[d_m, d_k] += sum_r A[e, r, m] G[r, k] over the element's local DOFs."""
+    for m in range(nl):
+        dm = dofs[e, m]
+        for k in range(nl):
+            s = A[e, 0, m] * G[0, k]
+            if rows == 2:
+                s += A[e, 1, m] * G[1, k]
+            K[dm, dofs[e, k]] += s
+
+
+@kernel(fastmath=FAST, inline="always")
+def _add_element_tangent(K, dofs, e, A, G, rows, nl):
+    """K += A_e^T G_e, with the element's size known to the compiler (it unrolls the loops)."""
+    if nl == 6:
+        _add_outer(K, dofs, e, A, G, rows, 6)
+    elif nl == 5:
+        _add_outer(K, dofs, e, A, G, rows, 5)
+    elif nl == 3:
+        _add_outer(K, dofs, e, A, G, rows, 3)
+    else:
+        _add_outer(K, dofs, e, A, G, rows, 2)
+
+
+@kernel(fastmath=FAST)
+def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, kind, law, constant, clearance, compression_only,
                    dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K):
     """F = sum over elements of the generalised element force (+ regularisation);
     K = dF/dq, with v = v(q) of slope c1 (0 in statics).  Returns the elastic energy
-    (regularisation included; damping is not conservative and has none)."""
+    (regularisation included; damping is not conservative and has none).
+
+    The pin contacts are read from ``pins`` / ``pin_rates`` (see :func:`_pin_contacts`),
+    every other element from its rows of A, b, Adot, bdot.
+    """
     n = q.shape[0]
     energy = 0.0
     for i in range(n):
@@ -102,56 +234,14 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
         K[:, :] = 0.0
         for i in range(n):
             K[i, i] = regularisation[i]
-    dphi = np.empty(6)
+    for j in range(N_DISCS):
+        energy += _pin_contacts(j, q, v, c1, pins, pin_rates, constant[PIN0:CARRIER_BEARING],
+                                m_eq[PIN0:CARRIER_BEARING], zeta, ramp_depth, damping, want_tangent, F, K)
     G = np.empty((2, 6))
     for e in range(kind.shape[0]):
-        nl = n_local[e]
-        if kind[e] == SCALAR and nl == 3:
-            # a disc-pin contact: the hot path, written out for its three DOFs
-            d0 = dofs[e, 0]
-            d1 = dofs[e, 1]
-            d2 = dofs[e, 2]
-            a0 = A[e, 0, 0]
-            a1 = A[e, 0, 1]
-            a2 = A[e, 0, 2]
-            g = b[e, 0] + a0 * q[d0] + a1 * q[d1] + a2 * q[d2]
-            if g <= 0.0 and compression_only[e]:
-                continue
-            f, fp, fpp = force_law(law[e], constant[e], g)
-            energy += _energy(law[e], f, g)
-            phi = f
-            if damping:
-                e0 = Adot[e, 0, 0]
-                e1 = Adot[e, 0, 1]
-                e2 = Adot[e, 0, 2]
-                gdot = (bdot[e, 0] + a0 * v[d0] + a1 * v[d1] + a2 * v[d2]
-                        + e0 * q[d0] + e1 * q[d1] + e2 * q[d2])
-                c, dc = _damper(zeta, fp, fpp, g, m_eq[e], ramp_depth)
-                phi += c * gdot
-                if phi <= 0.0:
-                    continue
-                slope = fp + dc * gdot
-                k0 = slope * a0 + c * (c1 * a0 + e0)
-                k1 = slope * a1 + c * (c1 * a1 + e1)
-                k2 = slope * a2 + c * (c1 * a2 + e2)
-            else:
-                k0 = fp * a0
-                k1 = fp * a1
-                k2 = fp * a2
-            F[d0] += phi * a0
-            F[d1] += phi * a1
-            F[d2] += phi * a2
-            if want_tangent:
-                K[d0, d0] += a0 * k0
-                K[d0, d1] += a0 * k1
-                K[d0, d2] += a0 * k2
-                K[d1, d0] += a1 * k0
-                K[d1, d1] += a1 * k1
-                K[d1, d2] += a1 * k2
-                K[d2, d0] += a2 * k0
-                K[d2, d1] += a2 * k1
-                K[d2, d2] += a2 * k2
+        if PIN0 <= e < CARRIER_BEARING:
             continue
+        nl = n_local[e]
         if kind[e] == SCALAR:
             g = b[e, 0]
             for m in range(nl):
@@ -176,12 +266,10 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
                 F[dofs[e, m]] += phi * A[e, 0, m]
             if want_tangent:
                 for m in range(nl):
-                    dphi[m] = (fp + dc * gdot) * A[e, 0, m]
+                    G[0, m] = (fp + dc * gdot) * A[e, 0, m]
                     if damping:
-                        dphi[m] += c * (c1 * A[e, 0, m] + Adot[e, 0, m])
-                for m in range(nl):
-                    for k in range(nl):
-                        K[dofs[e, m], dofs[e, k]] += A[e, 0, m] * dphi[k]
+                        G[0, m] += c * (c1 * A[e, 0, m] + Adot[e, 0, m])
+                _add_element_tangent(K, dofs, e, A, G, 1, nl)
             continue
 
         # vector element: gap vector d = A q + b, circular dead zone of radius clearance
@@ -213,9 +301,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
                         G[r, m] = k * A[e, r, m]
                         if damping:
                             G[r, m] += c * (c1 * A[e, r, m] + Adot[e, r, m])
-                for m in range(nl):
-                    for k2 in range(nl):
-                        K[dofs[e, m], dofs[e, k2]] += A[e, 0, m] * G[0, k2] + A[e, 1, m] * G[1, k2]
+                _add_element_tangent(K, dofs, e, A, G, 2, nl)
             continue
 
         radius = math.sqrt(dx * dx + dy * dy)
@@ -260,20 +346,18 @@ def internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, c
                 proj = c * (nx * r0 + ny * r1)
                 G[0, m] += nx * proj
                 G[1, m] += ny * proj
-        for m in range(nl):
-            for k2 in range(nl):
-                K[dofs[e, m], dofs[e, k2]] += A[e, 0, m] * G[0, k2] + A[e, 1, m] * G[1, k2]
+        _add_element_tangent(K, dofs, e, A, G, 2, nl)
     return energy
 
 
-@njit(cache=True)
+@kernel()
 def solve_dense(K, rhs, x):
     """x = K^-1 rhs by Gaussian elimination with partial pivoting (K, rhs copied).
     Returns False if K is singular to working precision."""
     return solve_dense_inplace(K.copy(), rhs.copy(), x)
 
 
-@njit(cache=True)
+@kernel()
 def solve_dense_inplace(M, y, x):
     """As :func:`solve_dense`, overwriting M and y (the Newton loop's own work arrays)."""
     n = y.shape[0]
@@ -305,7 +389,7 @@ def solve_dense_inplace(M, y, x):
     return True
 
 
-@njit(cache=True, fastmath=FAST)
+@kernel(fastmath=FAST)
 def cholesky_solve_inplace(M, y, x):
     """x = M^-1 y for symmetric positive definite M (the static tangent: the Hessian of a
     convex energy plus the regularisation), overwriting M's lower triangle and y.
@@ -338,8 +422,8 @@ def cholesky_solve_inplace(M, y, x):
     return True
 
 
-@njit(cache=True)
-def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law, constant,
+@kernel()
+def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, kind, law, constant,
               clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping,
               want_tangent, v, F, K, R, force_scale):
     """R(q) = M (c0 q + acc_const) + F_int(q, c1 q + vel_const) - f_ext.
@@ -350,7 +434,8 @@ def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, ki
     n = q.shape[0]
     for i in range(n):
         v[i] = c1 * q[i] + vel_const[i]
-    potential = internal_force(q, v, c1, A, b, Adot, bdot, kind, law, constant, clearance, compression_only,
+    potential = internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, kind, law, constant, clearance,
+                               compression_only,
                                dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K)
     norm = 0.0
     for i in range(n):
@@ -367,8 +452,8 @@ def newton_workspace(n):
     return np.empty((8, n)), np.empty((2, n, n))
 
 
-@njit(cache=True)
-def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law, constant,
+@kernel()
+def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, kind, law, constant,
                  clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation,
                  damping, length_scale, xtol, ftol, max_iter, vectors, matrices):
     """Solve R(q) = 0 in place by Newton's method with a backtracking line search.
@@ -387,7 +472,8 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     K = matrices[0]
     K_t = matrices[1]
     force_scale = length_scale
-    norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind, law,
+    norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates,
+                                kind, law,
                                 constant, clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth,
                                 regularisation, damping, True, v, F, K, R, force_scale)
     if not math.isfinite(norm):
@@ -427,6 +513,7 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
             for i in range(n):
                 trial[i] = q[i] + alpha * dq[i]
             norm_t, potential_t = _residual(trial, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
+                                            pins, pin_rates,
                                             kind, law, constant, clearance, compression_only, dofs, n_local, m_eq,
                                             zeta, ramp_depth, regularisation, damping, True, v, F_t, K_t, R_t,
                                             force_scale)

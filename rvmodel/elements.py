@@ -39,12 +39,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
 
 __all__ = [
     "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry",
     "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "DOF_NAMES", "ELEMENT_GROUPS",
-    "rigid_mechanism_motion", "nominal_acceleration",
+    "rigid_mechanism_motion", "nominal_acceleration", "scatter_pin_rows", "gather_pin_rows", "N_PIN_CONTACTS",
 ]
 
 N_DOF = 20
@@ -56,6 +57,7 @@ CAM_BEARING0 = 7
 PIN0 = 13
 CARRIER_BEARING = PIN0 + N_DISCS * N_PINS
 N_ELEMENTS = CARRIER_BEARING + 1
+N_PIN_CONTACTS = N_DISCS * N_PINS
 MAX_LOCAL_DOF = 6
 
 SCALAR, VECTOR = 0, 1
@@ -142,7 +144,7 @@ def element_table(stiffness_si: dict, errors) -> ElementTable:
     return ElementTable(kind, law, constant, clearance, compression_only, dofs, n_local)
 
 
-@njit(cache=True)
+@kernel()
 def _profile_deviation(coefficients, n_orders, c1, s1):
     """Radial and pitch deviation sum_n c_n cos(n theta) + s_n sin(n theta) of a disc profile
     at the body angle theta with cos theta = c1, sin theta = s1 (angle-addition recurrence;
@@ -157,10 +159,13 @@ def _profile_deviation(coefficients, n_orders, c1, s1):
     return radial, pitch
 
 
-@njit(cache=True)
+@kernel()
 def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
-                     profile, profile_orders, A, b):
-    """Fill A (N_ELEMENTS, 2, 6) and b (N_ELEMENTS, 2) at carrier angle theta_c.
+                     profile, profile_orders, A, b, pins):
+    """Fill A (N_ELEMENTS, 2, 6) and b (N_ELEMENTS, 2) at carrier angle theta_c, but for the
+    pin contacts, whose gap rows go to ``pins`` (4, 80): n_x, n_y, lever, b of contact
+    40 j + k, a structure of arrays for the vectorised pin loop (:func:`scatter_pin_rows`
+    copies them into A, b).
 
     geo = [R_dc, R_e, r_bs, r_bp, alpha_op, R_z, r_pin, z_b, z_c, ratio, eccentric_ratio,
     equidistant modification, radial-shift modification];
@@ -173,8 +178,11 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
     r_dc, r_e, _, r_bp, alpha_op, r_z, r_pin, z_b, z_c, ratio, ecc_ratio = (
         geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10])
     equidistant, radial_shift = geo[11], geo[12]
-    A[:, :, :] = 0.0
-    b[:, :] = 0.0
+    # the pin rows of A and b are left as they are: the kernels read ``pins``
+    A[:PIN0] = 0.0
+    b[:PIN0] = 0.0
+    A[CARRIER_BEARING] = 0.0
+    b[CARRIER_BEARING] = 0.0
     theta_s = ratio * theta_c
     theta_crank = ecc_ratio * theta_c  # absolute crank angle theta_c + theta_p
     cos_c, sin_c = math.cos(theta_c), math.sin(theta_c)
@@ -242,10 +250,10 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
             norm = math.sqrt(vx * vx + vy * vy)
             nx, ny = vx / norm, vy / norm
             lever = r_e * z_c * (cc * ny - sc * nx)
-            e = 13 + 40 * j + k
-            A[e, 0, 0] = nx
-            A[e, 0, 1] = ny
-            A[e, 0, 2] = lever
+            e = 40 * j + k
+            pins[0, e] = nx
+            pins[1, e] = ny
+            pins[2, e] = lever
             # pin-centre error (radial, tangential) and pin-radius error
             dcx = err_pins[k, 0] * cp - err_pins[k, 1] * sp
             dcy = err_pins[k, 0] * sp + err_pins[k, 1] * cp
@@ -261,17 +269,30 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
                 radial_dev, pitch_dev = _profile_deviation(profile[j], profile_orders[j],
                                                            ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c)
                 gap += nx * (radial_dev * ca - pitch_dev * sa) + ny * (radial_dev * sa + pitch_dev * ca)
-            b[e, 0] = gap
+            pins[3, e] = gap
 
     # carrier-housing bearing: d = d_ca - A_c e(gamma_c)
-    e = 13 + 80
+    e = CARRIER_BEARING
     A[e, 0, 0] = 1.0
     A[e, 1, 1] = 1.0
     b[e, 0] = -err_polar[20, 0] * math.cos(err_polar[20, 1])
     b[e, 1] = -err_polar[20, 0] * math.sin(err_polar[20, 1])
 
 
-@njit(cache=True)
+def scatter_pin_rows(pins, A, b):
+    """Copy the pin contacts' gap rows (4, 80) into the element arrays A, b."""
+    A[PIN0:CARRIER_BEARING] = 0.0
+    b[PIN0:CARRIER_BEARING] = 0.0
+    A[PIN0:CARRIER_BEARING, 0, :3] = pins[:3].T
+    b[PIN0:CARRIER_BEARING, 0] = pins[3]
+
+
+def gather_pin_rows(A, b):
+    """The pin contacts' gap rows (4, 80) of the element arrays A, b."""
+    return np.ascontiguousarray(np.vstack([A[PIN0:CARRIER_BEARING, 0, :3].T, b[PIN0:CARRIER_BEARING, 0]]))
+
+
+@kernel()
 def nominal_acceleration(theta_c, geo, planet_angles, disc_phases, omega, out):
     """Fill ``out`` (20) with the acceleration of every reference point along the
     theoretical motion (fixed frame): the crank centres' R_dc w^2 and the discs'

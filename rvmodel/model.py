@@ -15,7 +15,8 @@ import math
 import numpy as np
 
 from .elements import (N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
-                       crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration)
+                       crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration,
+                       N_PIN_CONTACTS, scatter_pin_rows, gather_pin_rows)
 from .assembly import internal_force, reduced_masses, force_law
 from .errors import ErrorSet
 from .parameters import ReducerParameters, OperatingPoint
@@ -58,8 +59,10 @@ class ReducerModel:
         return A, b
 
     def fill_geometry(self, theta_c, A, b):
+        pins = np.empty((4, N_PIN_CONTACTS))
         element_geometry(theta_c, self.geo, self.planet_angles, self.disc_phases, self.pin_directions,
-                         self.err_polar, self.err_pins, self.profile, self.profile_orders, A, b)
+                         self.err_polar, self.err_pins, self.profile, self.profile_orders, A, b, pins)
+        scatter_pin_rows(pins, A, b)
 
     def gaps(self, q: np.ndarray, theta_c: float) -> np.ndarray:
         """Gap of every element at q: scalar gap g, or |d| - clearance for vector elements."""
@@ -98,14 +101,15 @@ class ReducerModel:
         """Fill F (and K) with the internal force and its tangent; returns the elastic energy."""
         t = self.table
         p = self.parameters
-        return internal_force(q, v, c1, A, b, Adot, bdot, t.kind, t.law, t.constant, t.clearance, t.compression_only,
-                       t.dofs, t.n_local, m_eq, p.damping_ratio, p.damping_ramp_depth, self.regularisation,
-                       damping, want_tangent, F, K)
+        return internal_force(q, v, c1, A, b, Adot, bdot, gather_pin_rows(A, b), gather_pin_rows(Adot, bdot),
+                              t.kind, t.law, t.constant, t.clearance, t.compression_only, t.dofs, t.n_local, m_eq,
+                              p.damping_ratio, p.damping_ramp_depth, self.regularisation, damping, want_tangent, F, K)
 
     def reduced_masses(self, A) -> np.ndarray:
         out = np.empty(N_ELEMENTS)
         t = self.table
-        reduced_masses(A, t.kind, t.dofs, t.n_local, 1.0 / self.mass, out)
+        reduced_masses(A, gather_pin_rows(A, np.zeros((N_ELEMENTS, 2))), t.kind, t.dofs, t.n_local, 1.0 / self.mass,
+                       out)
         return out
 
     def nominal_acceleration(self, theta_c: float) -> np.ndarray:

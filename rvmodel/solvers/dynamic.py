@@ -17,10 +17,12 @@ the same angles as :func:`~rvmodel.solvers.quasistatic.solve_quasistatic`.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .._jit import kernel
 
 from ..assembly import newton_solve, reduced_masses
-from ..elements import N_DOF, N_ELEMENTS, element_geometry, nominal_acceleration
+from ..elements import (N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry, nominal_acceleration,
+                        scatter_pin_rows)
 from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
 from .result import SolverResult, ConvergenceError
@@ -38,22 +40,23 @@ def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
     return 0.5 + numerical_damping, (1.0 + numerical_damping) ** 2 / 4.0
 
 
-@njit(cache=True)
+@kernel()
 def _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
-                        profile, profile_orders, A, b, Adot, bdot, Ap, bp):
+                        profile, profile_orders, A, b, pins, Adot, bdot, pin_rates, Ap, bp, pins_p):
     h = GEOMETRY_RATE_STEP
     element_geometry(theta + h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
-                     profile_orders, Ap, bp)
+                     profile_orders, Ap, bp, pins_p)
     element_geometry(theta - h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
-                     profile_orders, Adot, bdot)
+                     profile_orders, Adot, bdot, pin_rates)
     scale = omega / (2.0 * h)
     Adot[:, :, :] = (Ap - Adot) * scale
     bdot[:, :] = (bp - bdot) * scale
+    pin_rates[:, :] = (pins_p - pin_rates) * scale
     element_geometry(theta, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
-                     profile_orders, A, b)
+                     profile_orders, A, b, pins)
 
 
-@njit(cache=True)
+@kernel()
 def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, gamma, beta, geo, planet_angles,
                    disc_phases, pin_directions, err_polar, err_pins, profile, profile_orders, mass, f_ext, kind, law,
                    constant, clearance, compression_only, dofs, n_local, zeta, ramp_depth, regularisation,
@@ -66,6 +69,9 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
     bdot = np.empty((n_el, 2))
     Ap = np.empty((n_el, 2, 6))
     bp = np.empty((n_el, 2))
+    pins = np.empty((4, N_PIN_CONTACTS))
+    pin_rates = np.empty((4, N_PIN_CONTACTS))
+    pins_p = np.empty((4, N_PIN_CONTACTS))
     m_eq = np.empty(n_el)
     inverse_mass = 1.0 / mass
     a_nom = np.empty(n)
@@ -83,15 +89,16 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
     for step in range(1, n_steps + 1):
         theta = theta0 + step * dtheta
         _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
-                            profile, profile_orders, A, b, Adot, bdot, Ap, bp)
-        reduced_masses(A, kind, dofs, n_local, inverse_mass, m_eq)
+                            profile, profile_orders, A, b, pins, Adot, bdot, pin_rates, Ap, bp, pins_p)
+        reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, m_eq)
         nominal_acceleration(theta, geo, planet_angles, disc_phases, omega, a_nom)
         for i in range(n):
             q_prev[i] = q[i]
             acc_const[i] = -c0 * q[i] - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i] + a_nom[i]
             vel_const[i] = -c1 * q[i] + (1.0 - gamma / beta) * v[i] + dt * (1.0 - 0.5 * gamma / beta) * a[i]
             q[i] = q[i] + dt * v[i] + 0.5 * dt * dt * a[i]
-        status, iters, res = newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, kind,
+        status, iters, res = newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
+                                          pin_rates, kind,
                                           law, constant, clearance, compression_only, dofs, n_local, m_eq, zeta,
                                           ramp_depth, regularisation, True, length_scale, xtol, ftol, max_iter,
                                           vectors, matrices)
@@ -124,9 +131,12 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
     A = np.empty((N_ELEMENTS, 2, 6))
     b = np.empty((N_ELEMENTS, 2))
     Adot, bdot = np.empty_like(A), np.empty_like(b)
+    pins, pin_rates = np.empty((4, N_PIN_CONTACTS)), np.empty((4, N_PIN_CONTACTS))
     _geometry_and_rates(theta, omega, model.geo, model.planet_angles, model.disc_phases, model.pin_directions,
-                        model.err_polar, model.err_pins, model.profile, model.profile_orders, A, b, Adot, bdot,
-                        np.empty_like(A), np.empty_like(b))
+                        model.err_polar, model.err_pins, model.profile, model.profile_orders, A, b, pins, Adot, bdot,
+                        pin_rates, np.empty_like(A), np.empty_like(b), np.empty_like(pins))
+    scatter_pin_rows(pins, A, b)
+    scatter_pin_rows(pin_rates, Adot, bdot)
     F = np.empty(N_DOF)
     K = np.empty((N_DOF, N_DOF))
     model.internal(q0, v0, 0.0, A, b, Adot, bdot, model.reduced_masses(A), True, F, K, want_tangent=False)

@@ -9,10 +9,11 @@ load is ramped in from the solution of a linearised, bilateral model.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .._jit import kernel
 
 from ..assembly import newton_solve, newton_workspace, NEWTON_CONVERGED
-from ..elements import N_DOF, N_ELEMENTS, VECTOR, LINEAR, element_geometry
+from ..elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, VECTOR, LINEAR, element_geometry, gather_pin_rows
 from ..model import ReducerModel
 from .result import SolverResult, ConvergenceError
 
@@ -52,7 +53,8 @@ def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
     t = model.table
     p = model.parameters
     zeros = np.zeros(N_DOF)
-    return newton_solve(q, model.mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, t.kind, t.law, t.constant, t.clearance,
+    pins = gather_pin_rows(A, b)
+    return newton_solve(q, model.mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, t.kind, t.law, t.constant, t.clearance,
                         t.compression_only, t.dofs, t.n_local, np.zeros(N_ELEMENTS), p.damping_ratio,
                         p.damping_ramp_depth, model.regularisation, False, model.length_scale,
                         xtol, ftol, max_iter, *newton_workspace(N_DOF))
@@ -87,7 +89,7 @@ def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray
     return q, total
 
 
-@njit(cache=True)
+@kernel()
 def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile, profile_orders,
            mass, f_ext, kind, law, constant, clearance, compression_only, dofs, n_local, zeta, ramp_depth,
            regularisation, length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
@@ -95,6 +97,7 @@ def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_pola
     n_el = kind.shape[0]
     A = np.empty((n_el, 2, 6))
     b = np.empty((n_el, 2))
+    pins = np.empty((4, N_PIN_CONTACTS))
     m_eq = np.zeros(n_el)
     zeros = np.zeros(q0.shape[0])
     vectors = np.empty((8, q0.shape[0]))
@@ -108,8 +111,8 @@ def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_pola
             for i in range(q.shape[0]):
                 q[i] = 2.0 * q_out[step - 1, i] - q_out[step - 2, i]
         element_geometry(angles[step], geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
-                         profile, profile_orders, A, b)
-        status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, kind, law,
+                         profile, profile_orders, A, b, pins)
+        status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, kind, law,
                                           constant, clearance, compression_only, dofs, n_local, m_eq, zeta,
                                           ramp_depth, regularisation, False, length_scale, xtol, ftol, max_iter,
                                           vectors, matrices)
