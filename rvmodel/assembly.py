@@ -116,7 +116,7 @@ def reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, out):
         out[e] = rows / total if total > 0.0 else 0.0
 
 
-@kernel(fastmath=FAST)
+@kernel(fastmath=FAST, inline="always")
 def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth, damping, want_tangent, F, K):
     """Add the 40 Palmgren contacts of disc j to F (and K); returns their elastic energy.
 
@@ -216,15 +216,17 @@ def _add_element_tangent(K, dofs, e, A, G, rows, nl):
 
 
 @kernel(fastmath=FAST)
-def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, kind, law, constant, clearance, compression_only,
-                   dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K):
+def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth, regularisation,
+                   damping, want_tangent, F, K):
     """F = sum over elements of the generalised element force (+ regularisation);
     K = dF/dq, with v = v(q) of slope c1 (0 in statics).  Returns the elastic energy
     (regularisation included; damping is not conservative and has none).
 
     The pin contacts are read from ``pins`` / ``pin_rates`` (see :func:`_pin_contacts`),
-    every other element from its rows of A, b, Adot, bdot.
+    every other element from its rows of A, b, Adot, bdot.  ``table`` is
+    :meth:`rvmodel.elements.ElementTable.arrays`.
     """
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
     n = q.shape[0]
     energy = 0.0
     for i in range(n):
@@ -389,6 +391,124 @@ def solve_dense_inplace(M, y, x):
     return True
 
 
+# The tangent's block structure (see elements.py): the sun, each disc and the carrier couple
+# to the cranks only, never to one another (the sun through the meshes, the discs through the
+# cam bearings, the carrier through the crank bearings).  Eliminating these four groups leaves
+# a 9 x 9 system on the crank DOFs.
+CRANK_DOF0, N_CRANK_DOFS = 2, 9
+GROUP_FIRST = (0, 11, 14, 17)  # sun, disc 1, disc 2, carrier
+GROUP_SIZE = (2, 3, 3, 3)
+# a group's factor (3, 24): [I | W = M_gg^-1 M_gc | M_gg^-1 | M_cg^T]
+_W, _INV, _MCG, _GROUP_COLUMNS = 3, 12, 15, 24
+CRANK_PIVOT_RATIO = 1e-6  # smallest pivot of the crank system, relative to its column
+
+
+@kernel(fastmath=FAST, inline="always")
+def _factor_group(M, first, size, B, S):
+    """Factor one DOF group (``size`` DOFs from ``first``) that couples to the cranks only,
+    and subtract its part from the crank system: S -= M_cg M_gg^-1 M_gc.
+
+    Gauss-Jordan on [M_gg | M_gc | I] without pivoting: the block is dominated by its own
+    contact stiffness, mass term and regularisation.  Returns False on a zero pivot."""
+    for a in range(size):
+        for k in range(size):
+            B[a, k] = M[first + a, first + k]
+            B[a, _INV + k] = 1.0 if a == k else 0.0
+        for m in range(N_CRANK_DOFS):
+            B[a, _W + m] = M[first + a, CRANK_DOF0 + m]
+            B[a, _MCG + m] = M[CRANK_DOF0 + m, first + a]
+    for col in range(size):
+        pivot = B[col, col]
+        if pivot == 0.0:
+            return False
+        inv = 1.0 / pivot
+        for k in range(_MCG):
+            B[col, k] *= inv
+        for a in range(size):
+            if a != col:
+                factor = B[a, col]
+                for k in range(_MCG):
+                    B[a, k] -= factor * B[col, k]
+    for m in range(N_CRANK_DOFS):
+        for a in range(size):
+            coupling = B[a, _MCG + m]
+            for n in range(N_CRANK_DOFS):
+                S[m, n] -= coupling * B[a, _W + n]
+    return True
+
+
+@kernel(fastmath=FAST)
+def factor_tangent(M, groups, S):
+    """Factor the model's 20 x 20 tangent M (symmetric or not) by its block structure.
+
+    The sun, disc and carrier groups are eliminated onto the cranks (:func:`_factor_group`,
+    factors in ``groups`` (4, 3, 24)) and the 9 x 9 crank system ``S`` is LU-factored in
+    place in the natural order.  That order is stable here: S is the Schur complement of a
+    tangent whose symmetric part is positive definite (elastic stiffness, Newmark mass
+    term, regularisation; damping adds a small unsymmetric part).  Should a pivot fall
+    below ``CRANK_PIVOT_RATIO`` of its column, this returns False and the caller solves
+    by Gaussian elimination with partial pivoting instead.  About a third of the work of
+    a dense factorisation, and the factors serve any number of right-hand sides
+    (:func:`solve_factored_tangent`).  M is left as it is.
+    """
+    for m in range(N_CRANK_DOFS):
+        for n in range(N_CRANK_DOFS):
+            S[m, n] = M[CRANK_DOF0 + m, CRANK_DOF0 + n]
+    if not _factor_group(M, 0, 2, groups[0], S):
+        return False
+    if not _factor_group(M, 11, 3, groups[1], S):
+        return False
+    if not _factor_group(M, 14, 3, groups[2], S):
+        return False
+    if not _factor_group(M, 17, 3, groups[3], S):
+        return False
+    for col in range(N_CRANK_DOFS):
+        biggest = 0.0
+        for row in range(col, N_CRANK_DOFS):
+            biggest = max(biggest, abs(S[row, col]))
+        if not (abs(S[col, col]) >= CRANK_PIVOT_RATIO * biggest and biggest > 0.0):
+            return False
+        inv = 1.0 / S[col, col]
+        for row in range(col + 1, N_CRANK_DOFS):
+            S[row, col] *= inv
+            factor = S[row, col]
+            for k in range(col + 1, N_CRANK_DOFS):
+                S[row, k] -= factor * S[col, k]
+    return True
+
+
+@kernel(fastmath=FAST)
+def solve_factored_tangent(groups, S, y, x):
+    """x = M^-1 y from the factors of :func:`factor_tangent` (y is left as it is)."""
+    for g in range(4):
+        first = GROUP_FIRST[g]
+        for a in range(GROUP_SIZE[g]):
+            z = 0.0
+            for k in range(GROUP_SIZE[g]):
+                z += groups[g, a, _INV + k] * y[first + k]
+            x[first + a] = z  # z_g = M_gg^-1 y_g, kept in x until x_c is known
+    for m in range(N_CRANK_DOFS):
+        s = y[CRANK_DOF0 + m]
+        for g in range(4):
+            for a in range(GROUP_SIZE[g]):
+                s -= groups[g, a, _MCG + m] * x[GROUP_FIRST[g] + a]
+        for k in range(m):
+            s -= S[m, k] * x[CRANK_DOF0 + k]
+        x[CRANK_DOF0 + m] = s
+    for m in range(N_CRANK_DOFS - 1, -1, -1):
+        s = x[CRANK_DOF0 + m]
+        for k in range(m + 1, N_CRANK_DOFS):
+            s -= S[m, k] * x[CRANK_DOF0 + k]
+        x[CRANK_DOF0 + m] = s / S[m, m]
+    for g in range(4):
+        first = GROUP_FIRST[g]
+        for a in range(GROUP_SIZE[g]):
+            s = x[first + a]
+            for n in range(N_CRANK_DOFS):
+                s -= groups[g, a, _W + n] * x[CRANK_DOF0 + n]
+            x[first + a] = s
+
+
 @kernel(fastmath=FAST)
 def cholesky_solve_inplace(M, y, x):
     """x = M^-1 y for symmetric positive definite M (the static tangent: the Hessian of a
@@ -422,10 +542,9 @@ def cholesky_solve_inplace(M, y, x):
     return True
 
 
-@kernel()
-def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, kind, law, constant,
-              clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping,
-              want_tangent, v, F, K, R, force_scale):
+@kernel(inline="always")
+def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta,
+              ramp_depth, regularisation, damping, want_tangent, v, F, K, R, force_scale):
     """R(q) = M (c0 q + acc_const) + F_int(q, c1 q + vel_const) - f_ext.
 
     Returns the scaled residual max-norm (rotational rows divided by a reference
@@ -434,9 +553,8 @@ def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pi
     n = q.shape[0]
     for i in range(n):
         v[i] = c1 * q[i] + vel_const[i]
-    potential = internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, kind, law, constant, clearance,
-                               compression_only,
-                               dofs, n_local, m_eq, zeta, ramp_depth, regularisation, damping, want_tangent, F, K)
+    potential = internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth,
+                               regularisation, damping, want_tangent, F, K)
     norm = 0.0
     for i in range(n):
         R[i] = F[i] + mass[i] * (c0 * q[i] + acc_const[i]) - f_ext[i]
@@ -447,24 +565,42 @@ def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pi
     return norm, potential
 
 
+@kernel()
 def newton_workspace(n):
-    """Work arrays of :func:`newton_solve` for ``n`` DOFs."""
-    return np.empty((8, n)), np.empty((2, n, n))
+    """Work arrays of :func:`newton_solve` for ``n`` DOFs: vectors (8, n), matrices (2, n, n),
+    and the tangent's factors (:func:`factor_tangent`)."""
+    return (np.empty((8, n)), np.empty((2, n, n)), np.empty((4, 3, _GROUP_COLUMNS)),
+            np.empty((N_CRANK_DOFS, N_CRANK_DOFS)))
+
+
+# Below this Newton step (m) the residual at the new point is evaluated without the tangent:
+# the step left is then so small that a chord step (the factors already at hand, no new
+# tangent) is expected to finish.
+CHORD_STEP = 1e-8
 
 
 @kernel()
-def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, kind, law, constant,
-                 clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth, regularisation,
-                 damping, length_scale, xtol, ftol, max_iter, vectors, matrices):
+def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta,
+                 ramp_depth, regularisation, damping, length_scale, xtol, ftol, max_iter, vectors, matrices, groups,
+                 crank_system):
     """Solve R(q) = 0 in place by Newton's method with a backtracking line search.
 
     Converged when a full Newton step is below ``xtol`` (m; rotations times a
     reference length), when Newton's error estimate theta / (1 - theta) * step
     (theta the contraction of two successive full steps) is, or when the scaled
     residual is below ``ftol`` (N).
-    ``vectors`` (8, n) and ``matrices`` (2, n, n) are work arrays
+
+    Finishing by a chord step: after a full Newton step below ``CHORD_STEP`` the
+    residual is evaluated without its tangent, and the next correction is solved
+    with the factors of the previous tangent.  When its contraction estimate meets
+    ``xtol`` the chord step ends the solve; otherwise the tangent is evaluated and
+    Newton goes on.  This saves one tangent assembly and one factorisation in most
+    solves, and the converged point is the same (the residual is what vanishes).
+
+    ``vectors``, ``matrices``, ``groups``, ``crank_system`` are work arrays
     (:func:`newton_workspace`), allocated once per sweep rather than once per step.
-    Returns (status, iterations, scaled residual norm).
+    Returns (status, iterations, scaled residual norm); iterations count the
+    linear solves, chord steps included.
     """
     n = q.shape[0]
     v, F, R, dq, trial, F_t, R_t, rhs = (vectors[0], vectors[1], vectors[2], vectors[3], vectors[4],
@@ -473,31 +609,35 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     K_t = matrices[1]
     force_scale = length_scale
     norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates,
-                                kind, law,
-                                constant, clearance, compression_only, dofs, n_local, m_eq, zeta, ramp_depth,
-                                regularisation, damping, True, v, F, K, R, force_scale)
+                                table, m_eq, zeta, ramp_depth, regularisation, damping, True, v, F, K, R, force_scale)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
+    tangent_at_q = True  # K holds the tangent at q
     previous_step = 0.0
+    solves = 0
     for iteration in range(1, max_iter + 1):
         if norm <= ftol:
-            return NEWTON_CONVERGED, iteration - 1, norm
+            return NEWTON_CONVERGED, solves, norm
+        if not tangent_at_q:
+            norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
+                                        pin_rates, table, m_eq, zeta, ramp_depth, regularisation, damping, True, v,
+                                        F, K, R, force_scale)
         for i in range(n):
             rhs[i] = -R[i]
-        # K is rebuilt at the trial point, so the solve may overwrite it.  Without damping
-        # the tangent is symmetric positive definite (convex statics, or statics plus the
-        # Newmark mass term), so Cholesky serves; damping makes it unsymmetric.
-        if damping:
-            solved = solve_dense_inplace(K, rhs, dq)
-        else:
-            solved = cholesky_solve_inplace(K, rhs, dq)
-        if not solved:
-            return NEWTON_NOT_FINITE, iteration, norm
+        factored = factor_tangent(K, groups, crank_system)
+        if factored:
+            solve_factored_tangent(groups, crank_system, rhs, dq)
+        elif not solve_dense_inplace(K, rhs, dq):  # K is rebuilt before it is needed again
+            return NEWTON_NOT_FINITE, solves, norm
+        solves += 1
+        tangent_at_q = False
         step = 0.0
         slope = 0.0  # directional derivative of the potential along dq (< 0: descent)
         for i in range(n):
             step = max(step, abs(dq[i]) * length_scale[i])
             slope += R[i] * dq[i]
+        if not math.isfinite(step):
+            return NEWTON_NOT_FINITE, solves, norm
         # Newton's error estimate: with the contraction theta = step / previous full step,
         # the error left after this step is at most theta / (1 - theta) * step.  Below xtol
         # the step is taken without evaluating the residual once more.
@@ -506,17 +646,16 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
             if theta < 0.5 and theta / (1.0 - theta) * step <= xtol:
                 for i in range(n):
                     q[i] += dq[i]
-                return NEWTON_CONVERGED, iteration, norm
+                return NEWTON_CONVERGED, solves, norm
+        want_tangent = step > CHORD_STEP
         alpha = 1.0
         accepted = False
         for _ in range(40):
             for i in range(n):
                 trial[i] = q[i] + alpha * dq[i]
             norm_t, potential_t = _residual(trial, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
-                                            pins, pin_rates,
-                                            kind, law, constant, clearance, compression_only, dofs, n_local, m_eq,
-                                            zeta, ramp_depth, regularisation, damping, True, v, F_t, K_t, R_t,
-                                            force_scale)
+                                            pins, pin_rates, table, m_eq, zeta, ramp_depth, regularisation, damping,
+                                            want_tangent, v, F_t, K_t, R_t, force_scale)
             if math.isfinite(norm_t):
                 if alpha * step <= xtol or norm_t <= (1.0 - 1e-4 * alpha) * norm:
                     accepted = True
@@ -529,16 +668,32 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                     break
             alpha *= 0.5
         if not accepted:
-            return NEWTON_LINE_SEARCH_FAILED, iteration, norm
+            return NEWTON_LINE_SEARCH_FAILED, solves, norm
         for i in range(n):
             q[i] = trial[i]
-        # the trial point's residual and tangent become the current ones
+        # the trial point's residual (and tangent) become the current ones
         R, R_t = R_t, R
-        K, K_t = K_t, K
         F, F_t = F_t, F
+        if want_tangent:
+            K, K_t = K_t, K
+            tangent_at_q = True
         norm = norm_t
         potential = potential_t
         if alpha == 1.0 and step <= xtol:
-            return NEWTON_CONVERGED, iteration, norm
+            return NEWTON_CONVERGED, solves, norm
         previous_step = step if alpha == 1.0 else 0.0
+        if factored and alpha == 1.0 and not tangent_at_q:
+            # the chord step: the correction at q from the factors of the previous tangent
+            for i in range(n):
+                rhs[i] = -R[i]
+            solve_factored_tangent(groups, crank_system, rhs, dq)
+            solves += 1
+            chord = 0.0
+            for i in range(n):
+                chord = max(chord, abs(dq[i]) * length_scale[i])
+            theta = chord / step
+            if theta < 0.5 and theta / (1.0 - theta) * chord <= xtol:
+                for i in range(n):
+                    q[i] += dq[i]
+                return NEWTON_CONVERGED, solves, norm
     return NEWTON_MAX_ITER, max_iter, norm

@@ -110,6 +110,11 @@ class ElementTable:
         self.dofs = dofs
         self.n_local = n_local
 
+    def arrays(self) -> tuple:
+        """The arrays as the kernels take them: (kind, law, constant, clearance,
+        compression_only, dofs, n_local)."""
+        return (self.kind, self.law, self.constant, self.clearance, self.compression_only, self.dofs, self.n_local)
+
 
 def element_table(stiffness_si: dict, errors) -> ElementTable:
     """Build the element table from SI stiffnesses (:meth:`ContactStiffness.si`)

@@ -102,8 +102,7 @@ class ReducerModel:
         t = self.table
         p = self.parameters
         return internal_force(q, v, c1, A, b, Adot, bdot, gather_pin_rows(A, b), gather_pin_rows(Adot, bdot),
-                              t.kind, t.law, t.constant, t.clearance, t.compression_only, t.dofs, t.n_local, m_eq,
-                              p.damping_ratio, p.damping_ramp_depth, self.regularisation, damping, want_tangent, F, K)
+                              t.arrays(), m_eq, p.damping_ratio, p.damping_ramp_depth, self.regularisation, damping, want_tangent, F, K)
 
     def reduced_masses(self, A) -> np.ndarray:
         out = np.empty(N_ELEMENTS)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .._jit import kernel
 
-from ..assembly import newton_solve, reduced_masses
+from ..assembly import newton_solve, newton_workspace, reduced_masses
 from ..elements import (N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry, nominal_acceleration,
                         scatter_pin_rows)
 from ..model import ReducerModel
@@ -49,18 +49,23 @@ def _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_direc
     element_geometry(theta - h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
                      profile_orders, Adot, bdot, pin_rates)
     scale = omega / (2.0 * h)
-    Adot[:, :, :] = (Ap - Adot) * scale
-    bdot[:, :] = (bp - bdot) * scale
-    pin_rates[:, :] = (pins_p - pin_rates) * scale
+    for e in range(A.shape[0]):
+        for r in range(2):
+            for m in range(A.shape[2]):
+                Adot[e, r, m] = (Ap[e, r, m] - Adot[e, r, m]) * scale
+            bdot[e, r] = (bp[e, r] - bdot[e, r]) * scale
+    for r in range(pins.shape[0]):
+        for k in range(pins.shape[1]):
+            pin_rates[r, k] = (pins_p[r, k] - pin_rates[r, k]) * scale
     element_geometry(theta, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
                      profile_orders, A, b, pins)
 
 
 @kernel()
 def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, gamma, beta, geo, planet_angles,
-                   disc_phases, pin_directions, err_polar, err_pins, profile, profile_orders, mass, f_ext, kind, law,
-                   constant, clearance, compression_only, dofs, n_local, zeta, ramp_depth, regularisation,
-                   length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
+                   disc_phases, pin_directions, err_polar, err_pins, profile, profile_orders, mass, f_ext, table,
+                   zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
+    kind, _, _, _, _, dofs, n_local = table
     n_el = kind.shape[0]
     n = q0.shape[0]
     A = np.empty((n_el, 2, 6))
@@ -81,8 +86,7 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
     v = v0.copy()
     a = a0.copy()
     q_prev = np.empty(n)
-    vectors = np.empty((8, n))
-    matrices = np.empty((2, n, n))
+    vectors, matrices, groups, crank_system = newton_workspace(n)
     dt = dtheta / omega
     c0 = 1.0 / (beta * dt * dt)
     c1 = gamma / (beta * dt)
@@ -98,10 +102,9 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
             vel_const[i] = -c1 * q[i] + (1.0 - gamma / beta) * v[i] + dt * (1.0 - 0.5 * gamma / beta) * a[i]
             q[i] = q[i] + dt * v[i] + 0.5 * dt * dt * a[i]
         status, iters, res = newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
-                                          pin_rates, kind,
-                                          law, constant, clearance, compression_only, dofs, n_local, m_eq, zeta,
-                                          ramp_depth, regularisation, True, length_scale, xtol, ftol, max_iter,
-                                          vectors, matrices)
+                                          pin_rates, table, m_eq, zeta, ramp_depth, regularisation, True,
+                                          length_scale, xtol, ftol, max_iter, vectors, matrices, groups,
+                                          crank_system)
         if status != 0:
             return step, status, res
         for i in range(n):
@@ -183,8 +186,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     failed, status, res = _newmark_sweep(
         theta0, dtheta, n_run_in + n - 1, n_run_in, q0, v0, a0, model.carrier_speed, gamma, beta, model.geo,
         model.planet_angles, model.disc_phases, model.pin_directions, model.err_polar, model.err_pins, model.profile,
-        model.profile_orders, model.mass, model.load, t.kind, t.law, t.constant, t.clearance, t.compression_only,
-        t.dofs, t.n_local, p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
+        model.profile_orders, model.mass, model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
         xtol, ftol, max_iter, q_out, iterations, residuals)
     if failed >= 0:
         raise ConvergenceError("dynamic", int(failed), float(theta0 + failed * dtheta), int(status), float(res))

@@ -54,10 +54,9 @@ def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
     p = model.parameters
     zeros = np.zeros(N_DOF)
     pins = gather_pin_rows(A, b)
-    return newton_solve(q, model.mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, t.kind, t.law, t.constant, t.clearance,
-                        t.compression_only, t.dofs, t.n_local, np.zeros(N_ELEMENTS), p.damping_ratio,
-                        p.damping_ramp_depth, model.regularisation, False, model.length_scale,
-                        xtol, ftol, max_iter, *newton_workspace(N_DOF))
+    return newton_solve(q, model.mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, t.arrays(),
+                        np.zeros(N_ELEMENTS), p.damping_ratio, p.damping_ramp_depth, model.regularisation, False,
+                        model.length_scale, xtol, ftol, max_iter, *newton_workspace(N_DOF))
 
 
 def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray | None = None,
@@ -91,17 +90,16 @@ def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray
 
 @kernel()
 def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile, profile_orders,
-           mass, f_ext, kind, law, constant, clearance, compression_only, dofs, n_local, zeta, ramp_depth,
-           regularisation, length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
+           mass, f_ext, table, zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, q_out,
+           iterations, residuals):
     """Continue the static equilibrium over ``angles``; returns the failing step or -1."""
-    n_el = kind.shape[0]
+    n_el = table[0].shape[0]
     A = np.empty((n_el, 2, 6))
     b = np.empty((n_el, 2))
     pins = np.empty((4, N_PIN_CONTACTS))
     m_eq = np.zeros(n_el)
     zeros = np.zeros(q0.shape[0])
-    vectors = np.empty((8, q0.shape[0]))
-    matrices = np.empty((2, q0.shape[0], q0.shape[0]))
+    vectors, matrices, groups, crank_system = newton_workspace(q0.shape[0])
     q = q0.copy()
     for step in range(angles.shape[0]):
         if step >= 3:
@@ -112,10 +110,9 @@ def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_pola
                 q[i] = 2.0 * q_out[step - 1, i] - q_out[step - 2, i]
         element_geometry(angles[step], geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
                          profile, profile_orders, A, b, pins)
-        status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, kind, law,
-                                          constant, clearance, compression_only, dofs, n_local, m_eq, zeta,
-                                          ramp_depth, regularisation, False, length_scale, xtol, ftol, max_iter,
-                                          vectors, matrices)
+        status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, table,
+                                          m_eq, zeta, ramp_depth, regularisation, False, length_scale, xtol, ftol,
+                                          max_iter, vectors, matrices, groups, crank_system)
         iterations[step] = iters
         residuals[step] = res
         if status != 0:
@@ -160,8 +157,7 @@ def solve_quasistatic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT
     p = model.parameters
     failed, status = _sweep(angles, q0, model.geo, model.planet_angles, model.disc_phases, model.pin_directions,
                             model.err_polar, model.err_pins, model.profile, model.profile_orders, model.mass,
-                            model.load, t.kind, t.law, t.constant, t.clearance, t.compression_only, t.dofs,
-                            t.n_local, p.damping_ratio, p.damping_ramp_depth, model.regularisation,
+                            model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation,
                             model.length_scale, xtol, ftol, max_iter, q_out, iterations, residuals)
     if failed >= 0:
         raise ConvergenceError("quasistatic", int(failed), float(angles[failed]), int(status),

@@ -1,0 +1,109 @@
+"""The compiled kernels' numerical building blocks: the ninth root of the Palmgren
+law, the block factorisation of the tangent, and the Newton stop (chord finish)."""
+
+import numpy as np
+import pytest
+
+from rvmodel import ErrorSet, build_model, solve_quasistatic
+from rvmodel.assembly import (factor_tangent, solve_factored_tangent, solve_dense, newton_workspace, ninth_root,
+                              force_law)
+from rvmodel.elements import N_DOF, N_ELEMENTS, PALMGREN
+from rvmodel._jit import kernel
+
+
+@kernel()
+def _ninth_roots(x):
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        out[i] = ninth_root(x[i])
+    return out
+
+
+def test_ninth_root_is_correct_to_a_few_ulp():
+    """Over far more than the physical range of C g (N^0.9; about 1e-20 to 1e7), against
+    cbrt(cbrt(x)), which is good to about one ulp (exp(log(x) / 9) is not: its error grows
+    with |log x|)."""
+    x = np.logspace(-250, 250, 200_001)
+    assert np.max(np.abs(_ninth_roots(x) / np.cbrt(np.cbrt(x)) - 1.0)) < 4 * np.finfo(float).eps
+    # and around every power of two, where the bit-level guess is coarsest
+    edges = np.ldexp(1.0, np.arange(-60, 61))
+    near = np.concatenate([edges * (1 - 1e-15), edges, edges * (1 + 1e-15)])
+    assert np.max(np.abs(_ninth_roots(near) / np.cbrt(np.cbrt(near)) - 1.0)) < 4 * np.finfo(float).eps
+
+
+def test_palmgren_force_law_and_its_derivatives():
+    constant, p = 3.7e9, 2.3e-6
+    f, fp, fpp = force_law(PALMGREN, constant, p)
+    assert f == pytest.approx((constant * p) ** (10 / 9), rel=1e-15)
+    h = 1e-6 * p
+    assert fp == pytest.approx((force_law(PALMGREN, constant, p + h)[0]
+                                - force_law(PALMGREN, constant, p - h)[0]) / (2 * h), rel=1e-8)
+    assert fpp == pytest.approx((force_law(PALMGREN, constant, p + h)[1]
+                                 - force_law(PALMGREN, constant, p - h)[1]) / (2 * h), rel=1e-7)
+
+
+def _tangent(model, theta, q, damping):
+    A, b = model.geometry_at(theta)
+    F = np.empty(N_DOF)
+    K = np.empty((N_DOF, N_DOF))
+    if damping:
+        Adot, bdot = model.geometry_at(theta + 1e-3)
+        v = np.linspace(-1e-3, 1e-3, N_DOF)
+        model.internal(q, v, 2.0e4, A, b, (Adot - A) * 10, (bdot - b) * 10, model.reduced_masses(A), True, F, K)
+        K += np.diag(model.mass) * 4e7  # the Newmark mass term
+    else:
+        model.internal(q, np.zeros(N_DOF), 0.0, A, b, A * 0, b * 0, np.zeros(N_ELEMENTS), False, F, K)
+    return K
+
+
+@pytest.fixture(scope="module")
+def loaded_state():
+    model = build_model(errors=ErrorSet.from_dict({
+        "cam_bore_clearance": {"clearance_um": 2.0},
+        "carrier_hole": {"magnitude_um": 3.0, "phase_deg": [60, 300, 180]},
+        "pin_radial": {"deviation_um": list(np.sin(np.arange(40)))}}))
+    result = solve_quasistatic(model, steps_per_crank_rev=8)
+    return model, result
+
+
+@pytest.mark.parametrize("damping", [False, True])
+def test_block_factorisation_solves_the_model_tangent(loaded_state, damping):
+    model, result = loaded_state
+    _, _, groups, crank_system = newton_workspace(N_DOF)
+    rng = np.random.default_rng(7)
+    for k in (0, 37, 101, 250):
+        K = _tangent(model, result.output_angle[k], result.q[k], damping)
+        assert factor_tangent(K, groups, crank_system)
+        for _ in range(3):  # one factorisation serves several right-hand sides
+            y = rng.normal(size=N_DOF)
+            x = np.empty(N_DOF)
+            solve_factored_tangent(groups, crank_system, y, x)
+            exact = np.linalg.solve(K, y)
+            assert np.max(np.abs(x - exact)) <= 1e-10 * np.max(np.abs(exact))
+
+
+def test_block_factorisation_refuses_a_crank_system_that_needs_pivoting():
+    """A vanishing pivot in the natural order: factor_tangent says so (the Newton loop
+    then solves by partial pivoting), instead of returning a wrong factorisation."""
+    rng = np.random.default_rng(3)
+    K = np.eye(N_DOF)
+    K[2, 2] = 0.0  # crank 1 x: its own stiffness vanishes, its coupling to crank 1 y does not
+    K[2, 3] = K[3, 2] = 1.0
+    K[0, 2] = K[2, 0] = K[11, 5] = K[5, 11] = 1e-4  # some coupling to the eliminated groups
+    _, _, groups, crank_system = newton_workspace(N_DOF)
+    assert not factor_tangent(K, groups, crank_system)
+    y = rng.normal(size=N_DOF)
+    x = np.empty(N_DOF)
+    assert solve_dense(K, y, x)
+    assert np.allclose(K @ x, y, atol=1e-12)
+
+
+def test_quasistatic_points_are_converged_to_the_newton_tolerance(loaded_state):
+    """The chord finish and the contraction estimate stop Newton early; check that a full
+    Newton step from every recorded point is below a few times xtol (1e-14 m)."""
+    model, result = loaded_state
+    for k in range(0, result.q.shape[0], 7):
+        theta, q = result.output_angle[k], result.q[k]
+        K = _tangent(model, theta, q, False)
+        step = np.linalg.solve(K, -model.static_residual(q, theta))
+        assert np.max(np.abs(step) * model.length_scale) < 5e-14
