@@ -165,7 +165,7 @@ def _profile_deviation(coefficients, n_orders, c1, s1):
 
 
 @kernel()
-def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
+def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
                      profile, profile_orders, A, b, pins):
     """Fill A (N_ELEMENTS, 2, 6) and b (N_ELEMENTS, 2) at carrier angle theta_c, but for the
     pin contacts, whose gap rows go to ``pins`` (4, 80): n_x, n_y, lever, b of contact
@@ -173,12 +173,18 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
     copies them into A, b).
 
     geo = [R_dc, R_e, r_bs, r_bp, alpha_op, R_z, r_pin, z_b, z_c, ratio, eccentric_ratio,
-    equidistant modification, radial-shift modification];
-    pin_directions (40, 2) = (cos phi_k, sin phi_k).
-    err_polar rows (magnitude, phase): 0 sun ecc., 1 sun assembly, 2-4 planet ecc. i,
+    equidistant modification, radial-shift modification].
+    planet_directions (3, 2), disc_directions (2, 2), pin_directions (40, 2): (cos, sin) of
+    the crank positions phi_i, the disc phases psi_j and the pin angles.
+    err_vectors (21, 2): E (cos beta, sin beta) of every eccentricity-like error, in the
+    frame it is measured in; rows 0 sun ecc., 1 sun assembly, 2-4 planet ecc. i,
     5-10 cam ecc. (j, i), 11-16 disc bore (j, i), 17-19 carrier hole i, 20 carrier assembly.
     err_pins (40, 3): radial, tangential, radius errors.  profile (2 discs, 4, orders):
     radial cos, radial sin, pitch cos, pitch sin.
+
+    Only the sun, crank and carrier angles call sin and cos; every other direction is
+    one of them turned by a constant (angle addition), which keeps this cheap enough to
+    call three times a step (the dynamic solver's geometry rates).
     """
     r_dc, r_e, _, r_bp, alpha_op, r_z, r_pin, z_b, z_c, ratio, ecc_ratio = (
         geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10])
@@ -188,30 +194,39 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
     b[:PIN0] = 0.0
     A[CARRIER_BEARING] = 0.0
     b[CARRIER_BEARING] = 0.0
-    theta_s = ratio * theta_c
-    theta_crank = ecc_ratio * theta_c  # absolute crank angle theta_c + theta_p
     cos_c, sin_c = math.cos(theta_c), math.sin(theta_c)
+    cos_s, sin_s = math.cos(ratio * theta_c), math.sin(ratio * theta_c)
+    # absolute crank angle theta_c + theta_p
+    cos_k, sin_k = math.cos(ecc_ratio * theta_c), math.sin(ecc_ratio * theta_c)
+    cos_a, sin_a = math.cos(alpha_op), math.sin(alpha_op)
 
     # sun support: d = d_s - A_s e(gamma_s)
     A[0, 0, 0] = 1.0
     A[0, 1, 1] = 1.0
-    b[0, 0] = -err_polar[1, 0] * math.cos(err_polar[1, 1])
-    b[0, 1] = -err_polar[1, 0] * math.sin(err_polar[1, 1])
+    b[0, 0] = -err_vectors[1, 0]
+    b[0, 1] = -err_vectors[1, 1]
+    # the sun's eccentricity, turned with the sun
+    sun_x = cos_s * err_vectors[0, 0] - sin_s * err_vectors[0, 1]
+    sun_y = sin_s * err_vectors[0, 0] + cos_s * err_vectors[0, 1]
 
     for i in range(3):
-        radial = theta_c + planet_angles[i]
-        cr, sr = math.cos(radial), math.sin(radial)
-        # sun-planet mesh along the line of action A_i; t_i is the force direction on planet i
-        line = radial + 0.5 * math.pi - alpha_op
-        tx, ty = math.cos(line), math.sin(line)
+        # radial direction of crank i: theta_c + phi_i
+        cr = cos_c * planet_directions[i, 0] - sin_c * planet_directions[i, 1]
+        sr = sin_c * planet_directions[i, 0] + cos_c * planet_directions[i, 1]
+        # sun-planet mesh along the line of action A_i (at radial + pi/2 - alpha_op);
+        # t_i is the force direction on planet i
+        tx = cr * sin_a - sr * cos_a
+        ty = sr * sin_a + cr * cos_a
         e = 1 + i
         A[e, 0, 0] = tx
         A[e, 0, 1] = ty
         A[e, 0, 2] = -tx
         A[e, 0, 3] = -ty
         A[e, 0, 4] = r_bp
-        b[e, 0] = (err_polar[0, 0] * math.cos(theta_s + err_polar[0, 1] - line)
-                   - err_polar[2 + i, 0] * math.cos(theta_crank + err_polar[2 + i, 1] - line))
+        # E_s cos(theta_s + beta_s - line) - E_p cos(theta_crank + beta_p - line)
+        planet_x = cos_k * err_vectors[2 + i, 0] - sin_k * err_vectors[2 + i, 1]
+        planet_y = sin_k * err_vectors[2 + i, 0] + cos_k * err_vectors[2 + i, 1]
+        b[e, 0] = (sun_x - planet_x) * tx + (sun_y - planet_y) * ty
         # crank bearing: d = d_pi - d_ca - R_dc u_ca e_perp(radial) - E_ca e(radial + beta)
         e = 4 + i
         A[e, 0, 0] = 1.0
@@ -220,16 +235,17 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
         A[e, 1, 3] = -1.0
         A[e, 0, 4] = r_dc * sr
         A[e, 1, 4] = -r_dc * cr
-        mag, ph = err_polar[17 + i, 0], err_polar[17 + i, 1]
-        b[e, 0] = -mag * math.cos(radial + ph)
-        b[e, 1] = -mag * math.sin(radial + ph)
+        ex, ey = err_vectors[17 + i, 0], err_vectors[17 + i, 1]
+        b[e, 0] = -(cr * ex - sr * ey)
+        b[e, 1] = -(sr * ex + cr * ey)
 
     for j in range(2):
-        chi = theta_crank + disc_phases[j]
-        cc, sc = math.cos(chi), math.sin(chi)
+        # crank angle of disc j: chi = theta_crank + psi_j
+        cc = cos_k * disc_directions[j, 0] - sin_k * disc_directions[j, 1]
+        sc = sin_k * disc_directions[j, 0] + cos_k * disc_directions[j, 1]
         for i in range(3):
-            radial = theta_c + planet_angles[i]
-            cr, sr = math.cos(radial), math.sin(radial)
+            cr = cos_c * planet_directions[i, 0] - sin_c * planet_directions[i, 1]
+            sr = sin_c * planet_directions[i, 0] + cos_c * planet_directions[i, 1]
             # cam bearing: d = [d_pi + R_e u_pi e_perp(chi) + E_c e(chi + beta_c)]
             #                - [d_j + R_dc u_dj e_perp(radial) + E_h e(radial + beta_h)]
             e = 7 + 3 * j + i
@@ -241,10 +257,10 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
             A[e, 1, 4] = -1.0
             A[e, 0, 5] = r_dc * sr
             A[e, 1, 5] = -r_dc * cr
-            mc, pc = err_polar[5 + 3 * j + i, 0], err_polar[5 + 3 * j + i, 1]
-            mh, phh = err_polar[11 + 3 * j + i, 0], err_polar[11 + 3 * j + i, 1]
-            b[e, 0] = mc * math.cos(chi + pc) - mh * math.cos(radial + phh)
-            b[e, 1] = mc * math.sin(chi + pc) - mh * math.sin(radial + phh)
+            cx, cy = err_vectors[5 + 3 * j + i, 0], err_vectors[5 + 3 * j + i, 1]
+            hx, hy = err_vectors[11 + 3 * j + i, 0], err_vectors[11 + 3 * j + i, 1]
+            b[e, 0] = (cc * cx - sc * cy) - (cr * hx - sr * hy)
+            b[e, 1] = (sc * cx + cc * cy) - (sr * hx + cr * hy)
 
         # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k
         px, py = r_e * z_b * cc, r_e * z_b * sc
@@ -280,8 +296,8 @@ def element_geometry(theta_c, geo, planet_angles, disc_phases, pin_directions, e
     e = CARRIER_BEARING
     A[e, 0, 0] = 1.0
     A[e, 1, 1] = 1.0
-    b[e, 0] = -err_polar[20, 0] * math.cos(err_polar[20, 1])
-    b[e, 1] = -err_polar[20, 0] * math.sin(err_polar[20, 1])
+    b[e, 0] = -err_vectors[20, 0]
+    b[e, 1] = -err_vectors[20, 1]
 
 
 def scatter_pin_rows(pins, A, b):
@@ -298,21 +314,26 @@ def gather_pin_rows(A, b):
 
 
 @kernel()
-def nominal_acceleration(theta_c, geo, planet_angles, disc_phases, omega, out):
+def nominal_acceleration(theta_c, geo, planet_directions, disc_directions, omega, out):
     """Fill ``out`` (20) with the acceleration of every reference point along the
     theoretical motion (fixed frame): the crank centres' R_dc w^2 and the discs'
-    R_e (39 w)^2, both centripetal; rotations turn at constant speed."""
+    R_e (39 w)^2, both centripetal; rotations turn at constant speed.
+    planet_directions, disc_directions as for :func:`element_geometry`."""
     r_dc, r_e, ecc_ratio = geo[0], geo[1], geo[10]
     out[:] = 0.0
+    cos_c, sin_c = math.cos(theta_c), math.sin(theta_c)
     for i in range(3):
-        radial = theta_c + planet_angles[i]
-        out[2 + 3 * i] = -r_dc * omega * omega * math.cos(radial)
-        out[3 + 3 * i] = -r_dc * omega * omega * math.sin(radial)
+        cr = cos_c * planet_directions[i, 0] - sin_c * planet_directions[i, 1]
+        sr = sin_c * planet_directions[i, 0] + cos_c * planet_directions[i, 1]
+        out[2 + 3 * i] = -r_dc * omega * omega * cr
+        out[3 + 3 * i] = -r_dc * omega * omega * sr
     w = ecc_ratio * omega
+    cos_k, sin_k = math.cos(ecc_ratio * theta_c), math.sin(ecc_ratio * theta_c)
     for j in range(2):
-        chi = ecc_ratio * theta_c + disc_phases[j]
-        out[11 + 3 * j] = -r_e * w * w * math.cos(chi)
-        out[12 + 3 * j] = -r_e * w * w * math.sin(chi)
+        cc = cos_k * disc_directions[j, 0] - sin_k * disc_directions[j, 1]
+        sc = sin_k * disc_directions[j, 0] + cos_k * disc_directions[j, 1]
+        out[11 + 3 * j] = -r_e * w * w * cc
+        out[12 + 3 * j] = -r_e * w * w * sc
 
 
 def rigid_mechanism_motion(geometry, theta_c: float) -> tuple[np.ndarray, float]:

@@ -33,10 +33,10 @@ class ReducerModel:
     errors: ErrorSet
     operating: OperatingPoint
     geo: np.ndarray
-    planet_angles: np.ndarray
-    disc_phases: np.ndarray
     pin_directions: np.ndarray
-    err_polar: np.ndarray
+    planet_directions: np.ndarray
+    disc_directions: np.ndarray
+    err_vectors: np.ndarray
     err_pins: np.ndarray
     profile: np.ndarray
     profile_orders: np.ndarray
@@ -60,8 +60,8 @@ class ReducerModel:
 
     def fill_geometry(self, theta_c, A, b):
         pins = np.empty((4, N_PIN_CONTACTS))
-        element_geometry(theta_c, self.geo, self.planet_angles, self.disc_phases, self.pin_directions,
-                         self.err_polar, self.err_pins, self.profile, self.profile_orders, A, b, pins)
+        element_geometry(theta_c, self.geo, self.planet_directions, self.disc_directions, self.pin_directions,
+                         self.err_vectors, self.err_pins, self.profile, self.profile_orders, A, b, pins)
         scatter_pin_rows(pins, A, b)
 
     def gaps(self, q: np.ndarray, theta_c: float) -> np.ndarray:
@@ -114,8 +114,14 @@ class ReducerModel:
     def nominal_acceleration(self, theta_c: float) -> np.ndarray:
         """Acceleration of every reference point along the theoretical motion (fixed frame)."""
         out = np.empty(N_DOF)
-        nominal_acceleration(theta_c, self.geo, self.planet_angles, self.disc_phases, self.carrier_speed, out)
+        nominal_acceleration(theta_c, self.geo, self.planet_directions, self.disc_directions, self.carrier_speed, out)
         return out
+
+
+def _directions(angles) -> np.ndarray:
+    """(cos, sin) of each angle, one row per angle."""
+    angles = np.asarray(angles, float)
+    return np.ascontiguousarray(np.column_stack([np.cos(angles), np.sin(angles)]))
 
 
 def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | None = None,
@@ -177,8 +183,9 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
 
     return ReducerModel(
         parameters=parameters, errors=errors, operating=operating, geo=geo,
-        planet_angles=np.array(g.planet_angles, float), disc_phases=np.array(g.disc_phases, float),
-        pin_directions=np.column_stack([np.cos(g.pin_angles), np.sin(g.pin_angles)]), err_polar=err_polar, err_pins=err_pins,
+        pin_directions=_directions(g.pin_angles), planet_directions=_directions(g.planet_angles),
+        disc_directions=_directions(g.disc_phases),
+        err_vectors=err_polar[:, :1] * _directions(err_polar[:, 1]), err_pins=err_pins,
         profile=np.ascontiguousarray(profile), profile_orders=profile_orders,
         table=element_table(parameters.stiffness.si(), errors), mass=mass, regularisation=regularisation,
         load=load, length_scale=length_scale, sun_rotation_coefficient=sun_rotation_coefficient)

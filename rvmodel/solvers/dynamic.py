@@ -41,12 +41,12 @@ def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
 
 
 @kernel()
-def _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
+def _geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
                         profile, profile_orders, A, b, pins, Adot, bdot, pin_rates, Ap, bp, pins_p):
     h = GEOMETRY_RATE_STEP
-    element_geometry(theta + h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
+    element_geometry(theta + h, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
                      profile_orders, Ap, bp, pins_p)
-    element_geometry(theta - h, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
+    element_geometry(theta - h, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
                      profile_orders, Adot, bdot, pin_rates)
     scale = omega / (2.0 * h)
     for e in range(A.shape[0]):
@@ -57,13 +57,13 @@ def _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_direc
     for r in range(pins.shape[0]):
         for k in range(pins.shape[1]):
             pin_rates[r, k] = (pins_p[r, k] - pin_rates[r, k]) * scale
-    element_geometry(theta, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile,
+    element_geometry(theta, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
                      profile_orders, A, b, pins)
 
 
 @kernel()
-def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, gamma, beta, geo, planet_angles,
-                   disc_phases, pin_directions, err_polar, err_pins, profile, profile_orders, mass, f_ext, table,
+def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, gamma, beta, geo, planet_directions,
+                   disc_directions, pin_directions, err_vectors, err_pins, profile, profile_orders, mass, f_ext, table,
                    zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
     kind, _, _, _, _, dofs, n_local = table
     n_el = kind.shape[0]
@@ -92,10 +92,10 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
     c1 = gamma / (beta * dt)
     for step in range(1, n_steps + 1):
         theta = theta0 + step * dtheta
-        _geometry_and_rates(theta, omega, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
+        _geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
                             profile, profile_orders, A, b, pins, Adot, bdot, pin_rates, Ap, bp, pins_p)
         reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, m_eq)
-        nominal_acceleration(theta, geo, planet_angles, disc_phases, omega, a_nom)
+        nominal_acceleration(theta, geo, planet_directions, disc_directions, omega, a_nom)
         for i in range(n):
             q_prev[i] = q[i]
             acc_const[i] = -c0 * q[i] - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i] + a_nom[i]
@@ -135,8 +135,8 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
     b = np.empty((N_ELEMENTS, 2))
     Adot, bdot = np.empty_like(A), np.empty_like(b)
     pins, pin_rates = np.empty((4, N_PIN_CONTACTS)), np.empty((4, N_PIN_CONTACTS))
-    _geometry_and_rates(theta, omega, model.geo, model.planet_angles, model.disc_phases, model.pin_directions,
-                        model.err_polar, model.err_pins, model.profile, model.profile_orders, A, b, pins, Adot, bdot,
+    _geometry_and_rates(theta, omega, model.geo, model.planet_directions, model.disc_directions, model.pin_directions,
+                        model.err_vectors, model.err_pins, model.profile, model.profile_orders, A, b, pins, Adot, bdot,
                         pin_rates, np.empty_like(A), np.empty_like(b), np.empty_like(pins))
     scatter_pin_rows(pins, A, b)
     scatter_pin_rows(pin_rates, Adot, bdot)
@@ -185,7 +185,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     p = model.parameters
     failed, status, res = _newmark_sweep(
         theta0, dtheta, n_run_in + n - 1, n_run_in, q0, v0, a0, model.carrier_speed, gamma, beta, model.geo,
-        model.planet_angles, model.disc_phases, model.pin_directions, model.err_polar, model.err_pins, model.profile,
+        model.planet_directions, model.disc_directions, model.pin_directions, model.err_vectors, model.err_pins, model.profile,
         model.profile_orders, model.mass, model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
         xtol, ftol, max_iter, q_out, iterations, residuals)
     if failed >= 0:

@@ -89,7 +89,7 @@ def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray
 
 
 @kernel()
-def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins, profile, profile_orders,
+def _sweep(angles, q0, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile, profile_orders,
            mass, f_ext, table, zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, q_out,
            iterations, residuals):
     """Continue the static equilibrium over ``angles``; returns the failing step or -1."""
@@ -108,7 +108,7 @@ def _sweep(angles, q0, geo, planet_angles, disc_phases, pin_directions, err_pola
         elif step == 2:
             for i in range(q.shape[0]):
                 q[i] = 2.0 * q_out[step - 1, i] - q_out[step - 2, i]
-        element_geometry(angles[step], geo, planet_angles, disc_phases, pin_directions, err_polar, err_pins,
+        element_geometry(angles[step], geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
                          profile, profile_orders, A, b, pins)
         status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, table,
                                           m_eq, zeta, ramp_depth, regularisation, False, length_scale, xtol, ftol,
@@ -155,8 +155,8 @@ def solve_quasistatic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT
     residuals = np.zeros(n)
     t = model.table
     p = model.parameters
-    failed, status = _sweep(angles, q0, model.geo, model.planet_angles, model.disc_phases, model.pin_directions,
-                            model.err_polar, model.err_pins, model.profile, model.profile_orders, model.mass,
+    failed, status = _sweep(angles, q0, model.geo, model.planet_directions, model.disc_directions,
+                            model.pin_directions, model.err_vectors, model.err_pins, model.profile, model.profile_orders, model.mass,
                             model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation,
                             model.length_scale, xtol, ftol, max_iter, q_out, iterations, residuals)
     if failed >= 0:
