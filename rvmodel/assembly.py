@@ -94,25 +94,26 @@ def _damper(zeta, fp, fpp, p, m_eq, ramp_depth):
     return c, dc
 
 
-@kernel()
+@kernel(fastmath=FAST)
 def reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, out):
     """m_eq = 1 / (a^T M^-1 a) for scalar elements; for vector elements the
     direction average 2 / trace(A M^-1 A^T), so that damping depends on the
     penetration only (see docs/model.md).  The pin contacts' rows are read from
     ``pins`` (as in :func:`internal_force`)."""
+    for j in range(N_DISCS):
+        d = dofs[PIN0 + 40 * j, 0]
+        mx, my, mu = inverse_mass[d], inverse_mass[d + 1], inverse_mass[d + 2]
+        for k in range(40 * j, 40 * j + 40):
+            total = pins[0, k] * pins[0, k] * mx + pins[1, k] * pins[1, k] * my + pins[2, k] * pins[2, k] * mu
+            out[PIN0 + k] = 1.0 / total if total > 0.0 else 0.0
     for e in range(A.shape[0]):
         if PIN0 <= e < CARRIER_BEARING:
-            k = e - PIN0
-            d = dofs[e, 0]
-            total = (pins[0, k] ** 2 * inverse_mass[d] + pins[1, k] ** 2 * inverse_mass[d + 1]
-                     + pins[2, k] ** 2 * inverse_mass[d + 2])
-            out[e] = 1.0 / total if total > 0.0 else 0.0
             continue
         total = 0.0
         rows = 1 if kind[e] == SCALAR else 2
         for r in range(rows):
             for m in range(n_local[e]):
-                total += A[e, r, m] ** 2 * inverse_mass[dofs[e, m]]
+                total += A[e, r, m] * A[e, r, m] * inverse_mass[dofs[e, m]]
         out[e] = rows / total if total > 0.0 else 0.0
 
 
@@ -573,34 +574,33 @@ def newton_workspace(n):
             np.empty((N_CRANK_DOFS, N_CRANK_DOFS)))
 
 
-# Below this Newton step (m) the residual at the new point is evaluated without the tangent:
-# the step left is then so small that a chord step (the factors already at hand, no new
-# tangent) is expected to finish.
-CHORD_STEP = 1e-8
+# Newton-chord: the tangent is evaluated again only after a step longer than ``chord_step``
+# (m, an argument of newton_solve), or when chord steps contract by less than this per step.
+CHORD_CONTRACTION = 0.1
 
 
 @kernel()
 def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta,
-                 ramp_depth, regularisation, damping, length_scale, xtol, ftol, max_iter, vectors, matrices, groups,
-                 crank_system):
-    """Solve R(q) = 0 in place by Newton's method with a backtracking line search.
+                 ramp_depth, regularisation, damping, length_scale, xtol, ftol, max_iter, chord_step, vectors, matrices,
+                 groups, crank_system):
+    """Solve R(q) = 0 in place by a Newton-chord iteration with a backtracking line search.
 
-    Converged when a full Newton step is below ``xtol`` (m; rotations times a
-    reference length), when Newton's error estimate theta / (1 - theta) * step
-    (theta the contraction of two successive full steps) is, or when the scaled
-    residual is below ``ftol`` (N).
+    Converged when a full step is below ``xtol`` (m; rotations times a reference
+    length), when the error estimate theta / (1 - theta) * step (theta the contraction
+    of two successive full steps) is, or when the scaled residual is below ``ftol`` (N).
 
-    Finishing by a chord step: after a full Newton step below ``CHORD_STEP`` the
-    residual is evaluated without its tangent, and the next correction is solved
-    with the factors of the previous tangent.  When its contraction estimate meets
-    ``xtol`` the chord step ends the solve; otherwise the tangent is evaluated and
-    Newton goes on.  This saves one tangent assembly and one factorisation in most
-    solves, and the converged point is the same (the residual is what vanishes).
+    The first step is Newton's, from the tangent at the start.  After a full step no
+    longer than ``chord_step`` (m) the residual is evaluated without its tangent and the
+    next step reuses the factors at hand (a chord step), for as long as the steps
+    contract by ``CHORD_CONTRACTION`` or better; otherwise the tangent is evaluated
+    again.  Close to the solution a chord step costs a residual and a back-substitution
+    where a Newton step costs a residual, a tangent and a factorisation.  The converged
+    point is the same: the stop tests the step, whichever matrix made it.
 
     ``vectors``, ``matrices``, ``groups``, ``crank_system`` are work arrays
     (:func:`newton_workspace`), allocated once per sweep rather than once per step.
-    Returns (status, iterations, scaled residual norm); iterations count the
-    linear solves, chord steps included.
+    Returns (status, iterations, scaled residual norm); iterations count the steps
+    (linear solves), chord steps included.
     """
     n = q.shape[0]
     v, F, R, dq, trial, F_t, R_t, rhs = (vectors[0], vectors[1], vectors[2], vectors[3], vectors[4],
@@ -612,42 +612,37 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                                 table, m_eq, zeta, ramp_depth, regularisation, damping, True, v, F, K, R, force_scale)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
-    tangent_at_q = True  # K holds the tangent at q
+    fresh = True  # K holds the tangent at q, not yet factored
+    factored = False  # groups / crank_system hold the factors of a tangent
     previous_step = 0.0
-    solves = 0
     for iteration in range(1, max_iter + 1):
         if norm <= ftol:
-            return NEWTON_CONVERGED, solves, norm
-        if not tangent_at_q:
-            norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
-                                        pin_rates, table, m_eq, zeta, ramp_depth, regularisation, damping, True, v,
-                                        F, K, R, force_scale)
+            return NEWTON_CONVERGED, iteration - 1, norm
         for i in range(n):
             rhs[i] = -R[i]
-        factored = factor_tangent(K, groups, crank_system)
+        if fresh:
+            factored = factor_tangent(K, groups, crank_system)
+            fresh = False
+            if not factored and not solve_dense_inplace(K, rhs, dq):  # K is rebuilt before its next use
+                return NEWTON_NOT_FINITE, iteration, norm
         if factored:
             solve_factored_tangent(groups, crank_system, rhs, dq)
-        elif not solve_dense_inplace(K, rhs, dq):  # K is rebuilt before it is needed again
-            return NEWTON_NOT_FINITE, solves, norm
-        solves += 1
-        tangent_at_q = False
         step = 0.0
         slope = 0.0  # directional derivative of the potential along dq (< 0: descent)
         for i in range(n):
             step = max(step, abs(dq[i]) * length_scale[i])
             slope += R[i] * dq[i]
         if not math.isfinite(step):
-            return NEWTON_NOT_FINITE, solves, norm
-        # Newton's error estimate: with the contraction theta = step / previous full step,
-        # the error left after this step is at most theta / (1 - theta) * step.  Below xtol
-        # the step is taken without evaluating the residual once more.
-        if previous_step > 0.0:
-            theta = step / previous_step
-            if theta < 0.5 and theta / (1.0 - theta) * step <= xtol:
-                for i in range(n):
-                    q[i] += dq[i]
-                return NEWTON_CONVERGED, solves, norm
-        want_tangent = step > CHORD_STEP
+            return NEWTON_NOT_FINITE, iteration, norm
+        theta = step / previous_step if previous_step > 0.0 else 1.0
+        # The error estimate: with the contraction theta = step / previous full step, the
+        # error left after this step is at most theta / (1 - theta) * step.  Below xtol the
+        # step is taken without evaluating the residual once more.
+        if previous_step > 0.0 and theta < 0.5 and theta / (1.0 - theta) * step <= xtol:
+            for i in range(n):
+                q[i] += dq[i]
+            return NEWTON_CONVERGED, iteration, norm
+        want_tangent = step > chord_step or not factored or (previous_step > 0.0 and theta > CHORD_CONTRACTION)
         alpha = 1.0
         accepted = False
         for _ in range(40):
@@ -668,7 +663,7 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                     break
             alpha *= 0.5
         if not accepted:
-            return NEWTON_LINE_SEARCH_FAILED, solves, norm
+            return NEWTON_LINE_SEARCH_FAILED, iteration, norm
         for i in range(n):
             q[i] = trial[i]
         # the trial point's residual (and tangent) become the current ones
@@ -676,24 +671,10 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         F, F_t = F_t, F
         if want_tangent:
             K, K_t = K_t, K
-            tangent_at_q = True
+            fresh = True
         norm = norm_t
         potential = potential_t
         if alpha == 1.0 and step <= xtol:
-            return NEWTON_CONVERGED, solves, norm
+            return NEWTON_CONVERGED, iteration, norm
         previous_step = step if alpha == 1.0 else 0.0
-        if factored and alpha == 1.0 and not tangent_at_q:
-            # the chord step: the correction at q from the factors of the previous tangent
-            for i in range(n):
-                rhs[i] = -R[i]
-            solve_factored_tangent(groups, crank_system, rhs, dq)
-            solves += 1
-            chord = 0.0
-            for i in range(n):
-                chord = max(chord, abs(dq[i]) * length_scale[i])
-            theta = chord / step
-            if theta < 0.5 and theta / (1.0 - theta) * chord <= xtol:
-                for i in range(n):
-                    q[i] += dq[i]
-                return NEWTON_CONVERGED, solves, norm
     return NEWTON_MAX_ITER, max_iter, norm

@@ -30,6 +30,9 @@ from .result import SolverResult, ConvergenceError
 __all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients"]
 
 DEFAULT_DYNAMIC_STEPS = 400  # per crank revolution: ~10 per pin-passing period
+# Newton-chord switch (m; newton_solve): the Newmark predictor lands within a few 1e-8 m,
+# close enough for chord steps from the first tangent to contract fast
+DYNAMIC_CHORD_STEP = 1e-7
 GEOMETRY_RATE_STEP = 1e-7  # rad of carrier angle, central difference for a'(t), b'(t)
 
 
@@ -64,7 +67,8 @@ def _geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, p
 @kernel()
 def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, gamma, beta, geo, planet_directions,
                    disc_directions, pin_directions, err_vectors, err_pins, profile, profile_orders, mass, f_ext, table,
-                   zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, q_out, iterations, residuals):
+                   zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, chord_step, q_out, iterations,
+                   residuals):
     kind, _, _, _, _, dofs, n_local = table
     n_el = kind.shape[0]
     n = q0.shape[0]
@@ -103,8 +107,8 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
             q[i] = q[i] + dt * v[i] + 0.5 * dt * dt * a[i]
         status, iters, res = newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
                                           pin_rates, table, m_eq, zeta, ramp_depth, regularisation, True,
-                                          length_scale, xtol, ftol, max_iter, vectors, matrices, groups,
-                                          crank_system)
+                                          length_scale, xtol, ftol, max_iter, chord_step, vectors, matrices,
+                                          groups, crank_system)
         if status != 0:
             return step, status, res
         for i in range(n):
@@ -187,7 +191,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
         theta0, dtheta, n_run_in + n - 1, n_run_in, q0, v0, a0, model.carrier_speed, gamma, beta, model.geo,
         model.planet_directions, model.disc_directions, model.pin_directions, model.err_vectors, model.err_pins, model.profile,
         model.profile_orders, model.mass, model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
-        xtol, ftol, max_iter, q_out, iterations, residuals)
+        xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations, residuals)
     if failed >= 0:
         raise ConvergenceError("dynamic", int(failed), float(theta0 + failed * dtheta), int(status), float(res))
     return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,

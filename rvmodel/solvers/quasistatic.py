@@ -20,6 +20,9 @@ from .result import SolverResult, ConvergenceError
 __all__ = ["solve_quasistatic", "static_equilibrium", "output_angles", "DEFAULT_QUASISTATIC_STEPS"]
 
 DEFAULT_QUASISTATIC_STEPS = 64  # per crank revolution; see benchmarks/convergence.py
+# Newton-chord switch (m; newton_solve): the static steps start far from the solution (the
+# pin passing is under-resolved), where chord steps contract slowly
+QUASISTATIC_CHORD_STEP = 1e-8
 SECANT_PENETRATION = 1e-6  # m, where the bilateral start linearises the Palmgren laws
 
 
@@ -56,7 +59,7 @@ def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
     pins = gather_pin_rows(A, b)
     return newton_solve(q, model.mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, t.arrays(),
                         np.zeros(N_ELEMENTS), p.damping_ratio, p.damping_ramp_depth, model.regularisation, False,
-                        model.length_scale, xtol, ftol, max_iter, *newton_workspace(N_DOF))
+                        model.length_scale, xtol, ftol, max_iter, QUASISTATIC_CHORD_STEP, *newton_workspace(N_DOF))
 
 
 def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray | None = None,
@@ -112,7 +115,7 @@ def _sweep(angles, q0, geo, planet_directions, disc_directions, pin_directions, 
                          profile, profile_orders, A, b, pins)
         status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, table,
                                           m_eq, zeta, ramp_depth, regularisation, False, length_scale, xtol, ftol,
-                                          max_iter, vectors, matrices, groups, crank_system)
+                                          max_iter, QUASISTATIC_CHORD_STEP, vectors, matrices, groups, crank_system)
         iterations[step] = iters
         residuals[step] = res
         if status != 0:
