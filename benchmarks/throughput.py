@@ -63,9 +63,9 @@ CASES = {
 }
 
 
-def one_run(errors: ErrorSet, solver: str):
-    """One output revolution: build the model and solve it at the solver's default resolution."""
-    return SOLVE[solver](build_model(None, errors), steps_per_crank_rev=STEPS[solver])
+def one_run(errors: ErrorSet, solver: str, steps: int | None = None):
+    """One output revolution: build the model and solve it (default: the solver's default resolution)."""
+    return SOLVE[solver](build_model(None, errors), steps_per_crank_rev=steps or STEPS[solver])
 
 
 def _maxrss_mb(who=resource.RUSAGE_SELF) -> float:
@@ -122,13 +122,13 @@ def _vm_hwm_mb() -> float:
     return float("nan")
 
 
-def worker_batch(errors_dict: dict, solver: str, runs: int) -> dict:
+def worker_batch(errors_dict: dict, solver: str, runs: int, steps: int) -> dict:
     """Run a batch of ``runs`` output revolutions in this worker."""
     errors = ErrorSet.from_dict(errors_dict)
     cpu0 = time.process_time()
     start = time.perf_counter()
     for _ in range(runs):
-        one_run(errors, solver)
+        one_run(errors, solver, steps)
     wall = time.perf_counter() - start
     return {"pid": os.getpid(), "wall": wall, "cpu": time.process_time() - cpu0, "maxrss_mb": _maxrss_mb(),
             "hwm_mb": _vm_hwm_mb(), "threads": os.environ.get("OMP_NUM_THREADS")}
@@ -154,7 +154,7 @@ def parallel_throughput(parallel: Parallel, n_tasks: int, errors_dict: dict, sol
     for _ in range(repeats):
         with ForeignLoad() as load:
             start = time.perf_counter()
-            out = parallel(delayed(worker_batch)(errors_dict, solver, runs) for _ in range(n_tasks))
+            out = parallel(delayed(worker_batch)(errors_dict, solver, runs, STEPS[solver]) for _ in range(n_tasks))
             wall = time.perf_counter() - start
             load.ours = sum(o["cpu"] for o in out)
         foreign.append(load.cores)
@@ -181,7 +181,13 @@ def one_core(errors: ErrorSet, solver: str, repeats: int) -> tuple[float, object
 def main():
     parser = argparse.ArgumentParser(description="Solver throughput (prints figures, never asserts).")
     parser.add_argument("--quick", action="store_true", help="fewer repeats and smaller batches")
+    parser.add_argument("--quasistatic-steps", type=int, default=DEFAULT_QUASISTATIC_STEPS,
+                        help="steps per crank revolution of the quasi-static runs (default: the solver's default)")
+    parser.add_argument("--dynamic-steps", type=int, default=DEFAULT_DYNAMIC_STEPS,
+                        help="steps per crank revolution of the dynamic runs (default: the solver's default)")
     args = parser.parse_args()
+    STEPS.update(quasistatic=args.quasistatic_steps, dynamic=args.dynamic_steps)
+    at_defaults = STEPS == {"quasistatic": DEFAULT_QUASISTATIC_STEPS, "dynamic": DEFAULT_DYNAMIC_STEPS}
     if args.quick:
         repeats_1 = {"quasistatic": 5, "dynamic": 2}
         batch = {"quasistatic": 10, "dynamic": 1}
@@ -252,7 +258,8 @@ def main():
             eff = r2 / (2 * r1)
             target = TARGETS[solver]
             print(f"{name:22s} {solver:11s} {t1 * 1e3:13.1f} {1 / t1:12.2f} {r1:14.2f} {r2:15.2f} {eff:10.1%} "
-                  f"{target:12.0f}  {'PASS' if r2 >= target else 'BELOW'} ({r2 / target:.2f} x target)")
+                  f"{target:12.0f}  {'PASS' if r2 >= target else 'BELOW'} ({r2 / target:.2f} x target)"
+                  + ("" if at_defaults else f"  [at {STEPS[solver]} steps per crank revolution, not the default]"))
     print("efficiency = 2-worker throughput / (2 x 1-worker throughput), both in the same loky pool; "
           "against the in-process 1-core figure it is "
           + ", ".join(f"{n.split()[0]}/{s[:5]} {parallel_figures[2, n, s]['rate'] / (2 / single[n, s]):.0%}"

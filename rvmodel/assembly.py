@@ -614,6 +614,7 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         return NEWTON_NOT_FINITE, 0, norm
     fresh = True  # K holds the tangent at q, not yet factored
     factored = False  # groups / crank_system hold the factors of a tangent
+    chords = 0  # chord steps taken with the current factors
     previous_step = 0.0
     for iteration in range(1, max_iter + 1):
         if norm <= ftol:
@@ -623,8 +624,11 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         if fresh:
             factored = factor_tangent(K, groups, crank_system)
             fresh = False
+            chords = 0
             if not factored and not solve_dense_inplace(K, rhs, dq):  # K is rebuilt before its next use
                 return NEWTON_NOT_FINITE, iteration, norm
+        else:
+            chords += 1
         if factored:
             solve_factored_tangent(groups, crank_system, rhs, dq)
         step = 0.0
@@ -637,8 +641,12 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         theta = step / previous_step if previous_step > 0.0 else 1.0
         # The error estimate: with the contraction theta = step / previous full step, the
         # error left after this step is at most theta / (1 - theta) * step.  Below xtol the
-        # step is taken without evaluating the residual once more.
-        if previous_step > 0.0 and theta < 0.5 and theta / (1.0 - theta) * step <= xtol:
+        # step is taken without evaluating the residual once more.  A first chord step is
+        # never accepted so: its contraction against the Newton step before it says nothing
+        # of how far the old tangent is from the new one (near a contact's onset the
+        # Palmgren stiffness changes fast); two chord steps with the same factors do.
+        trusted = chords != 1
+        if trusted and previous_step > 0.0 and theta < 0.5 and theta / (1.0 - theta) * step <= xtol:
             for i in range(n):
                 q[i] += dq[i]
             return NEWTON_CONVERGED, iteration, norm

@@ -98,12 +98,23 @@ def test_block_factorisation_refuses_a_crank_system_that_needs_pivoting():
     assert np.allclose(K @ x, y, atol=1e-12)
 
 
-def test_quasistatic_points_are_converged_to_the_newton_tolerance(loaded_state):
-    """The chord finish and the contraction estimate stop Newton early; check that a full
-    Newton step from every recorded point is below a few times xtol (1e-14 m)."""
-    model, result = loaded_state
-    for k in range(0, result.q.shape[0], 7):
-        theta, q = result.output_angle[k], result.q[k]
+@pytest.mark.parametrize("steps", [8, 32])
+def test_quasistatic_points_are_converged_to_the_newton_tolerance(steps):
+    """The chord steps and the contraction estimate stop the Newton-chord iteration
+    early; check that a full Newton step from every recorded point is within twice
+    xtol (1e-14 m).  Random pin errors bring many contacts to the verge of touching,
+    where the Palmgren tangent changes fastest: a first chord step accepted on its
+    estimate left 1.5e-13 m here once."""
+    rng = np.random.default_rng(20240601)
+    model = build_model(errors=ErrorSet.from_dict({
+        "pin_radial": {"deviation_um": rng.normal(0.0, 1.0, 40).tolist()},
+        "pin_pitch": {"deviation_um": rng.normal(0.0, 1.0, 40).tolist()},
+        "pin_radius": {"deviation_um": rng.normal(0.0, 0.5, 40).tolist()},
+        "carrier_hole": {"magnitude_um": 3.0, "phase_deg": [60, 300, 180]}}))
+    result = solve_quasistatic(model, steps_per_crank_rev=steps)
+    worst = 0.0
+    for theta, q in zip(result.output_angle, result.q):
         K = _tangent(model, theta, q, False)
         step = np.linalg.solve(K, -model.static_residual(q, theta))
-        assert np.max(np.abs(step) * model.length_scale) < 5e-14
+        worst = max(worst, np.max(np.abs(step) * model.length_scale))
+    assert worst < 2e-14

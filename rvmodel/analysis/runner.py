@@ -13,8 +13,8 @@ workers are therefore started with ``inner_max_num_threads=1``, which sets
 ``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``,
 ``NUMBA_NUM_THREADS`` etc. to 1 before they import anything.
 
-Batching.  A quasi-static run costs about 0.7 ms per step per crank revolution
-(S = 64: about 45 ms); sending tasks one by one would cost a round trip each
+Batching.  A quasi-static run costs about 0.4 ms per step per crank revolution
+(S = 64: about 25 ms); sending tasks one by one would cost a round trip each
 at small S.  Tasks are sent in batches of about 0.2 s of work, but small
 enough that every worker gets several batches (load balance at the end).
 
@@ -49,7 +49,7 @@ __all__ = ["RESULT_METRICS", "evaluate_design", "evaluate_error_sets"]
 RESULT_METRICS = ("te_max_abs_arcsec", "te_p2p_arcsec", "te_mean_arcsec", "te_rms_arcsec",
                   "te_max_abs_urad", "te_p2p_urad", "te_mean_urad", "te_rms_urad")
 
-_SECONDS_PER_STEP = 7e-4   # measured cost of one quasi-static run per step per crank revolution
+_SECONDS_PER_STEP = 4e-4   # measured cost of one quasi-static run per step per crank revolution
 _TARGET_BATCH_SECONDS = 0.2
 
 

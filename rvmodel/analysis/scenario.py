@@ -97,8 +97,9 @@ EXAMPLE_SCENARIO: dict = {
         "pin_radial": {"mode": "unit", "distribution": {"kind": "normal", "mean": 0.0, "sd": 1.5}},
     },
     "operating": {"load_torque_n_m": 784.0, "output_speed_rpm": 15.0},
-    # 64 steps per crank revolution: the quasi-static metrics are converged
-    # there (spec section 4); finite differences at small e want more.
+    # 64 steps per crank revolution, twice the solver's default: the metrics are
+    # converged from 16-32 on, but finite-difference sensitivities of a maximum over
+    # sampled angles move by up to 2.6 % from 64 to 400 (benchmarks/fd_convergence.py)
     "solver": {"name": "quasistatic", "steps_per_crank_rev": 64},
     "seeds": {"sobol": 20240601, "montecarlo": 7},
     "spec_limit_arcsec": 150.0,

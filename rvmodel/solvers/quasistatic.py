@@ -19,10 +19,13 @@ from .result import SolverResult, ConvergenceError
 
 __all__ = ["solve_quasistatic", "static_equilibrium", "output_angles", "DEFAULT_QUASISTATIC_STEPS"]
 
-DEFAULT_QUASISTATIC_STEPS = 64  # per crank revolution; see benchmarks/convergence.py
+# Per crank revolution.  The convergence study (benchmarks/convergence.py) puts max |TE|
+# within 2e-4 of the doubled resolution from 16 on; finite-difference sensitivities want
+# more (benchmarks/fd_convergence.py), which the analyses set themselves (64 by default).
+DEFAULT_QUASISTATIC_STEPS = 32
 # Newton-chord switch (m; newton_solve): the static steps start far from the solution (the
 # pin passing is under-resolved), where chord steps contract slowly
-QUASISTATIC_CHORD_STEP = 1e-8
+QUASISTATIC_CHORD_STEP = 1e-9
 SECANT_PENETRATION = 1e-6  # m, where the bilateral start linearises the Palmgren laws
 
 
