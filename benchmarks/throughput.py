@@ -12,11 +12,15 @@ DEFAULT_DYNAMIC_STEPS) it prints
   has been loaded in it (a warm-up run per worker),
 * the parallel efficiency: 2-worker throughput / (2 x 1-worker throughput),
 * peak memory (ru_maxrss of this process, of each worker, and of the reaped children),
+* the plain NumPy/SciPy reference of the quasi-static solve on the same cases
+  (``reference_scipy.py``, scipy.optimize.root per angle): the speed ratio and
+  the agreement of the metrics,
 
 with the targets beside the figures (>= 100 quasi-static and >= 30 dynamic
-revolutions per second on 2 cores).  It never asserts on time: it only prints.
+revolutions per second on 2 cores, reference / project >= 50x, metrics equal
+to 1e-6).  It never asserts on time: it only prints.
 
-    python benchmarks/throughput.py [--quick]
+    python benchmarks/throughput.py [--quick] [--quasistatic-steps S] [--dynamic-steps S] [--no-reference]
 """
 
 from __future__ import annotations
@@ -43,24 +47,12 @@ from rvmodel import ErrorSet, build_model, solve_dynamic, solve_quasistatic, te_
 from rvmodel.solvers.dynamic import DEFAULT_DYNAMIC_STEPS  # noqa: E402
 from rvmodel.solvers.quasistatic import DEFAULT_QUASISTATIC_STEPS  # noqa: E402
 
+from reference_scipy import CASES, run_case as reference_case  # noqa: E402  (benchmarks/ is on sys.path)
+
 TARGETS = {"quasistatic": 100.0, "dynamic": 30.0}  # output revolutions per second on 2 cores
 STEPS = {"quasistatic": DEFAULT_QUASISTATIC_STEPS, "dynamic": DEFAULT_DYNAMIC_STEPS}
 SOLVE = {"quasistatic": solve_quasistatic, "dynamic": solve_dynamic}
 N_CPUS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-
-
-def _pin_case(seed: int = 20240601) -> dict:
-    """Random pin deviations: radial and pitch 1 um rms, radius 0.5 um rms (seeded)."""
-    rng = np.random.default_rng(seed)
-    return {"pin_radial": {"deviation_um": rng.normal(0.0, 1.0, 40).tolist()},
-            "pin_pitch": {"deviation_um": rng.normal(0.0, 1.0, 40).tolist()},
-            "pin_radius": {"deviation_um": rng.normal(0.0, 0.5, 40).tolist()}}
-
-
-CASES = {
-    "cam eccentricity 5 um": {"cam_eccentricity": {"magnitude_um": 5, "phase_deg": [[90, 270, 0], [270, 180, 90]]}},
-    "random pin deviations": _pin_case(),
-}
 
 
 def one_run(errors: ErrorSet, solver: str, steps: int | None = None):
@@ -185,6 +177,8 @@ def main():
                         help="steps per crank revolution of the quasi-static runs (default: the solver's default)")
     parser.add_argument("--dynamic-steps", type=int, default=DEFAULT_DYNAMIC_STEPS,
                         help="steps per crank revolution of the dynamic runs (default: the solver's default)")
+    parser.add_argument("--no-reference", action="store_true",
+                        help="skip the NumPy/SciPy reference of the quasi-static solve (reference_scipy.py)")
     args = parser.parse_args()
     STEPS.update(quasistatic=args.quasistatic_steps, dynamic=args.dynamic_steps)
     at_defaults = STEPS == {"quasistatic": DEFAULT_QUASISTATIC_STEPS, "dynamic": DEFAULT_DYNAMIC_STEPS}
@@ -276,6 +270,16 @@ def main():
               f"understated; rerun on an idle machine")
     else:
         print(f"no measurement was short of cores (foreign load + our cores <= {N_CPUS} + 0.1)")
+
+    if not args.no_reference:
+        # the same cases through the plain NumPy/SciPy residual (benchmarks/reference_scipy.py)
+        print("\nreference: the quasi-static solve again with a NumPy residual and scipy.optimize.root per angle")
+        verdicts = [(name, *reference_case(name, errors_dict, STEPS["quasistatic"], "hybr",
+                                           repeats=1 if args.quick else 3, project_repeats=7))
+                    for name, errors_dict in CASES.items()]
+        for name, ratio, worst in verdicts:
+            print(f"  {name:22s} reference / project {ratio:6.1f}x ({'PASS' if ratio >= 50 else 'BELOW'} vs 50x), "
+                  f"metrics worst rel diff {worst:.1e} ({'PASS' if worst <= 1e-6 else 'BELOW'} vs 1e-6)")
     print(f"total benchmark time {time.perf_counter() - t_start:.0f} s")
 
 

@@ -600,7 +600,9 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     ``vectors``, ``matrices``, ``groups``, ``crank_system`` are work arrays
     (:func:`newton_workspace`), allocated once per sweep rather than once per step.
     Returns (status, iterations, scaled residual norm); iterations count the steps
-    (linear solves), chord steps included.
+    (linear solves), chord steps included.  The norm is that of the last residual
+    evaluated: when the stop tests the step, the residual at the start of the last step,
+    whose end is not evaluated (the stop needs no residual there).
     """
     n = q.shape[0]
     v, F, R, dq, trial, F_t, R_t, rhs = (vectors[0], vectors[1], vectors[2], vectors[3], vectors[4],
@@ -646,7 +648,10 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         # of how far the old tangent is from the new one (near a contact's onset the
         # Palmgren stiffness changes fast); two chord steps with the same factors do.
         trusted = chords != 1
-        if trusted and previous_step > 0.0 and theta < 0.5 and theta / (1.0 - theta) * step <= xtol:
+        # A step below xtol is taken without evaluating the residual at its end: the line
+        # search would accept it whatever that residual is, and the stop tests the step.
+        if step <= xtol or (trusted and previous_step > 0.0 and theta < 0.5
+                            and theta / (1.0 - theta) * step <= xtol):
             for i in range(n):
                 q[i] += dq[i]
             return NEWTON_CONVERGED, iteration, norm
@@ -682,7 +687,5 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
             fresh = True
         norm = norm_t
         potential = potential_t
-        if alpha == 1.0 and step <= xtol:
-            return NEWTON_CONVERGED, iteration, norm
         previous_step = step if alpha == 1.0 else 0.0
     return NEWTON_MAX_ITER, max_iter, norm
