@@ -5,19 +5,19 @@
 # resolution and small sample sizes, in a few minutes on a 2-core machine.
 # config/full.yaml is the paper-scale study (`--configfile config/full.yaml`).
 #
-# Budget: one model run costs about 0.003 s x steps_per_crank_rev on one core
-# (quasi-static solver; measured ~0.04 s at 32 steps).  At 32 steps that is
-# <= 0.1 s, and per scenario this run makes about
+# Budget: one model run costs about 0.45 ms x steps_per_crank_rev on one core
+# (quasi-static solver; measured 13-15 ms at 32 steps).  Per scenario this run
+# makes about
 #   Sobol'       n_base 64 x (10 types + 2)            =  768 runs
 #   Monte Carlo  n_samples                             =  200 runs
 #   local        10 types x 4 magnitudes x 7 + nominal ~  350 runs
-# i.e. ~1300 runs, 30..60 s on 2 cores; with the start-up of each job (~2 s)
-# about 1 min per scenario (measured: 3 min 19 s for the three, 67 jobs).
-# 32 steps per crank revolution (the top of the
-# sensible 16..32 range for a quick run) resolve the disc-pin meshing well
-# enough for the rankings and are where every combined error set of these
-# scenarios converged (at 24 a few of source_study's did not); the metrics
-# converge at about 64, which full.yaml uses.
+# i.e. ~1300 runs, about 10 s on 2 cores; the start-up of each job (~2 s)
+# dominates (measured: 3 min 6 s for the three scenarios, 67 jobs).
+# 32 steps per crank revolution: max |TE| is converged to 2e-4 from 16 steps
+# (docs/model.md, Resolution), and every error set of the three scenarios'
+# designs converges at 16, 24 and 32.  Finite-difference sensitivities move by
+# up to a few per cent between 32 and 64 where a peak moves between sampled
+# angles, so config/full.yaml and the scenario files themselves use 64.
 
 scenarios: [source_study, tight, loose]
 scenario_dir: config/scenarios
