@@ -21,8 +21,8 @@ import numpy as np
 from .._jit import kernel
 
 from ..assembly import newton_solve, newton_workspace, reduced_masses
-from ..elements import (N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry, nominal_acceleration,
-                        scatter_pin_rows)
+from ..elements import (CARRIER_BEARING, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0, element_geometry,
+                        nominal_acceleration, scatter_pin_rows)
 from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
 from .result import SolverResult, ConvergenceError
@@ -53,6 +53,8 @@ def _geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, p
                      profile_orders, Adot, bdot, pin_rates)
     scale = omega / (2.0 * h)
     for e in range(A.shape[0]):
+        if PIN0 <= e < CARRIER_BEARING:
+            continue  # the pin contacts' rows live in pins / pin_rates
         for r in range(2):
             for m in range(A.shape[2]):
                 Adot[e, r, m] = (Ap[e, r, m] - Adot[e, r, m]) * scale
