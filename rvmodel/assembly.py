@@ -510,39 +510,6 @@ def solve_factored_tangent(groups, S, y, x):
             x[first + a] = s
 
 
-@kernel(fastmath=FAST)
-def cholesky_solve_inplace(M, y, x):
-    """x = M^-1 y for symmetric positive definite M (the static tangent: the Hessian of a
-    convex energy plus the regularisation), overwriting M's lower triangle and y.
-    Returns False if M is not positive definite to working precision."""
-    n = y.shape[0]
-    for j in range(n):
-        s = M[j, j]
-        for k in range(j):
-            s -= M[j, k] * M[j, k]
-        if not s > 0.0:
-            return False
-        d = math.sqrt(s)
-        M[j, j] = d
-        inv = 1.0 / d
-        for i in range(j + 1, n):
-            s = M[i, j]
-            for k in range(j):
-                s -= M[i, k] * M[j, k]
-            M[i, j] = s * inv
-    for i in range(n):
-        s = y[i]
-        for k in range(i):
-            s -= M[i, k] * y[k]
-        y[i] = s / M[i, i]
-    for i in range(n - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n):
-            s -= M[k, i] * x[k]
-        x[i] = s / M[i, i]
-    return True
-
-
 @kernel(inline="always")
 def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta,
               ramp_depth, regularisation, damping, want_tangent, v, F, K, R, force_scale):
