@@ -39,7 +39,6 @@ import resource  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
-import numpy as np  # noqa: E402
 from joblib import Parallel, delayed  # noqa: E402
 
 import rvmodel  # noqa: E402
