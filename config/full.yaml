@@ -4,7 +4,8 @@
 # The source's ten error types x 30 magnitudes (0.5..15 um) in the local
 # study, Sobol' N = 1024 (x 12 runs), 2000 Monte Carlo units, 64 steps per
 # crank revolution (converged quasi-static metrics), for every scenario.
-# About 15 000 runs of ~0.2 s per scenario: ~50 core-minutes.
+# About 16 500 runs of ~30 ms per scenario (~8 core-minutes of model runs).
+# Measured on 2 cores: the three scenarios, 127 jobs, in 19 min, no failed run.
 #
 # Snakemake merges this file over config/config.yaml, mapping by mapping, so
 # every override the default run sets is set again here explicitly.
