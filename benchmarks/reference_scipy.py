@@ -52,6 +52,8 @@ def pin_case(seed: int = 20240601) -> dict:
 
 CASES = {"cam eccentricity 5 um": CAM_CASE, "random pin deviations": pin_case()}
 METRICS = ("te_max_abs", "te_p2p", "te_mean", "te_rms")
+SPEED_RATIO_TARGET = 50.0  # reference time / project time
+METRICS_TARGET = 1e-6  # relative agreement of every metric
 LINEAR, PALMGREN, SCALAR, VECTOR = 0, 1, 0, 1
 
 
@@ -229,6 +231,13 @@ def timed(fn, repeats):
     return statistics.median(times), times, out
 
 
+def verdict_line(name, ratio, worst) -> str:
+    """One case's summary: the speed ratio and the worst metric difference against their targets."""
+    return (f"  {name:24s} speed ratio {ratio:7.1f}x ({'PASS' if ratio >= SPEED_RATIO_TARGET else 'BELOW'} vs "
+            f"{SPEED_RATIO_TARGET:.0f}x), metrics worst rel diff {worst:.1e} "
+            f"({'PASS' if worst <= METRICS_TARGET else 'BELOW'} vs {METRICS_TARGET:g})")
+
+
 def run_case(name, errors, steps, method, repeats, project_repeats):
     model = build_model(None, ErrorSet.from_dict(errors))
     statics = NumpyStatics(model)
@@ -256,22 +265,23 @@ def run_case(name, errors, steps, method, repeats, project_repeats):
     print(f"    {stats['nfev']} residual and {stats['njev']} Jacobian evaluations, worst scaled residual "
           f"{stats['worst_residual']:.1e} N, unconverged angles {stats['failures']}, "
           f"scipy success=False at {stats['flagged']}")
-    print(f"speed ratio reference / project: {ratio:8.1f}x   (target >= 50x): {'PASS' if ratio >= 50 else 'BELOW'}"
+    print(f"speed ratio reference / project: {ratio:8.1f}x   (target >= {SPEED_RATIO_TARGET:.0f}x): "
+          f"{'PASS' if ratio >= SPEED_RATIO_TARGET else 'BELOW'}"
           f"   [fastest repeats: {min(ref_times) / min(proj_times):.1f}x, less sensitive to other load]")
 
     m_proj = te_metrics(result.te)
     m_ref = te_metrics(q_ref[:, CARRIER_DOFS[2]])
-    print(f"{'metric':12s} {'project arcsec':>18s} {'reference arcsec':>18s} {'rel diff':>10s}  target 1e-6")
+    print(f"{'metric':12s} {'project arcsec':>18s} {'reference arcsec':>18s} {'rel diff':>10s}  target {METRICS_TARGET:g}")
     worst = 0.0
     for key in METRICS:
         a, r = m_proj[f"{key}_arcsec"], m_ref[f"{key}_arcsec"]
         rel = abs(r - a) / abs(a) if a != 0 else abs(r - a)
         worst = max(worst, rel)
-        print(f"{key:12s} {a:18.10f} {r:18.10f} {rel:10.2e}  {'PASS' if rel <= 1e-6 else 'BELOW'}")
+        print(f"{key:12s} {a:18.10f} {r:18.10f} {rel:10.2e}  {'PASS' if rel <= METRICS_TARGET else 'BELOW'}")
     dq = np.max(np.abs(q_ref - result.q) * model.length_scale)
     print(f"max |q_ref - q_project| (rotations x 0.05 m): {dq:.2e} m; "
           f"max |TE_ref - TE_project| {np.max(np.abs(q_ref[:, 19] - result.te)):.2e} rad")
-    print(f"metrics agreement (worst {worst:.2e}): {'PASS' if worst <= 1e-6 else 'BELOW'}")
+    print(f"metrics agreement (worst {worst:.2e}): {'PASS' if worst <= METRICS_TARGET else 'BELOW'}")
     return ratio, worst
 
 
@@ -295,8 +305,7 @@ def main():
         summary.append((name, *run_case(name, errors, steps, args.method, repeats, project_repeats=7)))
     print("\nsummary")
     for name, ratio, worst in summary:
-        print(f"  {name:24s} speed ratio {ratio:7.1f}x ({'PASS' if ratio >= 50 else 'BELOW'} vs 50x), "
-              f"metrics worst rel diff {worst:.1e} ({'PASS' if worst <= 1e-6 else 'BELOW'} vs 1e-6)")
+        print(verdict_line(name, ratio, worst))
 
 
 if __name__ == "__main__":

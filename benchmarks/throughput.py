@@ -46,7 +46,7 @@ from rvmodel import ErrorSet, build_model, solve_dynamic, solve_quasistatic, te_
 from rvmodel.solvers.dynamic import DEFAULT_DYNAMIC_STEPS  # noqa: E402
 from rvmodel.solvers.quasistatic import DEFAULT_QUASISTATIC_STEPS  # noqa: E402
 
-from reference_scipy import CASES, run_case as reference_case  # noqa: E402  (benchmarks/ is on sys.path)
+from reference_scipy import CASES, run_case as reference_case, verdict_line  # noqa: E402  (benchmarks/ is on sys.path)
 
 TARGETS = {"quasistatic": 100.0, "dynamic": 30.0}  # output revolutions per second on 2 cores
 STEPS = {"quasistatic": DEFAULT_QUASISTATIC_STEPS, "dynamic": DEFAULT_DYNAMIC_STEPS}
@@ -277,8 +277,7 @@ def main():
                                            repeats=1 if args.quick else 3, project_repeats=7))
                     for name, errors_dict in CASES.items()]
         for name, ratio, worst in verdicts:
-            print(f"  {name:22s} reference / project {ratio:6.1f}x ({'PASS' if ratio >= 50 else 'BELOW'} vs 50x), "
-                  f"metrics worst rel diff {worst:.1e} ({'PASS' if worst <= 1e-6 else 'BELOW'} vs 1e-6)")
+            print(verdict_line(name, ratio, worst))
     print(f"total benchmark time {time.perf_counter() - t_start:.0f} s")
 
 
