@@ -642,6 +642,10 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                 if accepted:
                     break
             alpha *= 0.5
+            # A step the line search has to shorten is not trusted to the old factors
+            # (chord steps damped by a constant factor converge only linearly, and never
+            # contract enough to refresh the tangent): the point it accepts brings its tangent.
+            want_tangent = True
         if not accepted:
             return NEWTON_LINE_SEARCH_FAILED, iteration, norm
         for i in range(n):

@@ -12,6 +12,18 @@ The run starts from the quasi-static state at the first angle (including the
 inertial load, with the velocity of the quasi-static motion), runs in over
 ``run_in_revolutions`` of the output, then records one output revolution on
 the same angles as :func:`~rvmodel.solvers.quasistatic.solve_quasistatic`.
+
+Refinement.  With clearances, a lightly loaded body (a crank whose sun-planet
+mesh has opened, say) can chatter against a stiff compression-only contact at
+the Nyquist frequency of the time step, and at 400 steps per crank revolution
+that chatter can grow until the whole mechanism runs away (about one loose
+tolerance set in ten does), or stay bounded but wrong.  The sweep stops such a
+run as soon as the local error estimate of a time step (Zienkiewicz and Xie,
+Earthquake Eng. Struct. Dyn. 20, 1991) exceeds ``LOCAL_ERROR_LIMIT`` or any
+deviation from the theoretical motion exceeds ``DEVIATION_LIMIT``, far beyond
+any physical deviation; a run that fails so, or whose Newton iteration fails,
+is integrated again with the time step halved, up to ``max_refinements``
+times, and recorded on the requested grid all the same.
 """
 
 from __future__ import annotations
@@ -25,7 +37,7 @@ from ..elements import (CARRIER_BEARING, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0
                         nominal_acceleration, scatter_pin_rows)
 from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
-from .result import SolverResult, ConvergenceError
+from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE, STEP_UNRESOLVED
 
 __all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients"]
 
@@ -34,6 +46,15 @@ DEFAULT_DYNAMIC_STEPS = 400  # per crank revolution: ~10 per pin-passing period
 # close enough for chord steps from the first tangent to contract fast
 DYNAMIC_CHORD_STEP = 1e-7
 GEOMETRY_RATE_STEP = 1e-7  # rad of carrier angle, central difference for a'(t), b'(t)
+# m (rotations times the reference length): physical deviations are tens of um (errors,
+# clearances, the wind-up: ~25 um at rated load); a larger one is a run-away integration
+DEVIATION_LIMIT = 5e-3
+# m: limit of the Zienkiewicz-Xie local error estimate of a time step, (beta - 1/6) dt^2
+# |a_n+1 - a_n| = (beta - 1/6) / beta |q_n+1 - q_predicted|.  Measured (loose tolerance sets,
+# S = 400): 0.1-0.2 um in smooth runs, up to 8 um where a free crank rattles in its mesh
+# backlash and the run is right (it agrees with S = 800 and 1600), 250-1000 um where that
+# rattle has turned into a chatter at the time step's Nyquist frequency and TE is wrong.
+LOCAL_ERROR_LIMIT = 50e-6
 
 
 def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
@@ -67,7 +88,8 @@ def _geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, p
 
 
 @kernel()
-def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, gamma, beta, geo, planet_directions,
+def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0, a0, omega, gamma, beta, geo,
+                   planet_directions,
                    disc_directions, pin_directions, err_vectors, err_pins, profile, profile_orders, mass, f_ext, table,
                    zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, chord_step, q_out, iterations,
                    residuals):
@@ -93,6 +115,8 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
     a = a0.copy()
     q_prev = np.empty(n)
     vectors, matrices, groups, crank_system = newton_workspace(n)
+    most_iterations = 0
+    worst_residual = 0.0
     dt = dtheta / omega
     c0 = 1.0 / (beta * dt * dt)
     c1 = gamma / (beta * dt)
@@ -113,15 +137,28 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, q0, v0, a0, omega, ga
                                           groups, crank_system)
         if status != 0:
             return step, status, res
+        deviation = 0.0
+        correction = 0.0  # |q - q_predicted| = beta dt^2 |a_n+1 - a_n|
         for i in range(n):
+            correction = max(correction, abs(q[i] - q_prev[i] - dt * v[i] - 0.5 * dt * dt * a[i]) * length_scale[i])
             a_new = c0 * (q[i] - q_prev[i]) - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i]
             v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new)
             a[i] = a_new
-        if step >= record_offset:
-            k = step - record_offset
+            deviation = max(deviation, abs(q[i]) * length_scale[i])
+        if deviation > DEVIATION_LIMIT:
+            return step, MOTION_UNSTABLE, deviation
+        local_error = abs(beta - 1.0 / 6.0) / beta * correction
+        if local_error > LOCAL_ERROR_LIMIT:
+            return step, STEP_UNRESOLVED, local_error
+        most_iterations = max(most_iterations, iters)
+        worst_residual = max(worst_residual, res)
+        if step >= record_offset and (step - record_offset) % record_every == 0:
+            k = (step - record_offset) // record_every
             q_out[k] = q
-            iterations[k] = iters
-            residuals[k] = res
+            iterations[k] = most_iterations  # the most over the substeps since the last record
+            residuals[k] = worst_residual
+            most_iterations = 0
+            worst_residual = 0.0
     return -1, 0, 0.0
 
 
@@ -155,7 +192,8 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
 
 def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYNAMIC_STEPS,
                   numerical_damping: float = 0.05, run_in_revolutions: float = 0.125,
-                  xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60) -> SolverResult:
+                  xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60,
+                  max_refinements: int = 2) -> SolverResult:
     """Dynamic TE over one steady-state output revolution (Newmark-beta).
 
     Parameters
@@ -166,22 +204,56 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     numerical_damping : a of gamma = 1/2 + a, beta = (1 + a)^2 / 4 (0 = average acceleration)
     run_in_revolutions : output revolutions integrated before recording
     xtol, ftol, max_iter : Newton tolerances, as for the quasi-static solver
+    max_refinements : how many times a failed integration (a Newton failure, or a
+        local error estimate beyond ``LOCAL_ERROR_LIMIT``, a deviation beyond
+        ``DEVIATION_LIMIT``) is repeated with the time step halved;
+        the result is recorded on the requested grid whatever the time step
+        (``options["time_steps_per_crank_rev"]`` says which one it took)
+
+    Raises :class:`ConvergenceError` when the finest integration fails too.
 
     Example
     -------
     >>> from rvmodel import build_model
     >>> result = solve_dynamic(build_model(), steps_per_crank_rev=16, run_in_revolutions=0.01)
-    >>> result.solver
-    'dynamic'
+    >>> result.solver, result.options["time_steps_per_crank_rev"]
+    ('dynamic', 16)
     """
     gamma, beta = newmark_coefficients(numerical_damping)
     if not run_in_revolutions >= 0:
         raise ValueError(f"run_in_revolutions: expected >= 0, got {run_in_revolutions!r}")
+    if isinstance(max_refinements, bool) or not isinstance(max_refinements, (int, np.integer)) or max_refinements < 0:
+        raise ValueError(f"max_refinements: expected an integer >= 0, got {max_refinements!r}")
     angles = output_angles(model, steps_per_crank_rev)
     n = angles.size
-    dtheta = 2 * np.pi / n
     n_run_in = int(round(run_in_revolutions * n))
-    theta0 = -n_run_in * dtheta
+    failures = []
+    for refinement in range(max_refinements + 1):
+        substeps = 2 ** refinement
+        try:
+            q_out, iterations, residuals = _integrate(model, n, n_run_in, substeps, gamma, beta, xtol, ftol, max_iter)
+        except ConvergenceError as error:
+            failures.append(f"{steps_per_crank_rev * substeps} steps per crank revolution: {error}")
+            if refinement == max_refinements:
+                if refinement > 0:
+                    error.add_note("Integrations tried:\n  " + "\n  ".join(failures))
+                raise
+            continue
+        return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
+                            newton_iterations=iterations, residual_norm=residuals,
+                            steps_per_crank_rev=steps_per_crank_rev, model=model,
+                            options=dict(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
+                                         xtol=xtol, ftol=ftol, max_iter=max_iter, max_refinements=max_refinements,
+                                         time_steps_per_crank_rev=steps_per_crank_rev * substeps,
+                                         failed_integrations=failures))
+
+
+def _integrate(model: ReducerModel, n: int, n_run_in: int, substeps: int, gamma, beta, xtol, ftol, max_iter):
+    """One Newmark integration: ``n_run_in`` + ``n`` - 1 recorded steps of 2 pi / n of
+    the carrier, each taken in ``substeps`` time steps; (q, iterations, residuals) on
+    the n recorded angles.  Raises ConvergenceError."""
+    dtheta = 2 * np.pi / (n * substeps)
+    theta0 = -n_run_in * substeps * dtheta
     q0, v0, a0 = _quasistatic_start(model, theta0, dtheta, xtol, ftol, max_iter)
     q_out = np.empty((n, N_DOF))
     iterations = np.zeros(n, np.int64)
@@ -190,14 +262,11 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     t = model.table
     p = model.parameters
     failed, status, res = _newmark_sweep(
-        theta0, dtheta, n_run_in + n - 1, n_run_in, q0, v0, a0, model.carrier_speed, gamma, beta, model.geo,
-        model.planet_directions, model.disc_directions, model.pin_directions, model.err_vectors, model.err_pins, model.profile,
-        model.profile_orders, model.mass, model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
+        theta0, dtheta, (n_run_in + n - 1) * substeps, n_run_in * substeps, substeps, q0, v0, a0,
+        model.carrier_speed, gamma, beta, model.geo, model.planet_directions, model.disc_directions,
+        model.pin_directions, model.err_vectors, model.err_pins, model.profile, model.profile_orders, model.mass,
+        model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
         xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations, residuals)
     if failed >= 0:
         raise ConvergenceError("dynamic", int(failed), float(theta0 + failed * dtheta), int(status), float(res))
-    return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
-                        newton_iterations=iterations, residual_norm=residuals,
-                        steps_per_crank_rev=steps_per_crank_rev, model=model,
-                        options=dict(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
-                                     xtol=xtol, ftol=ftol, max_iter=max_iter))
+    return q_out, iterations, residuals

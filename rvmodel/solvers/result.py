@@ -11,7 +11,10 @@ from ..elements import N_ELEMENTS, ELEMENT_GROUPS, DOF_NAMES, CARRIER_DOFS
 __all__ = ["SolverResult", "ConvergenceError", "NEWTON_STATUS"]
 
 NEWTON_STATUS = {1: "too many Newton iterations", 2: "line search found no decrease of the residual",
-                 3: "non-finite residual or singular Newton matrix"}
+                 3: "non-finite residual or singular Newton matrix",
+                 4: "the motion left the range of physical deviations (an unstable time integration)",
+                 5: "the time step does not resolve the motion"}
+MOTION_UNSTABLE, STEP_UNRESOLVED = 4, 5  # statuses of the dynamic sweep (after the Newton ones)
 
 
 class ConvergenceError(RuntimeError):
@@ -20,10 +23,19 @@ class ConvergenceError(RuntimeError):
     def __init__(self, solver: str, step: int, output_angle: float, status: int, residual: float):
         self.solver, self.step, self.output_angle, self.status, self.residual = (
             solver, step, output_angle, status, residual)
-        super().__init__(
-            f"{solver} solver: Newton failed at step {step} (output angle {np.degrees(output_angle):.6f} deg): "
-            f"{NEWTON_STATUS.get(status, status)}; scaled residual {residual:.3e} N. "
-            "Try more steps per crank revolution, or check the error set for unphysical magnitudes.")
+        where = f"at step {step} (output angle {np.degrees(output_angle):.6f} deg)"
+        if status in (MOTION_UNSTABLE, STEP_UNRESOLVED):
+            what = "a deviation from the theoretical motion" if status == MOTION_UNSTABLE else "a local error estimate"
+            message = (f"{solver} solver: {NEWTON_STATUS[status]} {where}: {what} of {residual * 1e6:.4g} um. "
+                       "Try more steps per crank revolution or more numerical damping.")
+        else:
+            message = (f"{solver} solver: Newton failed {where}: {NEWTON_STATUS.get(status, status)}; scaled "
+                       f"residual {residual:.3e} N. Try more steps per crank revolution, or check the error set "
+                       "for unphysical magnitudes.")
+        super().__init__(message)
+
+    def __reduce__(self):  # picklable, so that it crosses process boundaries (joblib workers)
+        return type(self), (self.solver, self.step, self.output_angle, self.status, self.residual)
 
 
 @dataclass
