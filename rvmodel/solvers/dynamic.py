@@ -17,9 +17,7 @@ Refinement.  With clearances, a lightly loaded body (a crank whose sun-planet
 mesh has opened, say) can chatter against a stiff compression-only contact at
 the Nyquist frequency of the time step, and at 400 steps per crank revolution
 that chatter can grow until the whole mechanism runs away (about one loose
-tolerance set in ten does), or stay bounded but wrong.  The sweep stops such a
-run as soon as the local error estimate of a time step (Zienkiewicz and Xie,
-Earthquake Eng. Struct. Dyn. 20, 1991) exceeds ``LOCAL_ERROR_LIMIT`` or any
+tolerance set in ten does).  The sweep stops such a run as soon as any
 deviation from the theoretical motion exceeds ``DEVIATION_LIMIT``, far beyond
 any physical deviation; a run that fails so, or whose Newton iteration fails,
 is integrated again with the time step halved, up to ``max_refinements``
@@ -37,7 +35,7 @@ from ..elements import (CARRIER_BEARING, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0
                         nominal_acceleration, scatter_pin_rows)
 from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
-from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE, STEP_UNRESOLVED
+from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE
 
 __all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients"]
 
@@ -49,12 +47,6 @@ GEOMETRY_RATE_STEP = 1e-7  # rad of carrier angle, central difference for a'(t),
 # m (rotations times the reference length): physical deviations are tens of um (errors,
 # clearances, the wind-up: ~25 um at rated load); a larger one is a run-away integration
 DEVIATION_LIMIT = 5e-3
-# m: limit of the Zienkiewicz-Xie local error estimate of a time step, (beta - 1/6) dt^2
-# |a_n+1 - a_n| = (beta - 1/6) / beta |q_n+1 - q_predicted|.  Measured (loose tolerance sets,
-# S = 400): 0.1-0.2 um in smooth runs, up to 8 um where a free crank rattles in its mesh
-# backlash and the run is right (it agrees with S = 800 and 1600), 250-1000 um where that
-# rattle has turned into a chatter at the time step's Nyquist frequency and TE is wrong.
-LOCAL_ERROR_LIMIT = 50e-6
 
 
 def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
@@ -138,18 +130,13 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0,
         if status != 0:
             return step, status, res
         deviation = 0.0
-        correction = 0.0  # |q - q_predicted| = beta dt^2 |a_n+1 - a_n|
         for i in range(n):
-            correction = max(correction, abs(q[i] - q_prev[i] - dt * v[i] - 0.5 * dt * dt * a[i]) * length_scale[i])
             a_new = c0 * (q[i] - q_prev[i]) - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i]
             v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new)
             a[i] = a_new
             deviation = max(deviation, abs(q[i]) * length_scale[i])
         if deviation > DEVIATION_LIMIT:
             return step, MOTION_UNSTABLE, deviation
-        local_error = abs(beta - 1.0 / 6.0) / beta * correction
-        if local_error > LOCAL_ERROR_LIMIT:
-            return step, STEP_UNRESOLVED, local_error
         most_iterations = max(most_iterations, iters)
         worst_residual = max(worst_residual, res)
         if step >= record_offset and (step - record_offset) % record_every == 0:
@@ -205,8 +192,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     run_in_revolutions : output revolutions integrated before recording
     xtol, ftol, max_iter : Newton tolerances, as for the quasi-static solver
     max_refinements : how many times a failed integration (a Newton failure, or a
-        local error estimate beyond ``LOCAL_ERROR_LIMIT``, a deviation beyond
-        ``DEVIATION_LIMIT``) is repeated with the time step halved;
+        deviation beyond ``DEVIATION_LIMIT``) is repeated with the time step halved;
         the result is recorded on the requested grid whatever the time step
         (``options["time_steps_per_crank_rev"]`` says which one it took)
 

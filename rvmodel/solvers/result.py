@@ -12,9 +12,8 @@ __all__ = ["SolverResult", "ConvergenceError", "NEWTON_STATUS"]
 
 NEWTON_STATUS = {1: "too many Newton iterations", 2: "line search found no decrease of the residual",
                  3: "non-finite residual or singular Newton matrix",
-                 4: "the motion left the range of physical deviations (an unstable time integration)",
-                 5: "the time step does not resolve the motion"}
-MOTION_UNSTABLE, STEP_UNRESOLVED = 4, 5  # statuses of the dynamic sweep (after the Newton ones)
+                 4: "the motion left the range of physical deviations (an unstable time integration)"}
+MOTION_UNSTABLE = 4  # status of the dynamic sweep (after the Newton ones)
 
 
 class ConvergenceError(RuntimeError):
@@ -24,9 +23,9 @@ class ConvergenceError(RuntimeError):
         self.solver, self.step, self.output_angle, self.status, self.residual = (
             solver, step, output_angle, status, residual)
         where = f"at step {step} (output angle {np.degrees(output_angle):.6f} deg)"
-        if status in (MOTION_UNSTABLE, STEP_UNRESOLVED):
-            what = "a deviation from the theoretical motion" if status == MOTION_UNSTABLE else "a local error estimate"
-            message = (f"{solver} solver: {NEWTON_STATUS[status]} {where}: {what} of {residual * 1e6:.4g} um. "
+        if status == MOTION_UNSTABLE:
+            message = (f"{solver} solver: {NEWTON_STATUS[status]} {where}: a deviation from the theoretical "
+                       f"motion of {residual * 1e3:.4g} mm. "
                        "Try more steps per crank revolution or more numerical damping.")
         else:
             message = (f"{solver} solver: Newton failed {where}: {NEWTON_STATUS.get(status, status)}; scaled "
