@@ -9,8 +9,11 @@ used to fail at the default 400 steps per crank revolution:
   stalled: its line search shortened every chord step, and a shortened chord step
   never refreshed the tangent, so it crept to the iteration limit.
 * ``loose_montecarlo_69``: the same run-away at 400 and at 800 steps (1600 resolve it).
-* ``loose_montecarlo_84``: a bounded chatter at 400 steps, which is not detected yet
-  (docs/model.md); kept for the next detector.
+* ``loose_montecarlo_84``: a bounded chatter at 400 steps: an unloaded crank's mesh
+  contact opens and closes from step to step, its impacts jolt the discs, and TE(t)
+  carries one-step spikes (p2p 72 arcsec against the quasi-static 48.2).  The
+  resolution check finds the spikes and refines until halving the step changes TE by
+  less than its tolerance.
 """
 
 import json
@@ -23,7 +26,8 @@ import pytest
 from rvmodel import ConvergenceError, ErrorSet, build_model, solve_dynamic, solve_quasistatic
 from rvmodel.metrics import ARCSEC_PER_RAD
 from rvmodel.solvers.quasistatic import output_angles
-from rvmodel.solvers.result import MOTION_UNSTABLE
+from rvmodel.solvers.dynamic import te_spike
+from rvmodel.solvers.result import MOTION_UNSTABLE, RESOLUTION_UNCONVERGED
 
 SETS = json.loads((Path(__file__).parent / "data" / "rattling_crank_error_sets.json").read_text())
 STEPS = 400  # the dynamic default, at which both sets rattle
@@ -76,11 +80,78 @@ def test_the_error_names_every_integration_tried():
 
 
 def test_convergence_error_survives_pickling():
-    """Worker processes (joblib) send it back to the parent."""
+    """Worker processes (joblib) send it back to the parent, notes and all."""
     error = ConvergenceError("dynamic", 12, 0.5, MOTION_UNSTABLE, 3e-4)
+    error.add_note("Integrations tried: ...")
     copy = pickle.loads(pickle.dumps(error))
     assert (copy.solver, copy.step, copy.output_angle, copy.status, copy.residual) == ("dynamic", 12, 0.5, 4, 3e-4)
     assert str(copy) == str(error)
+    assert copy.__notes__ == ["Integrations tried: ..."]
+
+
+@pytest.fixture(scope="module")
+def chattering():
+    model = _model("loose_montecarlo_84")
+    return model, solve_dynamic(model, steps_per_crank_rev=STEPS), solve_quasistatic(model, steps_per_crank_rev=STEPS)
+
+
+def test_the_bounded_chatter_is_wrong_without_the_resolution_check(chattering):
+    """The premise of the check: unchecked, the 400-step run is accepted with TE spikes
+    that put its p2p 20 arcsec off the quasi-static one."""
+    model, _, quasistatic = chattering
+    unchecked = solve_dynamic(model, steps_per_crank_rev=STEPS, resolution_tolerance_arcsec=None)
+    assert unchecked.options["time_steps_per_crank_rev"] == STEPS
+    assert np.ptp(unchecked.te - quasistatic.te) * ARCSEC_PER_RAD > 10.0
+    assert unchecked.options["resolution_checks"] == []
+
+
+def test_the_resolution_check_refines_the_bounded_chatter(chattering):
+    _, dynamic, quasistatic = chattering
+    checks = dynamic.options["resolution_checks"]
+    assert checks[0]["test"] == "spike" and checks[0]["time_steps_per_crank_rev"] == STEPS
+    assert checks[0]["te_arcsec"] > checks[0]["limit_arcsec"]
+    # halving goes on until it changes TE by less than the tolerance
+    assert [c["test"] for c in checks[1:]] == ["halving"] * (len(checks) - 1)
+    assert checks[-1]["te_arcsec"] <= dynamic.options["resolution_tolerance_arcsec"]
+    assert all(c["te_arcsec"] > c["limit_arcsec"] for c in checks[:-1])
+    assert dynamic.options["time_steps_per_crank_rev"] == checks[-1]["time_steps_per_crank_rev"]
+    assert dynamic.options["failed_integrations"] == []
+
+
+def test_the_refined_chatter_agrees_with_the_quasistatic_limit(chattering):
+    _, dynamic, quasistatic = chattering
+    assert abs(np.ptp(dynamic.te) - np.ptp(quasistatic.te)) * ARCSEC_PER_RAD < 0.1
+    assert np.max(np.abs(dynamic.te - quasistatic.te)) * ARCSEC_PER_RAD < 1.0
+
+
+def test_a_check_that_never_passes_is_an_error_naming_each_attempt(chattering):
+    """With one halving allowed, 800 steps still change TE by about 20 arcsec."""
+    model, dynamic, _ = chattering
+    with pytest.raises(ConvergenceError) as caught:
+        solve_dynamic(model, steps_per_crank_rev=STEPS, max_refinements=1)
+    error = pickle.loads(pickle.dumps(caught.value))
+    assert error.status == RESOLUTION_UNCONVERGED and error.step == 2 * STEPS
+    assert error.residual * ARCSEC_PER_RAD > 1.0
+    assert "did not converge with the time step" in str(error)
+    notes = "\n".join(error.__notes__)
+    assert "400 steps per crank revolution: a one-step TE spike" in notes
+    assert "800 steps per crank revolution: halving the time step changes TE by" in notes
+
+
+def test_te_spike_reads_a_one_step_spike_and_ignores_a_resolved_signal():
+    spike = np.zeros(40)
+    spike[17] = 2.0
+    assert te_spike(spike) == (12.0, 15)
+    # ten steps per period (the pin passing at the default resolution): 0.15 of the amplitude
+    resolved = np.cos(2 * np.pi * np.arange(200) / 10)
+    assert te_spike(resolved)[0] == pytest.approx((2 * np.sin(np.pi / 10)) ** 4, rel=1e-3)
+    assert te_spike(np.ones(3)) == (0.0, 0)
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, np.inf, "0.5", True])
+def test_resolution_tolerance_is_validated(value):
+    with pytest.raises(ValueError, match="resolution_tolerance_arcsec"):
+        solve_dynamic(build_model(), steps_per_crank_rev=16, resolution_tolerance_arcsec=value)
 
 
 @pytest.mark.parametrize("value", [-1, 1.5, True])

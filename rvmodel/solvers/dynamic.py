@@ -31,13 +31,14 @@ import numpy as np
 from .._jit import kernel
 
 from ..assembly import newton_solve, newton_workspace, reduced_masses
-from ..elements import (CARRIER_BEARING, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0, element_geometry,
+from ..elements import (CARRIER_BEARING, CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0, element_geometry,
                         nominal_acceleration, scatter_pin_rows)
 from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
-from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE
+from ..metrics import ARCSEC_PER_RAD
+from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE, RESOLUTION_UNCONVERGED
 
-__all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients"]
+__all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients", "te_spike"]
 
 DEFAULT_DYNAMIC_STEPS = 400  # per crank revolution: ~10 per pin-passing period
 # Newton-chord switch (m; newton_solve): the Newmark predictor lands within a few 1e-8 m,
@@ -47,6 +48,9 @@ GEOMETRY_RATE_STEP = 1e-7  # rad of carrier angle, central difference for a'(t),
 # m (rotations times the reference length): physical deviations are tens of um (errors,
 # clearances, the wind-up: ~25 um at rated load); a larger one is a run-away integration
 DEVIATION_LIMIT = 5e-3
+OUTPUT_ROTATION = CARRIER_DOFS[2]  # the DOF whose deviation is TE
+DEFAULT_RESOLUTION_TOLERANCE = 0.5  # arcsec of TE; see the module docstring
+SPIKE_FACTOR = 6.0  # a one-step spike of height H has a fourth difference of 6 H
 
 
 def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
@@ -84,7 +88,7 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0,
                    planet_directions,
                    disc_directions, pin_directions, err_vectors, err_pins, profile, profile_orders, mass, f_ext, table,
                    zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, chord_step, q_out, iterations,
-                   residuals):
+                   residuals, te_steps):
     kind, _, _, _, _, dofs, n_local = table
     n_el = kind.shape[0]
     n = q0.shape[0]
@@ -139,6 +143,8 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0,
             return step, MOTION_UNSTABLE, deviation
         most_iterations = max(most_iterations, iters)
         worst_residual = max(worst_residual, res)
+        if step >= record_offset:
+            te_steps[step - record_offset] = q[OUTPUT_ROTATION]
         if step >= record_offset and (step - record_offset) % record_every == 0:
             k = (step - record_offset) // record_every
             q_out[k] = q
@@ -180,7 +186,8 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
 def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYNAMIC_STEPS,
                   numerical_damping: float = 0.05, run_in_revolutions: float = 0.125,
                   xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60,
-                  max_refinements: int = 2) -> SolverResult:
+                  max_refinements: int = 3,
+                  resolution_tolerance_arcsec: float | None = DEFAULT_RESOLUTION_TOLERANCE) -> SolverResult:
     """Dynamic TE over one steady-state output revolution (Newmark-beta).
 
     Parameters
@@ -191,12 +198,22 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     numerical_damping : a of gamma = 1/2 + a, beta = (1 + a)^2 / 4 (0 = average acceleration)
     run_in_revolutions : output revolutions integrated before recording
     xtol, ftol, max_iter : Newton tolerances, as for the quasi-static solver
-    max_refinements : how many times a failed integration (a Newton failure, or a
-        deviation beyond ``DEVIATION_LIMIT``) is repeated with the time step halved;
-        the result is recorded on the requested grid whatever the time step
-        (``options["time_steps_per_crank_rev"]`` says which one it took)
+    max_refinements : how many times the time step may be halved: after a failed
+        integration (a Newton failure, or a deviation beyond ``DEVIATION_LIMIT``), or
+        when the resolution check asks for it
+    resolution_tolerance_arcsec : the resolution check (module docstring).  A run whose
+        TE(t) shows a one-step spike that may exceed this (a fourth difference over
+        consecutive time steps beyond ``SPIKE_FACTOR`` times it) is integrated again
+        with the time step halved; the finer run is accepted when the two TE(t) agree
+        to this at every recorded angle, else the halving goes on.  None switches the
+        check off (for convergence studies).
 
-    Raises :class:`ConvergenceError` when the finest integration fails too.
+    The result is recorded on the requested grid whatever the time step;
+    ``options["time_steps_per_crank_rev"]`` says which one it took, and
+    ``options["failed_integrations"]`` and ``options["resolution_checks"]`` how.
+
+    Raises :class:`ConvergenceError` when the finest integration fails, or when the
+    resolution check still finds a change beyond the tolerance at the finest step.
 
     Example
     -------
@@ -210,34 +227,95 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
         raise ValueError(f"run_in_revolutions: expected >= 0, got {run_in_revolutions!r}")
     if isinstance(max_refinements, bool) or not isinstance(max_refinements, (int, np.integer)) or max_refinements < 0:
         raise ValueError(f"max_refinements: expected an integer >= 0, got {max_refinements!r}")
+    tolerance = resolution_tolerance_arcsec
+    if tolerance is not None and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating))
+                                  or not 0 < tolerance < np.inf):
+        raise ValueError(f"resolution_tolerance_arcsec: expected a number > 0 (arcsec) or None, got {tolerance!r}")
     angles = output_angles(model, steps_per_crank_rev)
     n = angles.size
     n_run_in = int(round(run_in_revolutions * n))
-    failures = []
+    failures, checks = [], []
+    previous = None  # TE of the last integration the check did not accept
     for refinement in range(max_refinements + 1):
         substeps = 2 ** refinement
+        time_steps = steps_per_crank_rev * substeps
         try:
-            q_out, iterations, residuals = _integrate(model, n, n_run_in, substeps, gamma, beta, xtol, ftol, max_iter)
+            q_out, iterations, residuals, te_steps = _integrate(model, n, n_run_in, substeps, gamma, beta,
+                                                                xtol, ftol, max_iter)
         except ConvergenceError as error:
-            failures.append(f"{steps_per_crank_rev * substeps} steps per crank revolution: {error}")
+            failures.append(f"{time_steps} steps per crank revolution: {error}")
+            previous = None
             if refinement == max_refinements:
                 if refinement > 0:
-                    error.add_note("Integrations tried:\n  " + "\n  ".join(failures))
+                    error.add_note(_attempts(failures, checks))
                 raise
             continue
-        return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
-                            newton_iterations=iterations, residual_norm=residuals,
-                            steps_per_crank_rev=steps_per_crank_rev, model=model,
-                            options=dict(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
-                                         xtol=xtol, ftol=ftol, max_iter=max_iter, max_refinements=max_refinements,
-                                         time_steps_per_crank_rev=steps_per_crank_rev * substeps,
-                                         failed_integrations=failures))
+        te = q_out[:, OUTPUT_ROTATION]
+        if tolerance is None:
+            accepted = True
+        else:
+            if previous is not None:
+                change = np.abs(te - previous)
+                k = int(np.argmax(change))
+                checks.append(dict(test="halving", time_steps_per_crank_rev=time_steps,
+                                   te_arcsec=float(change[k] * ARCSEC_PER_RAD), limit_arcsec=tolerance,
+                                   output_angle_deg=float(np.degrees(angles[k]))))
+            else:
+                spike, k = te_spike(te_steps)
+                checks.append(dict(test="spike", time_steps_per_crank_rev=time_steps,
+                                   te_arcsec=spike * ARCSEC_PER_RAD, limit_arcsec=SPIKE_FACTOR * tolerance,
+                                   output_angle_deg=float(np.degrees(angles[0] + (k + 2) * (angles[1] - angles[0])
+                                                                     / substeps))))
+            accepted = checks[-1]["te_arcsec"] <= checks[-1]["limit_arcsec"]
+        if accepted:
+            return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
+                                newton_iterations=iterations, residual_norm=residuals,
+                                steps_per_crank_rev=steps_per_crank_rev, model=model,
+                                options=dict(numerical_damping=numerical_damping,
+                                             run_in_revolutions=run_in_revolutions, xtol=xtol, ftol=ftol,
+                                             max_iter=max_iter, max_refinements=max_refinements,
+                                             resolution_tolerance_arcsec=tolerance,
+                                             time_steps_per_crank_rev=time_steps, failed_integrations=failures,
+                                             resolution_checks=checks))
+        previous = te
+    last = checks[-1]
+    error = ConvergenceError("dynamic", time_steps, np.radians(last["output_angle_deg"]), RESOLUTION_UNCONVERGED,
+                             last["te_arcsec"] / ARCSEC_PER_RAD)
+    error.add_note(_attempts(failures, checks))
+    raise error
+
+
+def te_spike(te_steps: np.ndarray) -> tuple[float, int]:
+    """The largest |fourth difference| of TE over consecutive time steps (rad), and
+    the index of the step it centres on, less 2.
+
+    A one-step spike of height H has a fourth difference of 6 H at its centre; where
+    the time step resolves TE it is h^4 |d^4 TE/dt^4|, orders of magnitude smaller.
+
+    >>> te_spike(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]))
+    (6.0, 1)
+    """
+    if te_steps.size < 5:
+        return 0.0, 0
+    fourth = np.abs(te_steps[4:] - 4 * te_steps[3:-1] + 6 * te_steps[2:-2] - 4 * te_steps[1:-3] + te_steps[:-4])
+    k = int(np.argmax(fourth))
+    return float(fourth[k]), k
+
+
+def _attempts(failures: list[str], checks: list[dict]) -> str:
+    described = {"spike": "a one-step TE spike (fourth difference) of",
+                 "halving": "halving the time step changes TE by"}
+    lines = failures + [f"{c['time_steps_per_crank_rev']} steps per crank revolution: {described[c['test']]} "
+                        f"{c['te_arcsec']:.3g} arcsec at {c['output_angle_deg']:.4f} deg "
+                        f"(limit {c['limit_arcsec']:.3g})" for c in checks]
+    return "Integrations tried:\n  " + "\n  ".join(lines)
 
 
 def _integrate(model: ReducerModel, n: int, n_run_in: int, substeps: int, gamma, beta, xtol, ftol, max_iter):
     """One Newmark integration: ``n_run_in`` + ``n`` - 1 recorded steps of 2 pi / n of
     the carrier, each taken in ``substeps`` time steps; (q, iterations, residuals) on
-    the n recorded angles.  Raises ConvergenceError."""
+    the n recorded angles, and TE at every time step of the recorded revolution.
+    Raises ConvergenceError."""
     dtheta = 2 * np.pi / (n * substeps)
     theta0 = -n_run_in * substeps * dtheta
     q0, v0, a0 = _quasistatic_start(model, theta0, dtheta, xtol, ftol, max_iter)
@@ -247,12 +325,14 @@ def _integrate(model: ReducerModel, n: int, n_run_in: int, substeps: int, gamma,
     q_out[0] = q0  # overwritten by the run-in's last step when there is a run-in
     t = model.table
     p = model.parameters
+    te_steps = np.empty((n - 1) * substeps + 1)
+    te_steps[0] = q0[OUTPUT_ROTATION]  # overwritten by the run-in's last step when there is a run-in
     failed, status, res = _newmark_sweep(
         theta0, dtheta, (n_run_in + n - 1) * substeps, n_run_in * substeps, substeps, q0, v0, a0,
         model.carrier_speed, gamma, beta, model.geo, model.planet_directions, model.disc_directions,
         model.pin_directions, model.err_vectors, model.err_pins, model.profile, model.profile_orders, model.mass,
         model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
-        xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations, residuals)
+        xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations, residuals, te_steps)
     if failed >= 0:
         raise ConvergenceError("dynamic", int(failed), float(theta0 + failed * dtheta), int(status), float(res))
-    return q_out, iterations, residuals
+    return q_out, iterations, residuals, te_steps

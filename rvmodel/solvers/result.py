@@ -6,24 +6,38 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..metrics import ARCSEC_PER_RAD
 from ..elements import N_ELEMENTS, ELEMENT_GROUPS, DOF_NAMES, CARRIER_DOFS
 
 __all__ = ["SolverResult", "ConvergenceError", "NEWTON_STATUS"]
 
 NEWTON_STATUS = {1: "too many Newton iterations", 2: "line search found no decrease of the residual",
                  3: "non-finite residual or singular Newton matrix",
-                 4: "the motion left the range of physical deviations (an unstable time integration)"}
+                 4: "the motion left the range of physical deviations (an unstable time integration)",
+                 5: "TE(t) did not converge with the time step"}
 MOTION_UNSTABLE = 4  # status of the dynamic sweep (after the Newton ones)
+RESOLUTION_UNCONVERGED = 5  # status of the dynamic solver's resolution check
 
 
 class ConvergenceError(RuntimeError):
-    """A Newton solve failed: raised instead of returning NaN or an unconverged state."""
+    """A solve failed: raised instead of returning NaN or an unconverged state.
+
+    ``status`` is a key of NEWTON_STATUS.  For RESOLUTION_UNCONVERGED, ``step`` is the
+    finest time steps per crank revolution tried and ``residual`` the TE change (rad)
+    the last check found; otherwise ``step`` is the failed step and ``residual`` the
+    scaled Newton residual (N) or, for MOTION_UNSTABLE, the deviation (m).
+    """
 
     def __init__(self, solver: str, step: int, output_angle: float, status: int, residual: float):
         self.solver, self.step, self.output_angle, self.status, self.residual = (
             solver, step, output_angle, status, residual)
         where = f"at step {step} (output angle {np.degrees(output_angle):.6f} deg)"
-        if status == MOTION_UNSTABLE:
+        if status == RESOLUTION_UNCONVERGED:
+            message = (f"{solver} solver: {NEWTON_STATUS[status]}: at {step} steps per crank revolution, the "
+                       f"finest tried, the resolution check still finds {residual * ARCSEC_PER_RAD:.3g} arcsec "
+                       f"(output angle {np.degrees(output_angle):.4f} deg). Allow more refinements "
+                       "(max_refinements), start from more steps, or add numerical damping.")
+        elif status == MOTION_UNSTABLE:
             message = (f"{solver} solver: {NEWTON_STATUS[status]} {where}: a deviation from the theoretical "
                        f"motion of {residual * 1e3:.4g} mm. "
                        "Try more steps per crank revolution or more numerical damping.")
@@ -33,8 +47,8 @@ class ConvergenceError(RuntimeError):
                        "for unphysical magnitudes.")
         super().__init__(message)
 
-    def __reduce__(self):  # picklable, so that it crosses process boundaries (joblib workers)
-        return type(self), (self.solver, self.step, self.output_angle, self.status, self.residual)
+    def __reduce__(self):  # picklable, notes included, so that it crosses process boundaries (joblib workers)
+        return type(self), (self.solver, self.step, self.output_angle, self.status, self.residual), self.__dict__
 
 
 @dataclass
