@@ -45,9 +45,16 @@ def rattling():
 
 def test_a_chattering_run_is_integrated_again_with_a_finer_step(rattling):
     model, dynamic, _ = rattling
-    assert dynamic.options["time_steps_per_crank_rev"] == 2 * STEPS
-    assert len(dynamic.options["failed_integrations"]) == 1
-    assert "left the range of physical deviations" in dynamic.options["failed_integrations"][0]
+    failed = dynamic.options["failed_integrations"]
+    assert len(failed) == 1 and failed[0].startswith(f"{STEPS} steps per crank revolution")
+    assert "left the range of physical deviations" in failed[0]
+    # after a failure no spike test vouches for a run: each is compared with its halving
+    checks = dynamic.options["resolution_checks"]
+    assert [c["test"] for c in checks] == ["halving"] * len(checks)
+    assert checks[0]["time_steps_per_crank_rev"] == 4 * STEPS
+    assert checks[-1]["te_arcsec"] <= dynamic.options["resolution_tolerance_arcsec"]
+    assert all(c["te_arcsec"] > c["limit_arcsec"] for c in checks[:-1])
+    assert dynamic.options["time_steps_per_crank_rev"] == checks[-1]["time_steps_per_crank_rev"]
     # recorded on the requested grid all the same
     assert dynamic.steps_per_crank_rev == STEPS
     np.testing.assert_array_equal(dynamic.output_angle, output_angles(model, STEPS))

@@ -13,15 +13,25 @@ inertial load, with the velocity of the quasi-static motion), runs in over
 ``run_in_revolutions`` of the output, then records one output revolution on
 the same angles as :func:`~rvmodel.solvers.quasistatic.solve_quasistatic`.
 
-Refinement.  With clearances, a lightly loaded body (a crank whose sun-planet
-mesh has opened, say) can chatter against a stiff compression-only contact at
-the Nyquist frequency of the time step, and at 400 steps per crank revolution
-that chatter can grow until the whole mechanism runs away (about one loose
-tolerance set in ten does).  The sweep stops such a run as soon as any
-deviation from the theoretical motion exceeds ``DEVIATION_LIMIT``, far beyond
-any physical deviation; a run that fails so, or whose Newton iteration fails,
-is integrated again with the time step halved, up to ``max_refinements``
-times, and recorded on the requested grid all the same.
+Refinement.  With clearances, a crank can carry no load over part of the
+revolution; its sun-planet mesh (compression-only, about 7 kHz against the
+crank's inertia, omega dt of about 10 at 400 steps per crank revolution) opens
+and closes, and the impacts are not resolved.  Two things can follow:
+
+* the rattle grows until the whole mechanism runs away.  The sweep stops a run
+  as soon as any deviation from the theoretical motion exceeds
+  ``DEVIATION_LIMIT``, far beyond any physical deviation;
+* the rattle stays bounded but jolts the discs, and TE(t) carries one-step
+  spikes of up to tens of arcsec.  The resolution check finds them: a
+  one-step spike of height H has a fourth difference of 6 H over consecutive
+  time steps, a TE the step resolves a small one (:func:`te_spike`).
+
+A run that fails (run-away or Newton failure) or whose spikes may exceed
+``resolution_tolerance_arcsec`` is integrated again with the time step halved,
+and the finer run is accepted when halving changed TE(t) by no more than the
+tolerance at any recorded angle; else the halving goes on, up to
+``max_refinements`` times.  Every run is recorded on the requested grid, and
+the result's options say which time step it took and why.
 """
 
 from __future__ import annotations
@@ -186,7 +196,7 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
 def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYNAMIC_STEPS,
                   numerical_damping: float = 0.05, run_in_revolutions: float = 0.125,
                   xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60,
-                  max_refinements: int = 3,
+                  max_refinements: int = 5,
                   resolution_tolerance_arcsec: float | None = DEFAULT_RESOLUTION_TOLERANCE) -> SolverResult:
     """Dynamic TE over one steady-state output revolution (Newmark-beta).
 
@@ -205,8 +215,9 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
         TE(t) shows a one-step spike that may exceed this (a fourth difference over
         consecutive time steps beyond ``SPIKE_FACTOR`` times it) is integrated again
         with the time step halved; the finer run is accepted when the two TE(t) agree
-        to this at every recorded angle, else the halving goes on.  None switches the
-        check off (for convergence studies).
+        to this at every recorded angle, else the halving goes on.  A run that follows a
+        failed integration is always checked so, against the next halving.  None
+        switches the check off (for convergence studies).
 
     The result is recorded on the requested grid whatever the time step;
     ``options["time_steps_per_crank_rev"]`` says which one it took, and
@@ -253,19 +264,23 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
         te = q_out[:, OUTPUT_ROTATION]
         if tolerance is None:
             accepted = True
+        elif previous is not None:
+            change = np.abs(te - previous)
+            k = int(np.argmax(change))
+            checks.append(dict(test="halving", time_steps_per_crank_rev=time_steps,
+                               te_arcsec=float(change[k] * ARCSEC_PER_RAD), limit_arcsec=tolerance,
+                               output_angle_deg=float(np.degrees(angles[k]))))
+            accepted = checks[-1]["te_arcsec"] <= tolerance
+        elif failures:
+            # a time step that failed is too close for a spike test to vouch for this
+            # one: it is checked against the next halving instead
+            accepted = False
         else:
-            if previous is not None:
-                change = np.abs(te - previous)
-                k = int(np.argmax(change))
-                checks.append(dict(test="halving", time_steps_per_crank_rev=time_steps,
-                                   te_arcsec=float(change[k] * ARCSEC_PER_RAD), limit_arcsec=tolerance,
-                                   output_angle_deg=float(np.degrees(angles[k]))))
-            else:
-                spike, k = te_spike(te_steps)
-                checks.append(dict(test="spike", time_steps_per_crank_rev=time_steps,
-                                   te_arcsec=spike * ARCSEC_PER_RAD, limit_arcsec=SPIKE_FACTOR * tolerance,
-                                   output_angle_deg=float(np.degrees(angles[0] + (k + 2) * (angles[1] - angles[0])
-                                                                     / substeps))))
+            spike, k = te_spike(te_steps)
+            checks.append(dict(test="spike", time_steps_per_crank_rev=time_steps,
+                               te_arcsec=spike * ARCSEC_PER_RAD, limit_arcsec=SPIKE_FACTOR * tolerance,
+                               output_angle_deg=float(np.degrees(angles[0] + (k + 2) * (angles[1] - angles[0])
+                                                                 / substeps))))
             accepted = checks[-1]["te_arcsec"] <= checks[-1]["limit_arcsec"]
         if accepted:
             return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
@@ -278,9 +293,9 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
                                              time_steps_per_crank_rev=time_steps, failed_integrations=failures,
                                              resolution_checks=checks))
         previous = te
-    last = checks[-1]
-    error = ConvergenceError("dynamic", time_steps, np.radians(last["output_angle_deg"]), RESOLUTION_UNCONVERGED,
-                             last["te_arcsec"] / ARCSEC_PER_RAD)
+    last = checks[-1] if checks and checks[-1]["time_steps_per_crank_rev"] == time_steps else None
+    error = ConvergenceError("dynamic", time_steps, np.radians(last["output_angle_deg"]) if last else 0.0,
+                             RESOLUTION_UNCONVERGED, last["te_arcsec"] / ARCSEC_PER_RAD if last else np.nan)
     error.add_note(_attempts(failures, checks))
     raise error
 

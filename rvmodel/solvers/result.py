@@ -33,10 +33,12 @@ class ConvergenceError(RuntimeError):
             solver, step, output_angle, status, residual)
         where = f"at step {step} (output angle {np.degrees(output_angle):.6f} deg)"
         if status == RESOLUTION_UNCONVERGED:
+            found = (f"the resolution check still finds {residual * ARCSEC_PER_RAD:.3g} arcsec (output angle "
+                     f"{np.degrees(output_angle):.4f} deg)" if np.isfinite(residual) else
+                     "the first run to succeed, which a finer one would have to confirm")
             message = (f"{solver} solver: {NEWTON_STATUS[status]}: at {step} steps per crank revolution, the "
-                       f"finest tried, the resolution check still finds {residual * ARCSEC_PER_RAD:.3g} arcsec "
-                       f"(output angle {np.degrees(output_angle):.4f} deg). Allow more refinements "
-                       "(max_refinements), start from more steps, or add numerical damping.")
+                       f"finest tried, {found}. Allow more refinements (max_refinements), start from more "
+                       "steps, or add numerical damping.")
         elif status == MOTION_UNSTABLE:
             message = (f"{solver} solver: {NEWTON_STATUS[status]} {where}: a deviation from the theoretical "
                        f"motion of {residual * 1e3:.4g} mm. "
