@@ -26,7 +26,8 @@ TE_SCHEMA = pa.schema([
 ])
 
 METRICS_SCHEMA = pa.schema(
-    [("solver", pa.string()), ("steps_per_crank_rev", pa.int64()), ("load_torque_n_m", pa.float64()),
+    [("solver", pa.string()), ("steps_per_crank_rev", pa.int64()), ("time_steps_per_crank_rev", pa.int64()),
+     ("load_torque_n_m", pa.float64()),
      ("output_speed_rpm", pa.float64())]
     + [(f"{name}_{unit}", pa.float64()) for name in METRIC_NAMES for unit in ("arcsec", "urad")]
     + [(f"te_order_{order}_{unit}", pa.float64()) for order in DEFAULT_ORDERS for unit in ("arcsec", "urad")]
@@ -60,6 +61,7 @@ def write_simulation(result, out_dir, config: dict) -> dict[str, Path]:
     metrics = te_metrics(te)
     operating = result.model.operating
     row = {"solver": result.solver, "steps_per_crank_rev": int(result.steps_per_crank_rev),
+           "time_steps_per_crank_rev": result.time_steps_per_crank_rev,
            "load_torque_n_m": operating.load_torque, "output_speed_rpm": operating.output_speed_rpm,
            **metrics, "newton_iterations_max": int(result.max_newton_iterations)}
     meta = _metadata(config)

@@ -38,10 +38,12 @@ def simulate(errors: ErrorSet | None = None, parameters: ReducerParameters | Non
 
 def run_metrics(errors: ErrorSet | None = None, parameters: ReducerParameters | None = None,
                 operating: OperatingPoint | None = None, solver: str = "quasistatic", **options) -> dict:
-    """The TE metrics (arcsec and urad) of one run, plus its Newton record."""
+    """The TE metrics (arcsec and urad) of one run, plus its Newton record and the time
+    step it took (``time_steps_per_crank_rev``)."""
     result = simulate(errors, parameters, operating, solver, **options)
     metrics = te_metrics(result.te)
     metrics["newton_iterations_max"] = result.max_newton_iterations
+    metrics["time_steps_per_crank_rev"] = result.time_steps_per_crank_rev
     return metrics
 
 

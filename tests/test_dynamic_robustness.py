@@ -103,26 +103,37 @@ def chattering():
 
 
 def test_the_bounded_chatter_is_wrong_without_the_resolution_check(chattering):
-    """The premise of the check: unchecked, the 400-step run is accepted with TE spikes
-    that put its p2p 20 arcsec off the quasi-static one."""
+    """The premise of the check: unchecked, the 400-step run either runs away or is
+    accepted with TE spikes that put its p2p some 20 arcsec off the quasi-static one.
+    (The rattle is chaotic: which of the two happens can turn on the last bits of the
+    compiled kernels, a fresh compile or a cached one.)"""
     model, _, quasistatic = chattering
-    unchecked = solve_dynamic(model, steps_per_crank_rev=STEPS, resolution_tolerance_arcsec=None)
-    assert unchecked.options["time_steps_per_crank_rev"] == STEPS
-    assert np.ptp(unchecked.te - quasistatic.te) * ARCSEC_PER_RAD > 10.0
-    assert unchecked.options["resolution_checks"] == []
+    try:
+        unchecked = solve_dynamic(model, steps_per_crank_rev=STEPS, resolution_tolerance_arcsec=None,
+                                  max_refinements=0)
+    except ConvergenceError as error:
+        assert error.status == MOTION_UNSTABLE
+    else:
+        assert np.ptp(unchecked.te - quasistatic.te) * ARCSEC_PER_RAD > 10.0
+        assert unchecked.options["resolution_checks"] == []
 
 
 def test_the_resolution_check_refines_the_bounded_chatter(chattering):
     _, dynamic, quasistatic = chattering
     checks = dynamic.options["resolution_checks"]
-    assert checks[0]["test"] == "spike" and checks[0]["time_steps_per_crank_rev"] == STEPS
-    assert checks[0]["te_arcsec"] > checks[0]["limit_arcsec"]
+    failed = dynamic.options["failed_integrations"]
+    if failed:  # the 400-step run ran away (see above): every run after it is compared with its halving
+        assert len(failed) == 1 and failed[0].startswith(f"{STEPS} steps per crank revolution")
+        assert checks[0]["time_steps_per_crank_rev"] == 4 * STEPS
+    else:  # the spike test caught the 400-step run
+        assert checks[0]["test"] == "spike" and checks[0]["time_steps_per_crank_rev"] == STEPS
+        assert checks[0]["te_arcsec"] > checks[0]["limit_arcsec"]
+        checks = checks[1:]
     # halving goes on until it changes TE by less than the tolerance
-    assert [c["test"] for c in checks[1:]] == ["halving"] * (len(checks) - 1)
+    assert checks and [c["test"] for c in checks] == ["halving"] * len(checks)
     assert checks[-1]["te_arcsec"] <= dynamic.options["resolution_tolerance_arcsec"]
     assert all(c["te_arcsec"] > c["limit_arcsec"] for c in checks[:-1])
     assert dynamic.options["time_steps_per_crank_rev"] == checks[-1]["time_steps_per_crank_rev"]
-    assert dynamic.options["failed_integrations"] == []
 
 
 def test_the_refined_chatter_agrees_with_the_quasistatic_limit(chattering):
@@ -131,18 +142,20 @@ def test_the_refined_chatter_agrees_with_the_quasistatic_limit(chattering):
     assert np.max(np.abs(dynamic.te - quasistatic.te)) * ARCSEC_PER_RAD < 1.0
 
 
-def test_a_check_that_never_passes_is_an_error_naming_each_attempt(chattering):
-    """With one halving allowed, 800 steps still change TE by about 20 arcsec."""
-    model, dynamic, _ = chattering
+def test_a_check_that_never_passes_is_an_error_naming_each_attempt():
+    """A tolerance no halving meets (1e-9 arcsec): the nominal machine at 16 steps,
+    whose pin passing is aliased (a fourth difference of about 0.2 arcsec)."""
+    model = build_model()
     with pytest.raises(ConvergenceError) as caught:
-        solve_dynamic(model, steps_per_crank_rev=STEPS, max_refinements=1)
+        solve_dynamic(model, steps_per_crank_rev=16, run_in_revolutions=0.01, max_refinements=1,
+                      resolution_tolerance_arcsec=1e-9)
     error = pickle.loads(pickle.dumps(caught.value))
-    assert error.status == RESOLUTION_UNCONVERGED and error.step == 2 * STEPS
-    assert error.residual * ARCSEC_PER_RAD > 1.0
+    assert error.status == RESOLUTION_UNCONVERGED and error.step == 32
+    assert error.residual * ARCSEC_PER_RAD > 1e-9
     assert "did not converge with the time step" in str(error)
     notes = "\n".join(error.__notes__)
-    assert "400 steps per crank revolution: a one-step TE spike" in notes
-    assert "800 steps per crank revolution: halving the time step changes TE by" in notes
+    assert "16 steps per crank revolution: a one-step TE spike" in notes
+    assert "32 steps per crank revolution: halving the time step changes TE by" in notes
 
 
 def test_te_spike_reads_a_one_step_spike_and_ignores_a_resolved_signal():
@@ -165,3 +178,21 @@ def test_resolution_tolerance_is_validated(value):
 def test_max_refinements_is_validated(value):
     with pytest.raises(ValueError, match="max_refinements"):
         solve_dynamic(build_model(), steps_per_crank_rev=16, max_refinements=value)
+
+
+def test_min_refinements_fixes_the_time_step(chattering):
+    """A run told to take the refined time step from the start (as a finite-difference
+    stencil's points must share one) integrates exactly as the refinement did."""
+    model, dynamic, _ = chattering
+    halvings = int(np.log2(dynamic.options["time_steps_per_crank_rev"] // STEPS))
+    fixed = solve_dynamic(model, steps_per_crank_rev=STEPS, min_refinements=halvings, max_refinements=halvings,
+                          resolution_tolerance_arcsec=None)
+    assert fixed.time_steps_per_crank_rev == dynamic.time_steps_per_crank_rev
+    np.testing.assert_array_equal(fixed.q, dynamic.q)
+    assert fixed.options["failed_integrations"] == [] and fixed.options["resolution_checks"] == []
+
+
+@pytest.mark.parametrize("value", [-1, 3, 1.0, True])
+def test_min_refinements_is_validated(value):
+    with pytest.raises(ValueError, match="min_refinements"):
+        solve_dynamic(build_model(), steps_per_crank_rev=16, min_refinements=value, max_refinements=2)

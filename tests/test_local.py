@@ -88,7 +88,8 @@ def test_kink_is_flagged(monkeypatch, scenario):
         max_abs = np.maximum(2.0 * e, 18.0 - e)
         p2p = 0.1 * e**2
         return pd.DataFrame({"te_max_abs_arcsec": max_abs, "te_p2p_arcsec": p2p,
-                             "te_max_abs_urad": max_abs * URAD_PER_ARCSEC, "te_p2p_urad": p2p * URAD_PER_ARCSEC})
+                             "te_max_abs_urad": max_abs * URAD_PER_ARCSEC, "te_p2p_urad": p2p * URAD_PER_ARCSEC,
+                             "time_steps_per_crank_rev": simulation_kwargs["steps_per_crank_rev"]})
 
     monkeypatch.setattr(local, "evaluate_error_sets", fake)
     only_cam = small_scenario(error_types={"cam_eccentricity": PATTERN_TYPES["cam_eccentricity"],
@@ -100,6 +101,35 @@ def test_kink_is_flagged(monkeypatch, scenario):
     assert not table.loc[("cam_eccentricity", 6.0), "reliable_te_max_abs"]
     assert table.loc[("cam_eccentricity", 6.0), "reliable_te_p2p"]
     assert table.loc[("cam_eccentricity", 6.0), "s_te_p2p_arcsec_per_um"] == pytest.approx(1.2)
+
+
+def test_a_stencil_runs_at_one_time_step(monkeypatch):
+    """A fake dynamic model whose resolution check refines runs above e = 2.05 um
+    (to 4 x the steps), and whose metric carries an offset of 1 arcsec at the refined
+    time step: a stencil straddling 2.05 um would see that offset as a slope."""
+    calls = []
+
+    def fake(error_sets, scenario, n_jobs=1, progress=False, simulation_kwargs=None):
+        e = np.array([s.cam_eccentricity[0, 0] * 1e6 for s in error_sets])
+        steps = simulation_kwargs["steps_per_crank_rev"]
+        halvings = simulation_kwargs.get("min_refinements", np.where(e > 2.05, 2, 0))
+        calls.append(dict(e=e, fixed=simulation_kwargs.get("min_refinements")))
+        te = 3.0 * e + np.where(halvings > 0, 1.0, 0.0)
+        return pd.DataFrame({"te_max_abs_arcsec": te, "te_p2p_arcsec": te, "te_max_abs_urad": te * URAD_PER_ARCSEC,
+                             "te_p2p_urad": te * URAD_PER_ARCSEC,
+                             "time_steps_per_crank_rev": steps * 2 ** np.broadcast_to(halvings, e.shape)})
+
+    monkeypatch.setattr(local, "evaluate_error_sets", fake)
+    only_cam = small_scenario(error_types={"cam_eccentricity": PATTERN_TYPES["cam_eccentricity"],
+                                           "carrier_hole": PATTERN_TYPES["carrier_hole"]},
+                              local={"magnitudes_um": [1.0, 2.0], "nominal": False})
+    table = local_sensitivity(only_cam).set_index(["error_type", "magnitude_um"])
+    # the stencil at 2 um spans 1.8..2.2 um: its points below 2.05 um were run again, refined
+    assert len(calls) == 2 and calls[1]["fixed"] == 2
+    assert np.all((calls[1]["e"] > 1.75) & (calls[1]["e"] <= 2.05))
+    for e in (1.0, 2.0):
+        assert table.loc[("cam_eccentricity", e), "s_te_p2p_arcsec_per_um"] == pytest.approx(3.0)
+        assert table.loc[("cam_eccentricity", e), "reliable_te_p2p"]
 
 
 def test_runner_rejects_bad_n_jobs(scenario):

@@ -65,7 +65,7 @@ from .catalogue import ERROR_TYPES, combine_errors, pattern_errors
 from .runner import evaluate_error_sets
 from .stencil import derivative_with_kink_check
 
-__all__ = ["LOCAL_COLUMNS", "local_sensitivity", "local_sensitivity_nominal", "NOMINAL_PREFIX"]
+__all__ = ["LOCAL_COLUMNS", "common_time_step", "local_sensitivity", "local_sensitivity_nominal", "NOMINAL_PREFIX"]
 
 NOMINAL_PREFIX = "nominal:"
 # Columns differentiated (one model run gives all four).
@@ -140,8 +140,13 @@ def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) 
             if (p, a) not in index:
                 index[(p, a)] = len(runs)
                 runs.append(point.errors_at(float(a)))
-    results = evaluate_error_sets(runs, scenario, n_jobs=n_jobs, progress=progress,
-                                  simulation_kwargs=scenario.local_simulation_kwargs())
+    kwargs = scenario.local_simulation_kwargs()
+    results = evaluate_error_sets(runs, scenario, n_jobs=n_jobs, progress=progress, simulation_kwargs=kwargs)
+    stencils = [[i for (q, _), i in index.items() if q == p] for p in range(len(points))]
+    results = common_time_step(results, stencils, kwargs["steps_per_crank_rev"],
+                               lambda ids, fixed: evaluate_error_sets([runs[i] for i in ids], scenario, n_jobs=n_jobs,
+                                                                      progress=progress,
+                                                                      simulation_kwargs={**kwargs, **fixed}))
     if results[list(_DIFFERENTIATED)].isna().any().any():
         raise ValueError("local sensitivity: some model runs failed (NaN metrics); see the warning above")
     values = results[list(_DIFFERENTIATED)].to_numpy()
@@ -166,6 +171,40 @@ def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) 
         })
     table = pd.DataFrame(rows, columns=LOCAL_COLUMNS)
     return table.astype({c: "float64" for c in LOCAL_COLUMNS[2:10]} | {c: "bool" for c in LOCAL_COLUMNS[10:]})
+
+
+def common_time_step(results: pd.DataFrame, stencils: list[list[int]], steps_per_crank_rev: int,
+                     evaluate: Callable[[list[int], dict], pd.DataFrame]) -> pd.DataFrame:
+    """The runs of each stencil at one time step.
+
+    A finite difference between two time steps measures the change of time step, not
+    of the error.  Where the dynamic solver's resolution check refined some runs of a
+    stencil (``time_steps_per_crank_rev`` of ``results``), the others are run again at
+    the finest of them, with the check off: ``evaluate(ids, solver_options)`` returns
+    their rows.  Failed runs (-1) are left to the caller's NaN check.
+
+    >>> table = pd.DataFrame({"te_p2p_arcsec": [1.0, 2.0, 3.0], "time_steps_per_crank_rev": [400, 1600, 400]})
+    >>> again = lambda ids, fixed: table.iloc[ids].assign(te_p2p_arcsec=9.0, time_steps_per_crank_rev=1600)
+    >>> common_time_step(table, [[0, 1], [2]], 400, again)["te_p2p_arcsec"].tolist()
+    [9.0, 2.0, 3.0]
+    """
+    steps = results["time_steps_per_crank_rev"].to_numpy()
+    finest_of = {}
+    for members in stencils:
+        finest = max(steps[members], default=-1)
+        finest_of.update({i: finest for i in members if 0 < steps[i] < finest})
+    if not finest_of:
+        return results
+    results = results.copy()
+    columns = [c for c in results.columns if c != "sample_id"]
+    for finest in sorted(set(finest_of.values())):
+        ids = [i for i, s in finest_of.items() if s == finest]
+        halvings = int(round(np.log2(finest / steps_per_crank_rev)))
+        fixed = dict(min_refinements=halvings, max_refinements=halvings, resolution_tolerance_arcsec=None)
+        again = evaluate(ids, fixed)
+        for column in columns:
+            results.loc[results.index[ids], column] = again[column].to_numpy()
+    return results
 
 
 def local_sensitivity(scenario, n_jobs: int = 1, progress: bool = False) -> pd.DataFrame:

@@ -18,8 +18,8 @@ Batching.  A quasi-static run costs about 0.4 ms per step per crank revolution
 at small S.  Tasks are sent in batches of about 0.2 s of work, but small
 enough that every worker gets several batches (load balance at the end).
 
-A run that fails to converge gives NaN metrics and ``newton_iterations_max``
-of -1, with a warning, so one bad corner of a large design does not discard
+A run that fails to converge gives NaN metrics and a RUN_RECORD of -1, with a
+warning, so one bad corner of a large design does not discard
 the rest; the analyses refuse NaN outputs with a clear message.
 
 Example
@@ -43,11 +43,15 @@ import pandas as pd
 
 from ..errors import ErrorSet
 
-__all__ = ["RESULT_METRICS", "evaluate_design", "evaluate_error_sets"]
+__all__ = ["RESULT_METRICS", "RUN_RECORD", "evaluate_design", "evaluate_error_sets"]
 
-#: Metric columns of a results table, in order (``newton_iterations_max`` follows).
+#: Metric columns of a results table, in order (RUN_RECORD follows).
 RESULT_METRICS = ("te_max_abs_arcsec", "te_p2p_arcsec", "te_mean_arcsec", "te_rms_arcsec",
                   "te_max_abs_urad", "te_p2p_urad", "te_mean_urad", "te_rms_urad")
+#: How each run went (integers, -1 for a failed run): the most Newton iterations of a
+#: step, and the time steps per crank revolution the solver took (the dynamic solver
+#: refines where its resolution check asks).
+RUN_RECORD = ("newton_iterations_max", "time_steps_per_crank_rev")
 
 _SECONDS_PER_STEP = 4e-4   # measured cost of one quasi-static run per step per crank revolution
 _TARGET_BATCH_SECONDS = 0.2
@@ -60,8 +64,8 @@ def _run_one(errors: ErrorSet, kwargs: dict) -> tuple:
     try:
         metrics = run_metrics(errors, **kwargs)
     except (ConvergenceError, FloatingPointError, np.linalg.LinAlgError) as error:
-        return tuple([math.nan] * len(RESULT_METRICS)) + (-1,), f"{type(error).__name__}: {error}"
-    return tuple(float(metrics[name]) for name in RESULT_METRICS) + (int(metrics["newton_iterations_max"]),), None
+        return tuple([math.nan] * len(RESULT_METRICS)) + (-1, -1), f"{type(error).__name__}: {error}"
+    return tuple(float(metrics[name]) for name in RESULT_METRICS) + tuple(int(metrics[name]) for name in RUN_RECORD), None
 
 
 def _check_n_jobs(n_jobs) -> int:
@@ -106,8 +110,8 @@ def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, p
         warnings.warn(f"{len(failures)} of {len(outputs)} model runs failed (NaN metrics), first: "
                       f"sample {failures[0][0]}: {failures[0][1]}", RuntimeWarning, stacklevel=2)
     values = [row for row, _ in outputs]
-    table = pd.DataFrame(values, columns=list(RESULT_METRICS) + ["newton_iterations_max"])
-    table = table.astype({name: "float64" for name in RESULT_METRICS} | {"newton_iterations_max": "int64"})
+    table = pd.DataFrame(values, columns=list(RESULT_METRICS) + list(RUN_RECORD))
+    table = table.astype({name: "float64" for name in RESULT_METRICS} | {name: "int64" for name in RUN_RECORD})
     table.insert(0, "sample_id", np.arange(len(table), dtype=np.int64))
     return table
 

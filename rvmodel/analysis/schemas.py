@@ -24,7 +24,7 @@ from .design import design_inputs
 from .globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, SECOND_ORDER_COLUMNS
 from .local import LOCAL_COLUMNS
 from .montecarlo import MONTE_CARLO_COLUMNS
-from .runner import RESULT_METRICS
+from .runner import RESULT_METRICS, RUN_RECORD
 
 __all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "SOBOL_SECOND_ORDER_SCHEMA",
            "CONVERGENCE_SCHEMA", "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "UNITLESS", "table_metadata",
@@ -45,8 +45,8 @@ def DESIGN_SCHEMA(scenario) -> pa.Schema:  # noqa: N802 (a schema "constant" bui
                      + [pa.field(name, _F, nullable=False) for name, _ in design_inputs(scenario)])
 
 
-RESULTS_SCHEMA = _schema(["sample_id", *RESULT_METRICS, "newton_iterations_max"],
-                         {"sample_id": _I, "newton_iterations_max": _I} | {m: _F for m in RESULT_METRICS})
+RESULTS_SCHEMA = _schema(["sample_id", *RESULT_METRICS, *RUN_RECORD],
+                         {"sample_id": _I} | {m: _F for m in RESULT_METRICS} | {r: _I for r in RUN_RECORD})
 
 LOCAL_SCHEMA = _schema(LOCAL_COLUMNS, {c: _F for c in LOCAL_COLUMNS[2:10]} | {c: _B for c in LOCAL_COLUMNS[10:]}
                        | {"error_type": _S, "label": _S})

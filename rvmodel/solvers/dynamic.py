@@ -196,7 +196,7 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
 def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYNAMIC_STEPS,
                   numerical_damping: float = 0.05, run_in_revolutions: float = 0.125,
                   xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60,
-                  max_refinements: int = 5,
+                  max_refinements: int = 5, min_refinements: int = 0,
                   resolution_tolerance_arcsec: float | None = DEFAULT_RESOLUTION_TOLERANCE) -> SolverResult:
     """Dynamic TE over one steady-state output revolution (Newmark-beta).
 
@@ -211,6 +211,10 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     max_refinements : how many times the time step may be halved: after a failed
         integration (a Newton failure, or a deviation beyond ``DEVIATION_LIMIT``), or
         when the resolution check asks for it
+    min_refinements : how many times the time step is halved before the first
+        integration (the recorded grid stays the requested one); with
+        ``max_refinements`` equal to it and the check off, a run takes exactly that
+        time step, as the points of a finite-difference stencil must
     resolution_tolerance_arcsec : the resolution check (module docstring).  A run whose
         TE(t) shows a one-step spike that may exceed this (a fourth difference over
         consecutive time steps beyond ``SPIKE_FACTOR`` times it) is integrated again
@@ -238,6 +242,10 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
         raise ValueError(f"run_in_revolutions: expected >= 0, got {run_in_revolutions!r}")
     if isinstance(max_refinements, bool) or not isinstance(max_refinements, (int, np.integer)) or max_refinements < 0:
         raise ValueError(f"max_refinements: expected an integer >= 0, got {max_refinements!r}")
+    if (isinstance(min_refinements, bool) or not isinstance(min_refinements, (int, np.integer))
+            or not 0 <= min_refinements <= max_refinements):
+        raise ValueError(f"min_refinements: expected an integer from 0 to max_refinements = {max_refinements!r}, "
+                         f"got {min_refinements!r}")
     tolerance = resolution_tolerance_arcsec
     if tolerance is not None and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating))
                                   or not 0 < tolerance < np.inf):
@@ -247,7 +255,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     n_run_in = int(round(run_in_revolutions * n))
     failures, checks = [], []
     previous = None  # TE of the last integration the check did not accept
-    for refinement in range(max_refinements + 1):
+    for refinement in range(min_refinements, max_refinements + 1):
         substeps = 2 ** refinement
         time_steps = steps_per_crank_rev * substeps
         try:
@@ -257,7 +265,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
             failures.append(f"{time_steps} steps per crank revolution: {error}")
             previous = None
             if refinement == max_refinements:
-                if refinement > 0:
+                if len(failures) + len(checks) > 1:
                     error.add_note(_attempts(failures, checks))
                 raise
             continue
@@ -289,6 +297,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
                                 options=dict(numerical_damping=numerical_damping,
                                              run_in_revolutions=run_in_revolutions, xtol=xtol, ftol=ftol,
                                              max_iter=max_iter, max_refinements=max_refinements,
+                                             min_refinements=min_refinements,
                                              resolution_tolerance_arcsec=tolerance,
                                              time_steps_per_crank_rev=time_steps, failed_integrations=failures,
                                              resolution_checks=checks))

@@ -102,5 +102,11 @@ class SolverResult:
         return self.element_forces() @ self.model.sun_rotation_coefficient
 
     @property
+    def time_steps_per_crank_rev(self) -> int:
+        """The integration's steps per crank revolution: the dynamic solver may refine
+        the time step below the recording grid's (``options``); else the grid's."""
+        return int(self.options.get("time_steps_per_crank_rev", self.steps_per_crank_rev))
+
+    @property
     def max_newton_iterations(self) -> int:
         return int(self.newton_iterations.max())
