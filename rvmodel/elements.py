@@ -43,7 +43,7 @@ import numpy as np
 from ._jit import kernel
 
 __all__ = [
-    "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry",
+    "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry", "element_geometry_and_rates",
     "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "DOF_NAMES", "ELEMENT_GROUPS",
     "rigid_mechanism_motion", "nominal_acceleration", "scatter_pin_rows", "gather_pin_rows", "N_PIN_CONTACTS",
 ]
@@ -153,15 +153,19 @@ def element_table(stiffness_si: dict, errors) -> ElementTable:
 def _profile_deviation(coefficients, n_orders, c1, s1):
     """Radial and pitch deviation sum_n c_n cos(n theta) + s_n sin(n theta) of a disc profile
     at the body angle theta with cos theta = c1, sin theta = s1 (angle-addition recurrence;
-    coefficients rows: radial cos, radial sin, pitch cos, pitch sin)."""
+    coefficients rows: radial cos, radial sin, pitch cos, pitch sin), and their derivatives
+    with respect to theta."""
     radial = coefficients[0, 0]
     pitch = coefficients[2, 0]
+    radial_slope = pitch_slope = 0.0
     cn, sn = 1.0, 0.0
     for n in range(1, n_orders):
         cn, sn = cn * c1 - sn * s1, sn * c1 + cn * s1
         radial += coefficients[0, n] * cn + coefficients[1, n] * sn
         pitch += coefficients[2, n] * cn + coefficients[3, n] * sn
-    return radial, pitch
+        radial_slope += n * (coefficients[1, n] * cn - coefficients[0, n] * sn)
+        pitch_slope += n * (coefficients[3, n] * cn - coefficients[2, n] * sn)
+    return radial, pitch, radial_slope, pitch_slope
 
 
 @kernel()
@@ -183,9 +187,30 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
     radial cos, radial sin, pitch cos, pitch sin.
 
     Only the sun, crank and carrier angles call sin and cos; every other direction is
-    one of them turned by a constant (angle addition), which keeps this cheap enough to
-    call three times a step (the dynamic solver's geometry rates).
+    one of them turned by a constant (angle addition).
     """
+    _geometry(theta_c, 0.0, False, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
+              profile, profile_orders, A, b, pins, A, b, pins)
+
+
+@kernel()
+def element_geometry_and_rates(theta_c, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors,
+                               err_pins, profile, profile_orders, A, b, pins, Adot, bdot, pin_rates):
+    """:func:`element_geometry`, and the time derivatives A'(t), b'(t) (into ``Adot``,
+    ``bdot``, ``pin_rates``, laid out as A, b, pins) at carrier speed ``omega``: the
+    gaps' rates along the theoretical motion, which the dampers act on.  Differentiated
+    by hand, term by term, in the same pass (a test checks them against central
+    differences of :func:`element_geometry`)."""
+    _geometry(theta_c, omega, True, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
+              profile, profile_orders, A, b, pins, Adot, bdot, pin_rates)
+
+
+@kernel(inline="always")
+def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
+              profile, profile_orders, A, b, pins, Adot, bdot, pin_rates):
+    """The body of :func:`element_geometry` and :func:`element_geometry_and_rates`
+    (``rates`` a constant at each call, so the compiler drops the other's branches).
+    A primed quantity x_ is dx/dtheta_c; the rates are omega x_."""
     r_dc, r_e, _, r_bp, alpha_op, r_z, r_pin, z_b, z_c, ratio, ecc_ratio = (
         geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10])
     equidistant, radial_shift = geo[11], geo[12]
@@ -194,6 +219,12 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
     b[:PIN0] = 0.0
     A[CARRIER_BEARING] = 0.0
     b[CARRIER_BEARING] = 0.0
+    if rates:
+        Adot[:PIN0] = 0.0
+        bdot[:PIN0] = 0.0
+        Adot[CARRIER_BEARING] = 0.0
+        bdot[CARRIER_BEARING] = 0.0
+    w = omega
     cos_c, sin_c = math.cos(theta_c), math.sin(theta_c)
     cos_s, sin_s = math.cos(ratio * theta_c), math.sin(ratio * theta_c)
     # absolute crank angle theta_c + theta_p
@@ -208,6 +239,7 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
     # the sun's eccentricity, turned with the sun
     sun_x = cos_s * err_vectors[0, 0] - sin_s * err_vectors[0, 1]
     sun_y = sin_s * err_vectors[0, 0] + cos_s * err_vectors[0, 1]
+    sun_x_, sun_y_ = -ratio * sun_y, ratio * sun_x
 
     for i in range(3):
         # radial direction of crank i: theta_c + phi_i
@@ -227,6 +259,14 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
         planet_x = cos_k * err_vectors[2 + i, 0] - sin_k * err_vectors[2 + i, 1]
         planet_y = sin_k * err_vectors[2 + i, 0] + cos_k * err_vectors[2 + i, 1]
         b[e, 0] = (sun_x - planet_x) * tx + (sun_y - planet_y) * ty
+        if rates:  # cr_ = -sr, sr_ = cr, so tx_ = -ty, ty_ = tx
+            Adot[e, 0, 0] = -w * ty
+            Adot[e, 0, 1] = w * tx
+            Adot[e, 0, 2] = w * ty
+            Adot[e, 0, 3] = -w * tx
+            planet_x_, planet_y_ = -ecc_ratio * planet_y, ecc_ratio * planet_x
+            bdot[e, 0] = w * ((sun_x_ - planet_x_) * tx - (sun_x - planet_x) * ty
+                              + (sun_y_ - planet_y_) * ty + (sun_y - planet_y) * tx)
         # crank bearing: d = d_pi - d_ca - R_dc u_ca e_perp(radial) - E_ca e(radial + beta)
         e = 4 + i
         A[e, 0, 0] = 1.0
@@ -238,11 +278,17 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
         ex, ey = err_vectors[17 + i, 0], err_vectors[17 + i, 1]
         b[e, 0] = -(cr * ex - sr * ey)
         b[e, 1] = -(sr * ex + cr * ey)
+        if rates:
+            Adot[e, 0, 4] = w * r_dc * cr
+            Adot[e, 1, 4] = w * r_dc * sr
+            bdot[e, 0] = w * (sr * ex + cr * ey)
+            bdot[e, 1] = -w * (cr * ex - sr * ey)
 
     for j in range(2):
         # crank angle of disc j: chi = theta_crank + psi_j
         cc = cos_k * disc_directions[j, 0] - sin_k * disc_directions[j, 1]
         sc = sin_k * disc_directions[j, 0] + cos_k * disc_directions[j, 1]
+        cc_, sc_ = -ecc_ratio * sc, ecc_ratio * cc
         for i in range(3):
             cr = cos_c * planet_directions[i, 0] - sin_c * planet_directions[i, 1]
             sr = sin_c * planet_directions[i, 0] + cos_c * planet_directions[i, 1]
@@ -261,10 +307,19 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
             hx, hy = err_vectors[11 + 3 * j + i, 0], err_vectors[11 + 3 * j + i, 1]
             b[e, 0] = (cc * cx - sc * cy) - (cr * hx - sr * hy)
             b[e, 1] = (sc * cx + cc * cy) - (sr * hx + cr * hy)
+            if rates:
+                Adot[e, 0, 2] = -w * r_e * sc_
+                Adot[e, 1, 2] = w * r_e * cc_
+                Adot[e, 0, 5] = w * r_dc * cr
+                Adot[e, 1, 5] = w * r_dc * sr
+                bdot[e, 0] = w * ((cc_ * cx - sc_ * cy) + (sr * hx + cr * hy))
+                bdot[e, 1] = w * ((sc_ * cx + cc_ * cy) - (cr * hx - sr * hy))
 
         # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k
         px, py = r_e * z_b * cc, r_e * z_b * sc
         ox, oy = r_e * cc, r_e * sc
+        px_, py_ = r_e * z_b * cc_, r_e * z_b * sc_
+        ox_, oy_ = r_e * cc_, r_e * sc_
         for k in range(pin_directions.shape[0]):
             cp, sp = pin_directions[k, 0], pin_directions[k, 1]
             vx, vy = r_z * cp - px, r_z * sp - py
@@ -280,6 +335,15 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
             dcy = err_pins[k, 0] * sp + err_pins[k, 1] * cp
             # pin errors, less the initial clearance c_jk of a modified profile
             gap = -(nx * dcx + ny * dcy) + err_pins[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp)
+            nx_ = ny_ = gap_ = 0.0
+            if rates:
+                # v_ = -p_; the unit normal turns by the part of v_ across it
+                across = (-px_ * -ny + -py_ * nx) / norm
+                nx_, ny_ = -ny * across, nx * across
+                pin_rates[0, e] = w * nx_
+                pin_rates[1, e] = w * ny_
+                pin_rates[2, e] = w * r_e * z_c * (cc_ * ny + cc * ny_ - sc_ * nx - sc * nx_)
+                gap_ = -(nx_ * dcx + ny_ * dcy) + radial_shift * (nx_ * cp + ny_ * sp)
             if profile_orders[j] > 0:
                 # disc-profile error at the contact, in the disc's body frame
                 # (ca, sa): direction of the contact point from the disc centre, fixed frame;
@@ -287,10 +351,23 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
                 qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy
                 reach = math.sqrt(qx * qx + qy * qy)
                 ca, sa = qx / reach, qy / reach
-                radial_dev, pitch_dev = _profile_deviation(profile[j], profile_orders[j],
-                                                           ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c)
-                gap += nx * (radial_dev * ca - pitch_dev * sa) + ny * (radial_dev * sa + pitch_dev * ca)
+                radial_dev, pitch_dev, radial_slope, pitch_slope = _profile_deviation(
+                    profile[j], profile_orders[j], ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c)
+                ux, uy = radial_dev * ca - pitch_dev * sa, radial_dev * sa + pitch_dev * ca
+                gap += nx * ux + ny * uy
+                if rates:
+                    # (ca, sa) turns at (q_ across it) / reach; the body angle at that less 1
+                    turn = (-(r_pin * nx_ + ox_) * -sa + -(r_pin * ny_ + oy_) * ca) / reach
+                    ca_, sa_ = -sa * turn, ca * turn
+                    body_ = turn - 1.0
+                    radial_ = radial_slope * body_
+                    pitch_ = pitch_slope * body_
+                    ux_ = radial_ * ca + radial_dev * ca_ - pitch_ * sa - pitch_dev * sa_
+                    uy_ = radial_ * sa + radial_dev * sa_ + pitch_ * ca + pitch_dev * ca_
+                    gap_ += nx_ * ux + nx * ux_ + ny_ * uy + ny * uy_
             pins[3, e] = gap
+            if rates:
+                pin_rates[3, e] = w * gap_
 
     # carrier-housing bearing: d = d_ca - A_c e(gamma_c)
     e = CARRIER_BEARING

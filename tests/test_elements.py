@@ -249,3 +249,44 @@ def test_disc_profile_error_enters_the_pin_gap_at_the_contacts_body_angle():
                 e_r = np.array([np.cos(body + theta), np.sin(body + theta)])
                 e_t = np.array([-e_r[1], e_r[0]])
                 assert b[13 + 40 * j + k, 0] == pytest.approx(n @ (radial * e_r + pitch * e_t), abs=1e-18)
+
+
+def test_geometry_rates_are_the_derivative_of_the_geometry():
+    """The dynamic solver's analytic A'(t), b'(t) against central differences of the
+    geometry, on a set with every kind of geometric term: eccentricities, bore and hole
+    errors, pin and profile errors (``loose_montecarlo_84``, plus sun and planet errors)
+    and a modified profile.  The difference falls as h^2 (truncation), so with h = 1e-6
+    it is below 1e-7 of each row's scale."""
+    import json
+    from pathlib import Path
+    from rvmodel import RVGeometry, ReducerParameters
+    from rvmodel.elements import element_geometry, element_geometry_and_rates, CARRIER_BEARING, N_PIN_CONTACTS, PIN0
+    data = json.loads((Path(__file__).parent / "data" / "rattling_crank_error_sets.json").read_text())
+    errors = data["loose_montecarlo_84"] | {"sun_eccentricity": {"magnitude_um": 3.0, "phase_deg": 20.0},
+                                             "sun_assembly": {"magnitude_um": 2.0, "phase_deg": 70.0},
+                                             "planet_eccentricity": {"magnitude_um": [1.0, 2.0, 3.0],
+                                                                     "phase_deg": [10.0, 50.0, 250.0]}}
+    parameters = ReducerParameters(geometry=RVGeometry(equidistant_modification=2e-6, radial_shift_modification=-3e-6))
+    model = build_model(parameters, ErrorSet.from_dict(errors))
+    args = (model.geo, model.planet_directions, model.disc_directions, model.pin_directions, model.err_vectors,
+            model.err_pins, model.profile, model.profile_orders)
+    assert model.profile_orders.max() > 0 and np.abs(model.err_pins).max() > 0
+    rows = np.r_[0:PIN0, CARRIER_BEARING]  # the pin contacts' rows live in pins
+
+    def geometry(theta):
+        A, b, pins = np.zeros((N_ELEMENTS, 2, 6)), np.zeros((N_ELEMENTS, 2)), np.zeros((4, N_PIN_CONTACTS))
+        element_geometry(theta, *args, A, b, pins)
+        return A[rows], b[rows], pins
+
+    omega, h = 1.3, 1e-6
+    for theta in (0.3, 1.7, 4.1):
+        A, b, pins = np.zeros((N_ELEMENTS, 2, 6)), np.zeros((N_ELEMENTS, 2)), np.zeros((4, N_PIN_CONTACTS))
+        Adot, bdot, pin_rates = np.zeros_like(A), np.zeros_like(b), np.zeros_like(pins)
+        element_geometry_and_rates(theta, omega, *args, A, b, pins, Adot, bdot, pin_rates)
+        value = geometry(theta)
+        for computed, expected in zip((A[rows], b[rows], pins), value):
+            np.testing.assert_array_equal(computed, expected)  # the same geometry
+        plus, minus = geometry(theta + h), geometry(theta - h)
+        for computed, p, m in zip((Adot[rows], bdot[rows], *pin_rates), (*plus[:2], *plus[2]), (*minus[:2], *minus[2])):
+            expected = (p - m) / (2 * h) * omega
+            assert np.max(np.abs(computed - expected)) <= 1e-7 * np.max(np.abs(expected)), computed.shape

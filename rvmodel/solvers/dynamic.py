@@ -41,7 +41,7 @@ import numpy as np
 from .._jit import kernel
 
 from ..assembly import newton_solve, newton_workspace, reduced_masses
-from ..elements import (CARRIER_BEARING, CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0, element_geometry,
+from ..elements import (CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry_and_rates,
                         nominal_acceleration, scatter_pin_rows)
 from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
@@ -54,7 +54,6 @@ DEFAULT_DYNAMIC_STEPS = 400  # per crank revolution: ~10 per pin-passing period
 # Newton-chord switch (m; newton_solve): the Newmark predictor lands within a few 1e-8 m,
 # close enough for chord steps from the first tangent to contract fast
 DYNAMIC_CHORD_STEP = 1e-7
-GEOMETRY_RATE_STEP = 1e-7  # rad of carrier angle, central difference for a'(t), b'(t)
 # m (rotations times the reference length): physical deviations are tens of um (errors,
 # clearances, the wind-up: ~25 um at rated load); a larger one is a run-away integration
 DEVIATION_LIMIT = 5e-3
@@ -71,29 +70,6 @@ def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
 
 
 @kernel()
-def _geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
-                        profile, profile_orders, A, b, pins, Adot, bdot, pin_rates, Ap, bp, pins_p):
-    h = GEOMETRY_RATE_STEP
-    element_geometry(theta + h, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
-                     profile_orders, Ap, bp, pins_p)
-    element_geometry(theta - h, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
-                     profile_orders, Adot, bdot, pin_rates)
-    scale = omega / (2.0 * h)
-    for e in range(A.shape[0]):
-        if PIN0 <= e < CARRIER_BEARING:
-            continue  # the pin contacts' rows live in pins / pin_rates
-        for r in range(2):
-            for m in range(A.shape[2]):
-                Adot[e, r, m] = (Ap[e, r, m] - Adot[e, r, m]) * scale
-            bdot[e, r] = (bp[e, r] - bdot[e, r]) * scale
-    for r in range(pins.shape[0]):
-        for k in range(pins.shape[1]):
-            pin_rates[r, k] = (pins_p[r, k] - pin_rates[r, k]) * scale
-    element_geometry(theta, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
-                     profile_orders, A, b, pins)
-
-
-@kernel()
 def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0, a0, omega, gamma, beta, geo,
                    planet_directions,
                    disc_directions, pin_directions, err_vectors, err_pins, profile, profile_orders, mass, f_ext, table,
@@ -106,11 +82,8 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0,
     b = np.empty((n_el, 2))
     Adot = np.empty((n_el, 2, 6))
     bdot = np.empty((n_el, 2))
-    Ap = np.empty((n_el, 2, 6))
-    bp = np.empty((n_el, 2))
     pins = np.empty((4, N_PIN_CONTACTS))
     pin_rates = np.empty((4, N_PIN_CONTACTS))
-    pins_p = np.empty((4, N_PIN_CONTACTS))
     m_eq = np.empty(n_el)
     inverse_mass = 1.0 / mass
     a_nom = np.empty(n)
@@ -128,8 +101,8 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0,
     c1 = gamma / (beta * dt)
     for step in range(1, n_steps + 1):
         theta = theta0 + step * dtheta
-        _geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
-                            profile, profile_orders, A, b, pins, Adot, bdot, pin_rates, Ap, bp, pins_p)
+        element_geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors,
+                                   err_pins, profile, profile_orders, A, b, pins, Adot, bdot, pin_rates)
         reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, m_eq)
         nominal_acceleration(theta, geo, planet_directions, disc_directions, omega, a_nom)
         for i in range(n):
@@ -181,9 +154,9 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
     b = np.empty((N_ELEMENTS, 2))
     Adot, bdot = np.empty_like(A), np.empty_like(b)
     pins, pin_rates = np.empty((4, N_PIN_CONTACTS)), np.empty((4, N_PIN_CONTACTS))
-    _geometry_and_rates(theta, omega, model.geo, model.planet_directions, model.disc_directions, model.pin_directions,
-                        model.err_vectors, model.err_pins, model.profile, model.profile_orders, A, b, pins, Adot, bdot,
-                        pin_rates, np.empty_like(A), np.empty_like(b), np.empty_like(pins))
+    element_geometry_and_rates(theta, omega, model.geo, model.planet_directions, model.disc_directions,
+                               model.pin_directions, model.err_vectors, model.err_pins, model.profile,
+                               model.profile_orders, A, b, pins, Adot, bdot, pin_rates)
     scatter_pin_rows(pins, A, b)
     scatter_pin_rows(pin_rates, Adot, bdot)
     F = np.empty(N_DOF)
