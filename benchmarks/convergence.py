@@ -2,7 +2,8 @@
 
 For each case and each resolution S, prints max |TE| and peak-to-peak and their
 relative change against the doubled resolution 2S.  The solvers' defaults are
-chosen from this table (docs/model.md records the run).
+chosen from this table (docs/model.md records the run).  The dynamic runs are
+taken with the resolution check off (each at exactly its S).
 
     python benchmarks/convergence.py [--dynamic]
 """
@@ -23,6 +24,10 @@ CASES = {
 }
 
 
+# each run at exactly its resolution: the dynamic solver's check would refine the coarse ones
+OPTIONS = {"quasistatic": {}, "dynamic": {"resolution_tolerance_arcsec": None}}
+
+
 def study(solver, resolutions, operating):
     print(f"\n{solver} solver, {operating.load_torque:g} N m, {operating.output_speed_rpm:g} rpm")
     print(f"{'case':26s} {'S':>5s} {'max|TE| arcsec':>16s} {'p2p arcsec':>12s} {'d max|TE| vs 2S':>16s} "
@@ -32,7 +37,7 @@ def study(solver, resolutions, operating):
         for steps in resolutions:
             start = time.perf_counter()
             m = te_metrics(simulate(ErrorSet.from_dict(errors), None, operating, solver,
-                                    steps_per_crank_rev=steps).te)
+                                    steps_per_crank_rev=steps, **OPTIONS[solver]).te)
             values.append((steps, m["te_max_abs_arcsec"], m["te_p2p_arcsec"], time.perf_counter() - start))
         for (s, mx, pp, dt), nxt in zip(values, values[1:] + [None]):
             dmx = f"{(mx - nxt[1]) / nxt[1]:+.2e}" if nxt else ""

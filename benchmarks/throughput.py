@@ -211,7 +211,8 @@ def main():
             m = te_metrics(result.te)
             single[name, solver] = median
             print(f"  1 core  {name:22s} {solver:11s}: {median * 1e3:8.1f} ms per revolution "
-                  f"({1 / median:6.2f} rev/s); {result.te.size} steps, mean Newton iterations "
+                  f"({1 / median:6.2f} rev/s); {result.te.size} steps recorded, integrated at "
+                  f"{result.time_steps_per_crank_rev} per crank revolution, mean Newton iterations "
                   f"{result.newton_iterations.mean():.2f}, TE p2p {m['te_p2p_arcsec']:.4f} arcsec; "
                   f"foreign load {foreign:.2f} cores")
             contention = max(contention, foreign + 1 - N_CPUS)
