@@ -52,6 +52,12 @@ def test_example_round_trips_and_hashes_stably():
     ("operating.speed", 3.0, "scenario.operating"),
     ("solver.name", "euler", "scenario.solver.name"),
     ("solver.steps_per_crank_rev", 2.5, "scenario.solver.steps_per_crank_rev"),
+    ("solver.max_refinements", 2, "scenario.solver.max_refinements"),  # not for the quasi-static solver
+    ("solver", {"name": "dynamic", "resolution_tolerance_arcsec": 0.0}, "scenario.solver.resolution_tolerance_arcsec"),
+    ("solver", {"name": "dynamic", "numerical_damping": 0.5}, "scenario.solver.numerical_damping"),
+    ("solver", {"name": "dynamic", "max_refinements": 1.5}, "scenario.solver.max_refinements"),
+    ("solver", {"name": "dynamic", "run_in_revolutions": -0.1}, "scenario.solver.run_in_revolutions"),
+    ("solver", {"name": "dynamic", "min_refinements": 1}, "scenario.solver"),
     ("seeds.sobol", -1, "scenario.seeds.sobol"),
     ("spec_limit_arcsec", "tight", "scenario.spec_limit_arcsec"),
     ("local.magnitudes_um", [1.0, 0.0], "scenario.local.magnitudes_um[1]"),
@@ -66,6 +72,33 @@ def test_validation_error_names_the_field(path, value, field):
         Scenario.from_dict(_with(path, value))
     assert str(info.value).startswith(field + ":") or str(info.value).startswith(field + " ")
     
+
+def test_dynamic_solver_options_reach_the_runs_and_the_hash():
+    """The dynamic solver's options a scenario sets go to every run (simulation_kwargs),
+    round-trip, and change the scenario's hash; unset, they are left to the solver."""
+    plain = Scenario.from_dict(_with("solver", {"name": "dynamic", "steps_per_crank_rev": 400}))
+    assert plain.to_dict()["solver"] == {"name": "dynamic", "steps_per_crank_rev": 400}
+    options = {"resolution_tolerance_arcsec": None, "max_refinements": 2, "numerical_damping": 0.1,
+               "run_in_revolutions": 0.25}
+    tuned = Scenario.from_dict(_with("solver", {"name": "dynamic", "steps_per_crank_rev": 400, **options}))
+    assert Scenario.from_dict(tuned.to_dict()) == tuned and tuned.hash() != plain.hash()
+    kwargs = tuned.simulation_kwargs()
+    assert {k: kwargs[k] for k in options} == options
+    assert tuned.local_simulation_kwargs()["max_refinements"] == 2
+
+
+def test_the_workflow_schema_takes_the_dynamic_options():
+    from pathlib import Path
+    import yaml
+    from snakemake.utils import validate
+    schema = str(Path(__file__).parents[1] / "workflow" / "schemas" / "scenario.schema.yaml")
+    data = _with("solver", {"name": "dynamic", "steps_per_crank_rev": 400, "resolution_tolerance_arcsec": None,
+                            "max_refinements": 3, "numerical_damping": 0.05, "run_in_revolutions": 0.125})
+    validate(copy.deepcopy(data), schema)
+    with pytest.raises(Exception, match="resolution_tolerance_arcsec|0.0"):
+        validate(_with("solver", {"name": "dynamic", "resolution_tolerance_arcsec": 0.0}), schema)
+    assert yaml.safe_load(open(schema))["properties"]["solver"]["additionalProperties"] is False
+
 
 def test_missing_required_fields_are_named():
     data = copy.deepcopy(EXAMPLE_SCENARIO)

@@ -22,6 +22,8 @@ Format (every section but ``error_types`` and ``spec_limit_arcsec`` has defaults
         distribution: {kind: truncnorm, low: 0, high: 10, mean: 3, sd: 3}
     operating: {load_torque_n_m: 784, output_speed_rpm: 15}
     solver: {name: quasistatic, steps_per_crank_rev: 64}
+    # the dynamic solver also takes numerical_damping, run_in_revolutions,
+    # max_refinements and resolution_tolerance_arcsec (rvmodel.solve_dynamic)
     seeds: {sobol: 20240601, montecarlo: 7}
     spec_limit_arcsec: 150             # upper limit of te_max_abs (spec_metric)
     spec_metric: te_max_abs            # or te_p2p
@@ -70,6 +72,12 @@ import yaml
 from scipy import stats
 
 from ..simulation import SOLVERS
+from ..solvers.dynamic import check_dynamic_options
+
+#: Options of the dynamic solver a scenario may set (``solver:``), besides its name
+#: and steps_per_crank_rev.
+SCENARIO_DYNAMIC_OPTIONS = ("numerical_damping", "run_in_revolutions", "max_refinements",
+                            "resolution_tolerance_arcsec")
 from ..tables import scenario_hash
 from .catalogue import CLEARANCE_TYPES, ERROR_TYPES
 
@@ -281,6 +289,7 @@ class Scenario:
     output_speed_rpm: float = 15.0
     solver: str = "quasistatic"
     steps_per_crank_rev: int = 64
+    solver_options: dict = field(default_factory=dict)  # the dynamic solver's, as given
     seed_sobol: int = 0
     seed_montecarlo: int = 1
     spec_limit_arcsec: float = 120.0
@@ -330,11 +339,17 @@ class Scenario:
         if speed <= 0:
             raise ValueError(f"scenario.operating.output_speed_rpm: expected > 0, got {speed}")
 
-        solver = _mapping(data.get("solver", {}), "scenario.solver", {"name", "steps_per_crank_rev"})
+        solver = _mapping(data.get("solver", {}), "scenario.solver",
+                          {"name", "steps_per_crank_rev", *SCENARIO_DYNAMIC_OPTIONS})
         solver_name = solver.get("name", "quasistatic")
         if solver_name not in SOLVERS:
             raise ValueError(f"scenario.solver.name: expected one of {sorted(SOLVERS)}, got {solver_name!r}")
         steps = _integer(solver.get("steps_per_crank_rev", 64), "scenario.solver.steps_per_crank_rev", 4)
+        solver_options = {k: v for k, v in solver.items() if k in SCENARIO_DYNAMIC_OPTIONS}
+        if solver_options and solver_name != "dynamic":
+            raise ValueError(f"scenario.solver.{sorted(solver_options)[0]}: an option of the dynamic solver, "
+                             f"but scenario.solver.name is {solver_name!r}")
+        check_dynamic_options("scenario.solver.", **solver_options)
 
         seeds = _mapping(data.get("seeds", {}), "scenario.seeds", {"sobol", "montecarlo"})
         seed_sobol = _integer(seeds.get("sobol", 0), "scenario.seeds.sobol", 0)
@@ -354,7 +369,8 @@ class Scenario:
         n_montecarlo = _integer(montecarlo.get("n_samples", 1000), "scenario.montecarlo.n_samples", 2)
 
         return cls(name=name, error_types=error_types, load_torque_n_m=load, output_speed_rpm=speed,
-                   solver=solver_name, steps_per_crank_rev=steps, seed_sobol=seed_sobol,
+                   solver=solver_name, steps_per_crank_rev=steps, solver_options=solver_options,
+                   seed_sobol=seed_sobol,
                    seed_montecarlo=seed_montecarlo, spec_limit_arcsec=limit, spec_metric=spec_metric,
                    cam_missing_phase_deg=cam_phase, local=local, sobol=sobol, n_montecarlo=n_montecarlo)
 
@@ -432,7 +448,8 @@ class Scenario:
             "name": self.name,
             "error_types": {t: v.to_dict() for t, v in self.error_types.items()},
             "operating": {"load_torque_n_m": self.load_torque_n_m, "output_speed_rpm": self.output_speed_rpm},
-            "solver": {"name": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev},
+            "solver": {"name": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev,
+                       **self.solver_options},
             "seeds": {"sobol": self.seed_sobol, "montecarlo": self.seed_montecarlo},
             "spec_limit_arcsec": self.spec_limit_arcsec,
             "spec_metric": self.spec_metric,
@@ -450,7 +467,7 @@ class Scenario:
         """Keyword arguments of :func:`rvmodel.run_metrics` (all but ``errors``)."""
         from ..parameters import OperatingPoint  # the model's own validation applies
         return {"operating": OperatingPoint(load_torque=self.load_torque_n_m, output_speed_rpm=self.output_speed_rpm),
-                "solver": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev}
+                "solver": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev, **self.solver_options}
 
     def local_simulation_kwargs(self) -> dict:
         """As :meth:`simulation_kwargs`, at the local study's own resolution if it has one."""

@@ -48,7 +48,7 @@ from .quasistatic import output_angles, static_equilibrium
 from ..metrics import ARCSEC_PER_RAD
 from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE, RESOLUTION_UNCONVERGED
 
-__all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients", "te_spike"]
+__all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients", "te_spike", "check_dynamic_options"]
 
 DEFAULT_DYNAMIC_STEPS = 400  # per crank revolution: ~10 per pin-passing period
 # Newton-chord switch (m; newton_solve): the Newmark predictor lands within a few 1e-8 m,
@@ -64,8 +64,7 @@ SPIKE_FACTOR = 6.0  # a one-step spike of height H has a fourth difference of 6 
 
 def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
     """(gamma, beta) = (1/2 + a, (1 + a)^2 / 4)."""
-    if not 0.0 <= numerical_damping < 0.5:
-        raise ValueError(f"numerical_damping: expected 0 <= a < 0.5, got {numerical_damping!r}")
+    check_dynamic_options(numerical_damping=numerical_damping)
     return 0.5 + numerical_damping, (1.0 + numerical_damping) ** 2 / 4.0
 
 
@@ -210,19 +209,11 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     >>> result.solver, result.options["time_steps_per_crank_rev"]
     ('dynamic', 16)
     """
+    check_dynamic_options(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
+                          max_refinements=max_refinements, min_refinements=min_refinements,
+                          resolution_tolerance_arcsec=resolution_tolerance_arcsec)
     gamma, beta = newmark_coefficients(numerical_damping)
-    if not run_in_revolutions >= 0:
-        raise ValueError(f"run_in_revolutions: expected >= 0, got {run_in_revolutions!r}")
-    if isinstance(max_refinements, bool) or not isinstance(max_refinements, (int, np.integer)) or max_refinements < 0:
-        raise ValueError(f"max_refinements: expected an integer >= 0, got {max_refinements!r}")
-    if (isinstance(min_refinements, bool) or not isinstance(min_refinements, (int, np.integer))
-            or not 0 <= min_refinements <= max_refinements):
-        raise ValueError(f"min_refinements: expected an integer from 0 to max_refinements = {max_refinements!r}, "
-                         f"got {min_refinements!r}")
     tolerance = resolution_tolerance_arcsec
-    if tolerance is not None and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating))
-                                  or not 0 < tolerance < np.inf):
-        raise ValueError(f"resolution_tolerance_arcsec: expected a number > 0 (arcsec) or None, got {tolerance!r}")
     angles = output_angles(model, steps_per_crank_rev)
     n = angles.size
     n_run_in = int(round(run_in_revolutions * n))
@@ -280,6 +271,54 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
                              RESOLUTION_UNCONVERGED, last["te_arcsec"] / ARCSEC_PER_RAD if last else np.nan)
     error.add_note(_attempts(failures, checks))
     raise error
+
+
+def check_dynamic_options(where: str = "", **options) -> None:
+    """Raise ValueError naming the option (prefixed by ``where``) for a value
+    :func:`solve_dynamic` refuses, among numerical_damping, run_in_revolutions,
+    max_refinements, min_refinements and resolution_tolerance_arcsec, so that a
+    configuration can be checked before any run.
+
+    >>> check_dynamic_options("scenario.solver.", max_refinements=-1)
+    Traceback (most recent call last):
+    ...
+    ValueError: scenario.solver.max_refinements: expected an integer >= 0, got -1
+    """
+    def integer(value):
+        return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+    def number(value):
+        return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+    unknown = set(options) - set(_DYNAMIC_OPTIONS)
+    if unknown:
+        raise ValueError(f"{where}{sorted(unknown)[0]}: not an option of the dynamic solver; expected one of "
+                         f"{list(_DYNAMIC_OPTIONS)}")
+    if "numerical_damping" in options:
+        a = options["numerical_damping"]
+        if not (number(a) and 0.0 <= a < 0.5):
+            raise ValueError(f"{where}numerical_damping: expected 0 <= a < 0.5, got {a!r}")
+    if "run_in_revolutions" in options:
+        value = options["run_in_revolutions"]
+        if not (number(value) and 0 <= value < np.inf):
+            raise ValueError(f"{where}run_in_revolutions: expected a number >= 0, got {value!r}")
+    top = options.get("max_refinements", 0)
+    if "max_refinements" in options and not (integer(top) and top >= 0):
+        raise ValueError(f"{where}max_refinements: expected an integer >= 0, got {top!r}")
+    if "min_refinements" in options:
+        value = options["min_refinements"]
+        if not (integer(value) and 0 <= value <= top):
+            raise ValueError(f"{where}min_refinements: expected an integer from 0 to max_refinements = {top!r}, "
+                             f"got {value!r}")
+    if "resolution_tolerance_arcsec" in options:
+        value = options["resolution_tolerance_arcsec"]
+        if value is not None and not (number(value) and 0 < value < np.inf):
+            raise ValueError(f"{where}resolution_tolerance_arcsec: expected a number > 0 (arcsec) or None, "
+                             f"got {value!r}")
+
+
+_DYNAMIC_OPTIONS = ("numerical_damping", "run_in_revolutions", "max_refinements", "min_refinements",
+                    "resolution_tolerance_arcsec")
 
 
 def te_spike(te_steps: np.ndarray) -> tuple[float, int]:

@@ -27,6 +27,13 @@ properties:
     properties:
       name: {enum: [quasistatic, dynamic]}
       steps_per_crank_rev: {type: integer, minimum: 4}
+      # dynamic solver only (rvmodel.solve_dynamic)
+      numerical_damping: {type: number, minimum: 0, exclusiveMaximum: 0.5}
+      run_in_revolutions: {type: number, minimum: 0}
+      max_refinements: {type: integer, minimum: 0}
+      resolution_tolerance_arcsec:
+        description: TE change (arcsec) the resolution check accepts; null switches it off.
+        oneOf: [{type: number, exclusiveMinimum: 0}, {type: "null"}]
   seeds:
     type: object
     additionalProperties: false
