@@ -19,8 +19,8 @@ at small S.  Tasks are sent in batches of about 0.2 s of work, but small
 enough that every worker gets several batches (load balance at the end).
 
 A run that fails to converge gives NaN metrics and a RUN_RECORD of -1, with a
-warning, so one bad corner of a large design does not discard
-the rest; the analyses refuse NaN outputs with a clear message.
+warning, so one bad corner of a large design does not discard the rest; the
+analyses refuse NaN outputs with a clear message.
 
 Example
 -------
@@ -65,7 +65,8 @@ def _run_one(errors: ErrorSet, kwargs: dict) -> tuple:
         metrics = run_metrics(errors, **kwargs)
     except (ConvergenceError, FloatingPointError, np.linalg.LinAlgError) as error:
         return tuple([math.nan] * len(RESULT_METRICS)) + (-1, -1), f"{type(error).__name__}: {error}"
-    return tuple(float(metrics[name]) for name in RESULT_METRICS) + tuple(int(metrics[name]) for name in RUN_RECORD), None
+    return (tuple(float(metrics[name]) for name in RESULT_METRICS)
+            + tuple(int(metrics[name]) for name in RUN_RECORD)), None
 
 
 def _check_n_jobs(n_jobs) -> int:

@@ -73,13 +73,13 @@ from scipy import stats
 
 from ..simulation import SOLVERS
 from ..solvers.dynamic import check_dynamic_options
+from ..tables import scenario_hash
+from .catalogue import CLEARANCE_TYPES, ERROR_TYPES
 
 #: Options of the dynamic solver a scenario may set (``solver:``), besides its name
 #: and steps_per_crank_rev.
 SCENARIO_DYNAMIC_OPTIONS = ("numerical_damping", "run_in_revolutions", "max_refinements",
                             "resolution_tolerance_arcsec")
-from ..tables import scenario_hash
-from .catalogue import CLEARANCE_TYPES, ERROR_TYPES
 
 __all__ = ["Distribution", "ErrorVariation", "LocalSettings", "SobolSettings", "Scenario", "EXAMPLE_SCENARIO",
            "MODES", "METRICS"]
