@@ -337,8 +337,8 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
             gap = -(nx * dcx + ny * dcy) + err_pins[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp)
             nx_ = ny_ = gap_ = 0.0
             if rates:
-                # v_ = -p_; the unit normal turns by the part of v_ across it
-                across = (-px_ * -ny + -py_ * nx) / norm
+                # v_ = -p_; the unit normal turns by the part of v_ across it, (-ny, nx)
+                across = (px_ * ny - py_ * nx) / norm
                 nx_, ny_ = -ny * across, nx * across
                 pin_rates[0, e] = w * nx_
                 pin_rates[1, e] = w * ny_
@@ -356,8 +356,9 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
                 ux, uy = radial_dev * ca - pitch_dev * sa, radial_dev * sa + pitch_dev * ca
                 gap += nx * ux + ny * uy
                 if rates:
-                    # (ca, sa) turns at (q_ across it) / reach; the body angle at that less 1
-                    turn = (-(r_pin * nx_ + ox_) * -sa + -(r_pin * ny_ + oy_) * ca) / reach
+                    # (ca, sa) turns at (q_ across it) / reach, q_ = -(r_pin n_ + o_); the body
+                    # angle at that less 1
+                    turn = ((r_pin * nx_ + ox_) * sa - (r_pin * ny_ + oy_) * ca) / reach
                     ca_, sa_ = -sa * turn, ca * turn
                     body_ = turn - 1.0
                     radial_ = radial_slope * body_

@@ -48,8 +48,10 @@ def test_a_chattering_run_is_integrated_again_with_a_finer_step(rattling):
     failed = dynamic.options["failed_integrations"]
     assert len(failed) == 1 and failed[0].startswith(f"{STEPS} steps per crank revolution")
     assert "left the range of physical deviations" in failed[0]
-    # after a failure no spike test vouches for a run: each is compared with its halving
+    # after a failure no spike test vouches for a run: the next is compared with its halving
     checks = dynamic.options["resolution_checks"]
+    assert checks[0]["test"] == "after_failure" and checks[0]["time_steps_per_crank_rev"] == 2 * STEPS
+    checks = checks[1:]
     assert [c["test"] for c in checks] == ["halving"] * len(checks)
     assert checks[0]["time_steps_per_crank_rev"] == 4 * STEPS
     assert checks[-1]["te_arcsec"] <= dynamic.options["resolution_tolerance_arcsec"]
@@ -79,11 +81,16 @@ def test_without_refinement_the_run_away_is_an_error_not_a_result():
 
 
 def test_the_error_names_every_integration_tried():
-    """``loose_montecarlo_69`` rattles at 400 and at 800 steps (it needs 1600)."""
+    """``loose_montecarlo_69`` runs away at 400 steps; at 800 it runs away too or runs
+    with no halving left to confirm it (max_refinements = 1): an error either way, whose
+    notes name both integrations."""
     with pytest.raises(ConvergenceError) as caught:
         solve_dynamic(_model("loose_montecarlo_69"), steps_per_crank_rev=STEPS, max_refinements=1)
+    assert caught.value.status in (MOTION_UNSTABLE, RESOLUTION_UNCONVERGED)
+    if caught.value.status == RESOLUTION_UNCONVERGED:
+        assert "a finer one would have to confirm" in str(caught.value)
     notes = "\n".join(getattr(caught.value, "__notes__", []))
-    assert "400 steps per crank revolution" in notes and "800 steps per crank revolution" in notes
+    assert notes.index("400 steps per crank revolution") < notes.index("800 steps per crank revolution")
 
 
 def test_convergence_error_survives_pickling():
@@ -124,6 +131,8 @@ def test_the_resolution_check_refines_the_bounded_chatter(chattering):
     failed = dynamic.options["failed_integrations"]
     if failed:  # the 400-step run ran away (see above): every run after it is compared with its halving
         assert len(failed) == 1 and failed[0].startswith(f"{STEPS} steps per crank revolution")
+        assert checks[0]["test"] == "after_failure" and checks[0]["time_steps_per_crank_rev"] == 2 * STEPS
+        checks = checks[1:]
         assert checks[0]["time_steps_per_crank_rev"] == 4 * STEPS
     else:  # the spike test caught the 400-step run
         assert checks[0]["test"] == "spike" and checks[0]["time_steps_per_crank_rev"] == STEPS

@@ -246,6 +246,8 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
         elif failures:
             # a time step that failed is too close for a spike test to vouch for this
             # one: it is checked against the next halving instead
+            checks.append(dict(test="after_failure", time_steps_per_crank_rev=time_steps, te_arcsec=np.nan,
+                               limit_arcsec=tolerance, output_angle_deg=0.0))
             accepted = False
         else:
             spike, k = te_spike(te_steps)
@@ -266,9 +268,9 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
                                              time_steps_per_crank_rev=time_steps, failed_integrations=failures,
                                              resolution_checks=checks))
         previous = te
-    last = checks[-1] if checks and checks[-1]["time_steps_per_crank_rev"] == time_steps else None
-    error = ConvergenceError("dynamic", time_steps, np.radians(last["output_angle_deg"]) if last else 0.0,
-                             RESOLUTION_UNCONVERGED, last["te_arcsec"] / ARCSEC_PER_RAD if last else np.nan)
+    last = checks[-1]  # the finest run's
+    error = ConvergenceError("dynamic", time_steps, np.radians(last["output_angle_deg"]), RESOLUTION_UNCONVERGED,
+                             last["te_arcsec"] / ARCSEC_PER_RAD)
     error.add_note(_attempts(failures, checks))
     raise error
 
@@ -339,12 +341,17 @@ def te_spike(te_steps: np.ndarray) -> tuple[float, int]:
 
 
 def _attempts(failures: list[str], checks: list[dict]) -> str:
-    described = {"spike": "a one-step TE spike (fourth difference) of",
-                 "halving": "halving the time step changes TE by"}
-    lines = failures + [f"{c['time_steps_per_crank_rev']} steps per crank revolution: {described[c['test']]} "
-                        f"{c['te_arcsec']:.3g} arcsec at {c['output_angle_deg']:.4f} deg "
-                        f"(limit {c['limit_arcsec']:.3g})" for c in checks]
-    return "Integrations tried:\n  " + "\n  ".join(lines)
+    def described(c):
+        if c["test"] == "after_failure":
+            return "ran, after a failed integration: to be confirmed by the next halving"
+        what = {"spike": "a one-step TE spike (fourth difference) of", "halving": "halving the time step changes TE by"}
+        return (f"{what[c['test']]} {c['te_arcsec']:.3g} arcsec at {c['output_angle_deg']:.4f} deg "
+                f"(limit {c['limit_arcsec']:.3g})")
+
+    attempts = [(int(line.split(" ", 1)[0]), line) for line in failures]
+    attempts += [(c["time_steps_per_crank_rev"], f"{c['time_steps_per_crank_rev']} steps per crank revolution: "
+                  f"{described(c)}") for c in checks]
+    return "Integrations tried:\n  " + "\n  ".join(line for _, line in sorted(attempts, key=lambda a: a[0]))
 
 
 def _integrate(model: ReducerModel, n: int, n_run_in: int, substeps: int, gamma, beta, xtol, ftol, max_iter):
