@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .solvers.result import ConvergenceError
+
 __all__ = ["main"]
 
 
@@ -47,8 +49,9 @@ def _simulate(args) -> int:
     paths = write_simulation(result, args.out, data)
     metrics = te_metrics(result.te)
     summary = {k: round(v, 6) for k, v in metrics.items() if k.split("_")[1] != "order"}
-    print(json.dumps({"solver": result.solver, **summary, "outputs": {k: str(v) for k, v in paths.items()}},
-                     indent=2))
+    print(json.dumps({"solver": result.solver, "steps_per_crank_rev": result.steps_per_crank_rev,
+                      "time_steps_per_crank_rev": result.time_steps_per_crank_rev, **summary,
+                      "outputs": {k: str(v) for k, v in paths.items()}}, indent=2))
     return 0
 
 
@@ -96,6 +99,10 @@ def main(argv=None) -> int:
     except ValueError as error:
         print(f"rvmodel {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except ConvergenceError as error:  # the solver's own account, with every attempt in its notes
+        notes = "".join(f"\n{note}" for note in getattr(error, "__notes__", ()))
+        print(f"rvmodel {args.command}: the solve failed: {error}{notes}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

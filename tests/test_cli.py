@@ -52,3 +52,25 @@ def test_stiffness_reports_wind_up_and_catalogue_stiffness(tmp_path, capsys):
     secant = table["secant_stiffness_n_m_per_arcmin"].to_numpy()[1:]
     assert np.all(np.diff(secant) > 0)
     assert meta["rvmodel.catalogue_stiffness_n_m_per_arcmin"] > secant[-1]
+
+
+def test_a_failed_solve_is_a_message_with_every_attempt_not_a_traceback(tmp_path, capsys):
+    """A tolerance no halving meets (1e-9 arcsec) makes the dynamic solver give up:
+    the command says so, with the attempts, and exits with 1."""
+    config = tmp_path / "case.yaml"
+    config.write_text(yaml.safe_dump({"solver": {"name": "dynamic", "steps_per_crank_rev": 16, "max_refinements": 1,
+                                                 "run_in_revolutions": 0.01, "resolution_tolerance_arcsec": 1e-9}}))
+    assert main(["simulate", "--config", str(config), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "the solve failed" in err and "did not converge with the time step" in err
+    assert "16 steps per crank revolution" in err and "32 steps per crank revolution" in err
+    assert not (tmp_path / "out" / "te.parquet").exists()
+
+
+def test_simulate_reports_the_time_step_it_took(tmp_path, capsys):
+    import json
+    assert main(["simulate", "--solver", "dynamic", "--steps", "8", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["steps_per_crank_rev"] == 8 and summary["time_steps_per_crank_rev"] >= 8
+    metrics, _ = read_table(tmp_path / "metrics.parquet", METRICS_SCHEMA)
+    assert metrics["time_steps_per_crank_rev"].iloc[0] == summary["time_steps_per_crank_rev"]
