@@ -10,12 +10,22 @@ starts a fresh cache.
 
 The base directory is ``$RVMODEL_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else
 ``~/.cache/rvmodel/numba`` (a temporary directory if that is not writable).
+
+Warm-up.  The kernels numba compiles in a process and the ones it loads from
+its cache can differ in the last bit of a result (docs/model.md,
+"Reproducibility").  So that every process runs the same machine code, the
+first import of a kernel version compiles the kernels in a subprocess
+(:mod:`rvmodel._warmup`, which runs both solvers on a tiny case) and then
+loads them from the cache like every later process.  ``RVMODEL_NO_WARMUP=1``
+skips it (the warm-up subprocess sets it for itself).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -49,4 +59,24 @@ def configure_numba_cache() -> str:
         path = os.path.join(tempfile.gettempdir(), "rvmodel-numba", kernel_source_hash())
         os.makedirs(path, exist_ok=True)
     numba.config.CACHE_DIR = path
+    warm_up(path)
     return path
+
+
+def warm_up(path: str) -> None:
+    """Compile the kernels into the cache at ``path`` in a subprocess, once per kernel
+    version and source tree (numba keys its cache entries by the source's location)."""
+    if os.environ.get("RVMODEL_NO_WARMUP") or os.environ.get("NUMBA_DISABLE_JIT") == "1":
+        return
+    tree = str(Path(__file__).resolve().parent)
+    marker = Path(path) / f"warm-{hashlib.sha256(tree.encode()).hexdigest()[:16]}"
+    if marker.exists():
+        return
+    env = {**os.environ, "RVMODEL_NO_WARMUP": "1", "RVMODEL_CACHE_DIR": str(Path(path).parent)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    # run from the directory holding the package, so that it imports this very tree
+    done = subprocess.run([sys.executable, "-m", "rvmodel._warmup"], env=env, cwd=str(Path(tree).parent),
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode == 0:
+        marker.touch()
+    # else: this process compiles the kernels itself, as it would without the warm-up
