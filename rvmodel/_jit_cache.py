@@ -14,10 +14,12 @@ The base directory is ``$RVMODEL_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else
 Warm-up.  The kernels numba compiles in a process and the ones it loads from
 its cache can differ in the last bit of a result (docs/model.md,
 "Reproducibility").  So that every process runs the same machine code, the
-first import of a kernel version compiles the kernels in a subprocess
-(:mod:`rvmodel._warmup`, which runs both solvers on a tiny case) and then
-loads them from the cache like every later process.  ``RVMODEL_NO_WARMUP=1``
-skips it (the warm-up subprocess sets it for itself).
+first model built with a new kernel version (:func:`ensure_kernels_cached`,
+called by :func:`rvmodel.build_model` before any kernel runs) has the kernels
+compiled in a subprocess (:mod:`rvmodel._warmup`, which runs both solvers on a
+tiny case), and the process then loads them from the cache like every later
+one.  Importing the package (a dry run of the workflow) compiles nothing.
+``RVMODEL_NO_WARMUP=1`` skips it (the warm-up subprocess sets it for itself).
 """
 
 from __future__ import annotations
@@ -59,8 +61,19 @@ def configure_numba_cache() -> str:
         path = os.path.join(tempfile.gettempdir(), "rvmodel-numba", kernel_source_hash())
         os.makedirs(path, exist_ok=True)
     numba.config.CACHE_DIR = path
-    warm_up(path)
     return path
+
+
+_checked = False  # this process has made sure of the cache
+
+
+def ensure_kernels_cached() -> None:
+    """Run :func:`warm_up` on the configured cache, once per process."""
+    global _checked
+    if not _checked:
+        import numba
+        _checked = True
+        warm_up(numba.config.CACHE_DIR)
 
 
 def warm_up(path: str) -> None:

@@ -18,6 +18,7 @@ from .elements import (N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element
                        crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration,
                        N_PIN_CONTACTS, scatter_pin_rows, gather_pin_rows)
 from .assembly import internal_force, reduced_masses, force_law
+from ._jit_cache import ensure_kernels_cached
 from .errors import ErrorSet
 from .parameters import ReducerParameters, OperatingPoint
 
@@ -132,6 +133,7 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
     >>> model.load[19]
     -784.0
     """
+    ensure_kernels_cached()  # before any kernel runs in this process
     parameters = parameters or ReducerParameters()
     errors = errors or ErrorSet()
     operating = operating or OperatingPoint()
