@@ -64,7 +64,7 @@ def _run_one(errors: ErrorSet, kwargs: dict) -> tuple:
     try:
         metrics = run_metrics(errors, **kwargs)
     except (ConvergenceError, FloatingPointError, np.linalg.LinAlgError) as error:
-        return tuple([math.nan] * len(RESULT_METRICS)) + (-1, -1), f"{type(error).__name__}: {error}"
+        return (math.nan,) * len(RESULT_METRICS) + (-1,) * len(RUN_RECORD), f"{type(error).__name__}: {error}"
     return (tuple(float(metrics[name]) for name in RESULT_METRICS)
             + tuple(int(metrics[name]) for name in RUN_RECORD)), None
 

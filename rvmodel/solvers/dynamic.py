@@ -218,6 +218,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     n = angles.size
     n_run_in = int(round(run_in_revolutions * n))
     failures, checks = [], []
+    tried = []  # a line per integration, in the order taken (the time step grows)
     previous = None  # TE of the last integration the check did not accept
     for refinement in range(min_refinements, max_refinements + 1):
         substeps = 2 ** refinement
@@ -227,10 +228,11 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
                                                                 xtol, ftol, max_iter)
         except ConvergenceError as error:
             failures.append(f"{time_steps} steps per crank revolution: {error}")
+            tried.append(failures[-1])
             previous = None
             if refinement == max_refinements:
-                if len(failures) + len(checks) > 1:
-                    error.add_note(_attempts(failures, checks))
+                if len(tried) > 1:
+                    error.add_note(_attempts(tried))
                 raise
             continue
         te = q_out[:, OUTPUT_ROTATION]
@@ -256,6 +258,8 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
                                output_angle_deg=float(np.degrees(angles[0] + (k + 2) * (angles[1] - angles[0])
                                                                  / substeps))))
             accepted = checks[-1]["te_arcsec"] <= checks[-1]["limit_arcsec"]
+        if tolerance is not None:
+            tried.append(_check_line(checks[-1]))
         if accepted:
             return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
                                 newton_iterations=iterations, residual_norm=residuals,
@@ -271,7 +275,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     last = checks[-1]  # the finest run's
     error = ConvergenceError("dynamic", time_steps, np.radians(last["output_angle_deg"]), RESOLUTION_UNCONVERGED,
                              last["te_arcsec"] / ARCSEC_PER_RAD)
-    error.add_note(_attempts(failures, checks))
+    error.add_note(_attempts(tried))
     raise error
 
 
@@ -340,18 +344,19 @@ def te_spike(te_steps: np.ndarray) -> tuple[float, int]:
     return float(fourth[k]), k
 
 
-def _attempts(failures: list[str], checks: list[dict]) -> str:
-    def described(c):
-        if c["test"] == "after_failure":
-            return "ran, after a failed integration: to be confirmed by the next halving"
-        what = {"spike": "a one-step TE spike (fourth difference) of", "halving": "halving the time step changes TE by"}
-        return (f"{what[c['test']]} {c['te_arcsec']:.3g} arcsec at {c['output_angle_deg']:.4f} deg "
-                f"(limit {c['limit_arcsec']:.3g})")
+def _check_line(check: dict) -> str:
+    """One resolution check, for the error's notes."""
+    if check["test"] == "after_failure":
+        what = "ran, after a failed integration: to be confirmed by the next halving"
+    else:
+        test = {"spike": "a one-step TE spike (fourth difference) of", "halving": "halving the time step changes TE by"}
+        what = (f"{test[check['test']]} {check['te_arcsec']:.3g} arcsec at {check['output_angle_deg']:.4f} deg "
+                f"(limit {check['limit_arcsec']:.3g})")
+    return f"{check['time_steps_per_crank_rev']} steps per crank revolution: {what}"
 
-    attempts = [(int(line.split(" ", 1)[0]), line) for line in failures]
-    attempts += [(c["time_steps_per_crank_rev"], f"{c['time_steps_per_crank_rev']} steps per crank revolution: "
-                  f"{described(c)}") for c in checks]
-    return "Integrations tried:\n  " + "\n  ".join(line for _, line in sorted(attempts, key=lambda a: a[0]))
+
+def _attempts(tried: list[str]) -> str:
+    return "Integrations tried:\n  " + "\n  ".join(tried)
 
 
 def _integrate(model: ReducerModel, n: int, n_run_in: int, substeps: int, gamma, beta, xtol, ftol, max_iter):
