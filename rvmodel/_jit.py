@@ -11,7 +11,7 @@ sums over pins vectorise) and fused multiply-add; NaN and infinity keep their
 IEEE meaning.
 
 ``float_bits`` and ``bits_float`` reinterpret a float64 as an int64 and back
-(a free bit cast), for the initial guess of :func:`rvmodel.assembly.ninth_root`.
+(a free bit cast), for the initial guess of :func:`rvmodel.assembly.inverse_root18`.
 """
 
 from __future__ import annotations

@@ -27,7 +27,7 @@ import numpy as np
 
 from ._jit import kernel, FAST, float_bits, bits_float
 
-from .elements import SCALAR, LINEAR, PIN0, CARRIER_BEARING, N_DISCS
+from .elements import SCALAR, LINEAR, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS
 
 __all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newton_solve", "newton_workspace",
            "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
@@ -35,27 +35,41 @@ __all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newt
 NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
 
 
-@kernel(fastmath=FAST, inline="always")
-def _halley_ninth_root_step(y, x):
-    y4 = (y * y) * (y * y)
-    y9 = y4 * y4 * y
-    return y * (10.0 * x + 8.0 * y9) / (8.0 * x + 10.0 * y9)
+# x^(-1/18) from the IEEE bits: bits(x) / -18 + (19/18) 1023 2^52, less 0.05 2^52 (which
+# minimises the error left after the first Newton step), is within 3.6 % of it for every normal x > 0
+_ROOT18_MAGIC = (19.0 / 18.0) * 1023.0 * 4503599627370496.0 - 0.05 * 4503599627370496.0
+_A = 1.0 / 18.0
+_Q1, _Q2 = _A, _A * (_A + 1.0) / 2.0
+_Q3 = _Q2 * (_A + 2.0) / 3.0
+_Q4 = _Q3 * (_A + 3.0) / 4.0
 
 
 @kernel(fastmath=FAST, inline="always")
-def ninth_root(x):
-    """x^(1/9) for a normal float x > 0, to a few ulp, in a form LLVM vectorises.
+def _root18_residual(y, x):
+    y2 = y * y
+    y4 = y2 * y2
+    y8 = y4 * y4
+    return 1.0 - x * (y8 * y8 * y2)
 
-    The guess halves the work of a logarithm: the IEEE bits of a float are
-    roughly 2^52 (log2 x + 1023), so bits(x) / 9 + (8/9) 1023 2^52 are roughly
-    the bits of x^(1/9) (relative error below 6 %).  Three Halley steps for
-    y^9 = x, each cubing the relative error (constant (81 - 1) / 12), take it
-    below 1e-20, so the result is x^(1/9) correctly rounded or next to it.
-    exp(log(x) / 9) is as accurate but calls libm, which stops the loop over
-    the pins from vectorising.
+
+@kernel(fastmath=FAST, inline="always")
+def inverse_root18(x):
+    """x^(-1/18) for a normal float x > 0, to 2 ulp, with no division and no libm call
+    (so that the loop over the pins runs on SIMD lanes and is not held up by the divider).
+
+    The Palmgren law's powers are all powers of it: with y = x^(-1/18),
+    x^(1/9) = x y^16, x^(-8/9) = y^16, x^(1/18) = x y^17, x^(-17/18) = y^17.
+    From the bit-level guess (:data:`_ROOT18_MAGIC`, 3.6 %), one Newton step for
+    x y^18 = 1 leaves 0.92 %, and each of two steps of the fourth-order series
+    y (1 - r)^(-1/18), r = 1 - x y^18, takes the relative error e to about
+    0.012 (18 e)^5: 1.2e-6, then rounding (a test checks every binade).
     """
-    y = bits_float(np.int64(float(float_bits(x)) * (1.0 / 9.0) + (8.0 / 9.0) * 1023.0 * 4503599627370496.0))
-    return _halley_ninth_root_step(_halley_ninth_root_step(_halley_ninth_root_step(y, x), x), x)
+    y = bits_float(np.int64(_ROOT18_MAGIC - float(float_bits(x)) * (1.0 / 18.0)))
+    y = y + y * (_root18_residual(y, x) * (1.0 / 18.0))
+    r = _root18_residual(y, x)
+    y = y + y * (r * (_Q1 + r * (_Q2 + r * (_Q3 + r * _Q4))))
+    r = _root18_residual(y, x)
+    return y + y * (r * (_Q1 + r * (_Q2 + r * (_Q3 + r * _Q4))))
 
 
 @kernel()
@@ -64,9 +78,46 @@ def force_law(law, constant, p):
     if law == LINEAR:
         return constant * p, constant, 0.0
     x = constant * p
-    ninth = ninth_root(x)
+    y16 = _power16(inverse_root18(x))
+    ninth = x * y16  # x^(1/9)
+    return x * ninth, (10.0 / 9.0) * constant * ninth, (10.0 / 81.0) * constant * constant * y16
+
+
+@kernel(fastmath=FAST, inline="always")
+def _power16(y):
+    y2 = y * y
+    y4 = y2 * y2
+    y8 = y4 * y4
+    return y8 * y8
+
+
+@kernel(fastmath=FAST, inline="always")
+def palmgren_contact(constant, p, m_eq, zeta, ramp_depth, damping):
+    """The Palmgren law at penetration p > 0: force f = (C p)^(10/9), its slope fp, and
+    the contact's damper c = 2 zeta sqrt(fp m_eq) s(p / ramp_depth) with dc/dp (both 0
+    without damping), all from one inverse root and one square root, with no division.
+
+    With x = C p and y = x^(-1/18): sqrt(fp m_eq) = S x y^17 and
+    (dfp/dp) m_eq / (2 sqrt(fp m_eq)) = (C S / 18) y^17, where S = sqrt((10/9) C m_eq).
+    """
+    x = constant * p
+    y = inverse_root18(x)
+    y16 = _power16(y)
+    ninth = x * y16  # x^(1/9)
+    f = x * ninth
     fp = (10.0 / 9.0) * constant * ninth
-    return x * ninth, fp, fp / (9.0 * p)
+    if not damping:
+        return f, fp, 0.0, 0.0
+    ramp = p / ramp_depth
+    inside = ramp < 1.0
+    s = ramp * ramp * (3.0 - 2.0 * ramp) if inside else 1.0
+    ds = 6.0 * ramp * (1.0 - ramp) / ramp_depth if inside else 0.0
+    scale = math.sqrt((10.0 / 9.0) * constant * m_eq)
+    y17 = y16 * y
+    root = scale * x * y17  # sqrt(fp m_eq)
+    c = 2.0 * zeta * root * s
+    dc = 2.0 * zeta * ((constant * scale / 18.0) * y17 * s + root * ds)
+    return f, fp, c, dc
 
 
 @kernel()
@@ -137,22 +188,12 @@ def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth
         g = pins[3, e] + a0 * q0 + a1 * q1 + a2 * q2
         touching = g > 0.0
         p = g if touching else 1.0  # a harmless stand-in where the pin is free
-        x = constant[e] * p
-        ninth = ninth_root(x)
-        fp = (10.0 / 9.0) * constant[e] * ninth
-        phi = x * ninth
-        energy += (9.0 / 19.0) * phi * p if touching else 0.0
+        phi, fp, c, dc = palmgren_contact(constant[e], p, m_eq[e], zeta, ramp_depth, damping)
+        if not damping:  # the energy is the line search's potential, which has no damping
+            energy += (9.0 / 19.0) * phi * p if touching else 0.0
         if damping:
             e0, e1, e2 = pin_rates[0, e], pin_rates[1, e], pin_rates[2, e]
             gdot = pin_rates[3, e] + a0 * v0 + a1 * v1 + a2 * v2 + e0 * q0 + e1 * q1 + e2 * q2
-            fpp = fp / (9.0 * p)
-            ramp = p / ramp_depth
-            inside = ramp < 1.0
-            s = ramp * ramp * (3.0 - 2.0 * ramp) if inside else 1.0
-            ds = 6.0 * ramp * (1.0 - ramp) / ramp_depth if inside else 0.0
-            root = math.sqrt(fp * m_eq[e])
-            c = 2.0 * zeta * root * s
-            dc = 2.0 * zeta * (0.5 * fpp * m_eq[e] / root * s + root * ds) if root > 0.0 else 0.0
             phi += c * gdot
             touching = touching & (phi > 0.0)
             slope = fp + dc * gdot
@@ -221,11 +262,13 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
                    damping, want_tangent, F, K):
     """F = sum over elements of the generalised element force (+ regularisation);
     K = dF/dq, with v = v(q) of slope c1 (0 in statics).  Returns the elastic energy
-    (regularisation included; damping is not conservative and has none).
+    (regularisation included; damping is not conservative and has none, and with
+    damping on the elements' energy is not computed: 0 is returned for it).
 
     The pin contacts are read from ``pins`` / ``pin_rates`` (see :func:`_pin_contacts`),
     every other element from its rows of A, b, Adot, bdot.  ``table`` is
-    :meth:`rvmodel.elements.ElementTable.arrays`.
+    :meth:`rvmodel.elements.ElementTable.arrays`; the kernels take the element groups
+    in the order elements.py lays them out (sun support and meshes, bearings, pins).
     """
     kind, law, constant, clearance, compression_only, dofs, n_local = table
     n = q.shape[0]
@@ -237,13 +280,22 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
         K[:, :] = 0.0
         for i in range(n):
             K[i, i] = regularisation[i]
+    pin_constant, pin_m_eq = constant[PIN0:CARRIER_BEARING], m_eq[PIN0:CARRIER_BEARING]
     for j in range(N_DISCS):
-        energy += _pin_contacts(j, q, v, c1, pins, pin_rates, constant[PIN0:CARRIER_BEARING],
-                                m_eq[PIN0:CARRIER_BEARING], zeta, ramp_depth, damping, want_tangent, F, K)
+        # the loop compiled for each case, with the flags constant: it drops what it does not need
+        if damping and want_tangent:
+            _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth, True, True, F, K)
+        elif damping:
+            _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth, True, False, F, K)
+        elif want_tangent:
+            energy += _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth,
+                                    False, True, F, K)
+        else:
+            energy += _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth,
+                                    False, False, F, K)
+    energy += _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K)
     G = np.empty((2, 6))
-    for e in range(kind.shape[0]):
-        if PIN0 <= e < CARRIER_BEARING:
-            continue
+    for e in range(CRANK_BEARING0):  # the sun support and the sun-planet meshes
         nl = n_local[e]
         if kind[e] == SCALAR:
             g = b[e, 0]
@@ -252,7 +304,8 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
             if g <= 0.0 and compression_only[e]:
                 continue
             f, fp, fpp = force_law(law[e], constant[e], g)
-            energy += _energy(law[e], f, g)
+            if not damping:
+                energy += _energy(law[e], f, g)
             phi = f
             c = 0.0
             dc = 0.0
@@ -275,7 +328,7 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
                 _add_element_tangent(K, dofs, e, A, G, 1, nl)
             continue
 
-        # vector element: gap vector d = A q + b, circular dead zone of radius clearance
+        # a plain linear spring (the sun support): F = k d + c w, always engaged
         dx = b[e, 0]
         dy = b[e, 1]
         for m in range(nl):
@@ -289,64 +342,114 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
             for m in range(nl):
                 wx += A[e, 0, m] * v[dofs[e, m]] + Adot[e, 0, m] * q[dofs[e, m]]
                 wy += A[e, 1, m] * v[dofs[e, m]] + Adot[e, 1, m] * q[dofs[e, m]]
-        if law[e] == LINEAR and clearance[e] == 0.0:
-            # a plain linear spring (the sun support): F = k d + c w, always engaged
-            k = constant[e]
-            c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
+        k = constant[e]
+        c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
+        if not damping:
             energy += 0.5 * k * (dx * dx + dy * dy)
-            fx = k * dx + c * wx
-            fy = k * dy + c * wy
-            for m in range(nl):
-                F[dofs[e, m]] += A[e, 0, m] * fx + A[e, 1, m] * fy
-            if want_tangent:
-                for r in range(2):
-                    for m in range(nl):
-                        G[r, m] = k * A[e, r, m]
-                        if damping:
-                            G[r, m] += c * (c1 * A[e, r, m] + Adot[e, r, m])
-                _add_element_tangent(K, dofs, e, A, G, 2, nl)
-            continue
+        fx = k * dx + c * wx
+        fy = k * dy + c * wy
+        for m in range(nl):
+            F[dofs[e, m]] += A[e, 0, m] * fx + A[e, 1, m] * fy
+        if want_tangent:
+            for r in range(2):
+                for m in range(nl):
+                    G[r, m] = k * A[e, r, m]
+                    if damping:
+                        G[r, m] += c * (c1 * A[e, r, m] + Adot[e, r, m])
+            _add_element_tangent(K, dofs, e, A, G, 2, nl)
+    return energy
 
+
+# the Palmgren bearings: crank-carrier, cam-disc-bore, carrier-housing (elements.py)
+BEARINGS = np.array(list(range(CRANK_BEARING0, PIN0)) + [CARRIER_BEARING])
+# rows of the bearings' work array (_bearings)
+_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C = range(12)
+
+
+@kernel(fastmath=FAST, inline="always")
+def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K):
+    """Add the Palmgren bearings (vector elements with a circular dead zone of radius the
+    clearance) to F (and K); returns their elastic energy (0 with damping).
+
+    In three passes: the gap vectors d = A q + b and their rates; the force law of every
+    bearing, written branch-free so that the bearings' square roots and Palmgren powers
+    run side by side (SIMD lanes) rather than one waiting for the other; and the scatter
+    of the generalised forces (and the tangent) to the bearings' DOFs.
+    """
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
+    nb = BEARINGS.shape[0]
+    work = np.empty((12, nb))
+    for i in range(nb):
+        e = BEARINGS[i]
+        dx = b[e, 0]
+        dy = b[e, 1]
+        wx = bdot[e, 0]
+        wy = bdot[e, 1]
+        for m in range(n_local[e]):
+            qm = q[dofs[e, m]]
+            dx += A[e, 0, m] * qm
+            dy += A[e, 1, m] * qm
+            if damping:
+                vm = v[dofs[e, m]]
+                wx += A[e, 0, m] * vm + Adot[e, 0, m] * qm
+                wy += A[e, 1, m] * vm + Adot[e, 1, m] * qm
+        work[_DX, i] = dx
+        work[_DY, i] = dy
+        work[_WX, i] = wx
+        work[_WY, i] = wy
+    energy = 0.0
+    for i in range(nb):
+        e = BEARINGS[i]
+        dx, dy, wx, wy = work[_DX, i], work[_DY, i], work[_WX, i], work[_WY, i]
         radius = math.sqrt(dx * dx + dy * dy)
-        p = radius - clearance[e]
-        if p <= 0.0 or radius == 0.0:
-            continue
-        nx = dx / radius
-        ny = dy / radius
-        f, fp, fpp = force_law(law[e], constant[e], p)
-        energy += _energy(law[e], f, p)
+        touching = radius > clearance[e]
+        p = radius - clearance[e] if touching else 1.0  # a harmless stand-in where the bearing is free
+        reach = radius if touching else 1.0
+        nx = dx / reach
+        ny = dy / reach
+        f, fp, c, dc = palmgren_contact(constant[e], p, m_eq[e], zeta, ramp_depth, damping)
+        if not damping:
+            energy += (9.0 / 19.0) * f * p if touching else 0.0
         phi = f
-        c = 0.0
-        dc = 0.0
         pdot = 0.0
         if damping:
             pdot = nx * wx + ny * wy
-            c, dc = _damper(zeta, fp, fpp, p, m_eq[e], ramp_depth)
             phi += c * pdot
-            if phi <= 0.0:
-                continue
+            touching = touching & (phi > 0.0)
+        work[_PHI, i] = phi if touching else 0.0
+        work[_NX, i] = nx
+        work[_NY, i] = ny
+        if want_tangent:
+            # dF_vec/dd = n (x) [(fp + dc pdot) n + c P w / r] + phi P / r,  P = I - n n^T = t t^T
+            # dF_vec/dw = c n n^T
+            tx, ty = -ny, nx
+            wt = (tx * wx + ty * wy) / reach
+            a_n = fp + dc * pdot
+            work[_J00, i] = nx * (a_n * nx + c * wt * tx) + phi * tx * tx / reach
+            work[_J01, i] = nx * (a_n * ny + c * wt * ty) + phi * tx * ty / reach
+            work[_J10, i] = ny * (a_n * nx + c * wt * tx) + phi * ty * tx / reach
+            work[_J11, i] = ny * (a_n * ny + c * wt * ty) + phi * ty * ty / reach
+            work[_C, i] = c
+    G = np.empty((2, 6))
+    for i in range(nb):
+        phi = work[_PHI, i]
+        if phi == 0.0:
+            continue
+        e = BEARINGS[i]
+        nl = n_local[e]
+        nx, ny = work[_NX, i], work[_NY, i]
         for m in range(nl):
             F[dofs[e, m]] += phi * (A[e, 0, m] * nx + A[e, 1, m] * ny)
         if not want_tangent:
             continue
-        # dF_vec/dd = n (x) [(fp + dc pdot) n + c P w / r] + phi P / r,  P = I - n n^T
-        # dF_vec/dw = c n n^T
-        tx, ty = -ny, nx  # P = t t^T in the plane
-        wt = (tx * wx + ty * wy) / radius
-        a_n = fp + dc * pdot
-        j00 = nx * (a_n * nx + c * wt * tx) + phi * tx * tx / radius
-        j01 = nx * (a_n * ny + c * wt * ty) + phi * tx * ty / radius
-        j10 = ny * (a_n * nx + c * wt * tx) + phi * ty * tx / radius
-        j11 = ny * (a_n * ny + c * wt * ty) + phi * ty * ty / radius
+        j00, j01, j10, j11, c = work[_J00, i], work[_J01, i], work[_J10, i], work[_J11, i], work[_C, i]
         for m in range(nl):
             a0 = A[e, 0, m]
             a1 = A[e, 1, m]
             G[0, m] = j00 * a0 + j01 * a1
             G[1, m] = j10 * a0 + j11 * a1
             if damping:
-                r0 = c1 * a0 + Adot[e, 0, m]
-                r1 = c1 * a1 + Adot[e, 1, m]
-                proj = c * (nx * r0 + ny * r1)
+                proj = c * (nx * (c1 * a0 + Adot[e, 0, m]) + ny * (c1 * a1 + Adot[e, 1, m]))
                 G[0, m] += nx * proj
                 G[1, m] += ny * proj
         _add_element_tangent(K, dofs, e, A, G, 2, nl)
@@ -512,12 +615,13 @@ def solve_factored_tangent(groups, S, y, x):
 
 @kernel(inline="always")
 def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta,
-              ramp_depth, regularisation, damping, want_tangent, v, F, K, R, force_scale):
+              ramp_depth, regularisation, damping, want_tangent, v, F, K, R, inverse_scale):
     """R(q) = M (c0 q + acc_const) + F_int(q, c1 q + vel_const) - f_ext.
 
     Returns the scaled residual max-norm (rotational rows divided by a reference
-    length) and the potential whose gradient R is when there is no damping:
-    elastic energy + M (c0 q^2 / 2 + acc_const q) - f_ext q."""
+    length: times ``inverse_scale``) and the potential whose gradient R is when there
+    is no damping: elastic energy + M (c0 q^2 / 2 + acc_const q) - f_ext q (0 with
+    damping, where there is none)."""
     n = q.shape[0]
     for i in range(n):
         v[i] = c1 * q[i] + vel_const[i]
@@ -526,18 +630,19 @@ def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pi
     norm = 0.0
     for i in range(n):
         R[i] = F[i] + mass[i] * (c0 * q[i] + acc_const[i]) - f_ext[i]
-        potential += mass[i] * (0.5 * c0 * q[i] + acc_const[i]) * q[i] - f_ext[i] * q[i]
+        if not damping:
+            potential += mass[i] * (0.5 * c0 * q[i] + acc_const[i]) * q[i] - f_ext[i] * q[i]
         if want_tangent:
             K[i, i] += mass[i] * c0
-        norm = max(norm, abs(R[i]) / force_scale[i])
+        norm = max(norm, abs(R[i]) * inverse_scale[i])
     return norm, potential
 
 
 @kernel()
 def newton_workspace(n):
-    """Work arrays of :func:`newton_solve` for ``n`` DOFs: vectors (8, n), matrices (2, n, n),
+    """Work arrays of :func:`newton_solve` for ``n`` DOFs: vectors (9, n), matrices (2, n, n),
     and the tangent's factors (:func:`factor_tangent`)."""
-    return (np.empty((8, n)), np.empty((2, n, n)), np.empty((4, 3, _GROUP_COLUMNS)),
+    return (np.empty((9, n)), np.empty((2, n, n)), np.empty((4, 3, _GROUP_COLUMNS)),
             np.empty((N_CRANK_DOFS, N_CRANK_DOFS)))
 
 
@@ -576,9 +681,11 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                                          vectors[5], vectors[6], vectors[7])
     K = matrices[0]
     K_t = matrices[1]
-    force_scale = length_scale
+    inverse_scale = vectors[8]
+    for i in range(n):
+        inverse_scale[i] = 1.0 / length_scale[i]
     norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates,
-                                table, m_eq, zeta, ramp_depth, regularisation, damping, True, v, F, K, R, force_scale)
+                                table, m_eq, zeta, ramp_depth, regularisation, damping, True, v, F, K, R, inverse_scale)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
     fresh = True  # K holds the tangent at q, not yet factored
@@ -630,7 +737,7 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                 trial[i] = q[i] + alpha * dq[i]
             norm_t, potential_t = _residual(trial, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                                             pins, pin_rates, table, m_eq, zeta, ramp_depth, regularisation, damping,
-                                            want_tangent, v, F_t, K_t, R_t, force_scale)
+                                            want_tangent, v, F_t, K_t, R_t, inverse_scale)
             if math.isfinite(norm_t):
                 if alpha * step <= xtol or norm_t <= (1.0 - 1e-4 * alpha) * norm:
                     accepted = True

@@ -315,37 +315,35 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
                 bdot[e, 0] = w * ((cc_ * cx - sc_ * cy) + (sr * hx + cr * hy))
                 bdot[e, 1] = w * ((sc_ * cx + cc_ * cy) - (cr * hx - sr * hy))
 
-        # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k
+        # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k.  A loop
+        # without branches (LLVM runs it on SIMD lanes), then the disc-profile errors, if any
         px, py = r_e * z_b * cc, r_e * z_b * sc
-        ox, oy = r_e * cc, r_e * sc
         px_, py_ = r_e * z_b * cc_, r_e * z_b * sc_
-        ox_, oy_ = r_e * cc_, r_e * sc_
         for k in range(pin_directions.shape[0]):
             cp, sp = pin_directions[k, 0], pin_directions[k, 1]
-            vx, vy = r_z * cp - px, r_z * sp - py
-            norm = math.sqrt(vx * vx + vy * vy)
-            nx, ny = vx / norm, vy / norm
-            lever = r_e * z_c * (cc * ny - sc * nx)
+            nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
             e = 40 * j + k
             pins[0, e] = nx
             pins[1, e] = ny
-            pins[2, e] = lever
+            pins[2, e] = r_e * z_c * (cc * ny - sc * nx)  # the lever on the disc rotation
             # pin-centre error (radial, tangential) and pin-radius error
             dcx = err_pins[k, 0] * cp - err_pins[k, 1] * sp
             dcy = err_pins[k, 0] * sp + err_pins[k, 1] * cp
             # pin errors, less the initial clearance c_jk of a modified profile
-            gap = -(nx * dcx + ny * dcy) + err_pins[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp)
-            nx_ = ny_ = gap_ = 0.0
+            pins[3, e] = -(nx * dcx + ny * dcy) + err_pins[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp)
             if rates:
-                # v_ = -p_; the unit normal turns by the part of v_ across it, (-ny, nx)
-                across = (px_ * ny - py_ * nx) / norm
-                nx_, ny_ = -ny * across, nx * across
                 pin_rates[0, e] = w * nx_
                 pin_rates[1, e] = w * ny_
                 pin_rates[2, e] = w * r_e * z_c * (cc_ * ny + cc * ny_ - sc_ * nx - sc * nx_)
-                gap_ = -(nx_ * dcx + ny_ * dcy) + radial_shift * (nx_ * cp + ny_ * sp)
-            if profile_orders[j] > 0:
+                pin_rates[3, e] = w * (-(nx_ * dcx + ny_ * dcy) + radial_shift * (nx_ * cp + ny_ * sp))
+        if profile_orders[j] > 0:
+            ox, oy = r_e * cc, r_e * sc
+            ox_, oy_ = r_e * cc_, r_e * sc_
+            for k in range(pin_directions.shape[0]):
                 # disc-profile error at the contact, in the disc's body frame
+                cp, sp = pin_directions[k, 0], pin_directions[k, 1]
+                nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
+                e = 40 * j + k
                 # (ca, sa): direction of the contact point from the disc centre, fixed frame;
                 # the body angle is that direction less the disc rotation theta_c
                 qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy
@@ -354,7 +352,7 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
                 radial_dev, pitch_dev, radial_slope, pitch_slope = _profile_deviation(
                     profile[j], profile_orders[j], ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c)
                 ux, uy = radial_dev * ca - pitch_dev * sa, radial_dev * sa + pitch_dev * ca
-                gap += nx * ux + ny * uy
+                pins[3, e] += nx * ux + ny * uy
                 if rates:
                     # (ca, sa) turns at (q_ across it) / reach, q_ = -(r_pin n_ + o_); the body
                     # angle at that less 1
@@ -365,10 +363,7 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
                     pitch_ = pitch_slope * body_
                     ux_ = radial_ * ca + radial_dev * ca_ - pitch_ * sa - pitch_dev * sa_
                     uy_ = radial_ * sa + radial_dev * sa_ + pitch_ * ca + pitch_dev * ca_
-                    gap_ += nx_ * ux + nx * ux_ + ny_ * uy + ny * uy_
-            pins[3, e] = gap
-            if rates:
-                pin_rates[3, e] = w * gap_
+                    pin_rates[3, e] += w * (nx_ * ux + nx * ux_ + ny_ * uy + ny * uy_)
 
     # carrier-housing bearing: d = d_ca - A_c e(gamma_c)
     e = CARRIER_BEARING
@@ -376,6 +371,18 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
     A[e, 1, 1] = 1.0
     b[e, 0] = -err_vectors[20, 0]
     b[e, 1] = -err_vectors[20, 1]
+
+
+@kernel(inline="always")
+def _pin_normal(cp, sp, r_z, px, py, px_, py_):
+    """Unit normal (nx, ny) of a disc-pin contact, from the pitch point P = (px, py) to the
+    pin centre r_z (cp, sp), and its derivative with respect to theta_c from P's (px_, py_)
+    (the normal turns by the part of -P_ across it)."""
+    vx, vy = r_z * cp - px, r_z * sp - py
+    inverse = 1.0 / math.sqrt(vx * vx + vy * vy)
+    nx, ny = vx * inverse, vy * inverse
+    across = (px_ * ny - py_ * nx) * inverse
+    return nx, ny, -ny * across, nx * across
 
 
 def scatter_pin_rows(pins, A, b):

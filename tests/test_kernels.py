@@ -1,34 +1,45 @@
-"""The compiled kernels' numerical building blocks: the ninth root of the Palmgren
-law, the block factorisation of the tangent, and the Newton stop (chord finish)."""
+"""The compiled kernels' numerical building blocks: the inverse 18th root of the
+Palmgren law, the block factorisation of the tangent, and the Newton stop (chord finish)."""
 
 import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, build_model, solve_quasistatic
-from rvmodel.assembly import (factor_tangent, solve_factored_tangent, solve_dense, newton_workspace, ninth_root,
-                              force_law)
+from rvmodel.assembly import (factor_tangent, solve_factored_tangent, solve_dense, newton_workspace,
+                              inverse_root18, force_law, palmgren_contact, _power16)
 from rvmodel.elements import N_DOF, N_ELEMENTS, PALMGREN
 from rvmodel._jit import kernel
 
 
 @kernel()
-def _ninth_roots(x):
-    out = np.empty_like(x)
+def _roots(x):
+    """x^(-1/18) and the law's x^(1/9) = x (x^(-1/18))^16, as the kernels compute them."""
+    inverse, ninth = np.empty_like(x), np.empty_like(x)
     for i in range(x.shape[0]):
-        out[i] = ninth_root(x[i])
-    return out
+        y = inverse_root18(x[i])
+        inverse[i] = y
+        ninth[i] = x[i] * _power16(y)
+    return inverse, ninth
 
 
-def test_ninth_root_is_correct_to_a_few_ulp():
+def _check_roots(x):
+    ninth_reference = np.cbrt(np.cbrt(x))  # x^(1/9) to about one ulp
+    inverse, ninth = _roots(x)
+    eps = np.finfo(float).eps
+    # against 1 / sqrt(x^(1/9)), itself good to about 2 ulp
+    assert np.max(np.abs(inverse * np.sqrt(ninth_reference) - 1.0)) < 6 * eps
+    # the 16th power multiplies the root's relative error by 16 (and rounds four times)
+    assert np.max(np.abs(ninth / ninth_reference - 1.0)) < 40 * eps
+
+
+def test_inverse_root18_is_correct_to_a_few_ulp():
     """Over far more than the physical range of C g (N^0.9; about 1e-20 to 1e7), against
-    cbrt(cbrt(x)), which is good to about one ulp (exp(log(x) / 9) is not: its error grows
-    with |log x|)."""
-    x = np.logspace(-250, 250, 200_001)
-    assert np.max(np.abs(_ninth_roots(x) / np.cbrt(np.cbrt(x)) - 1.0)) < 4 * np.finfo(float).eps
-    # and around every power of two, where the bit-level guess is coarsest
+    cbrt(cbrt(x)), which is good to about one ulp (x ** (1/9) is not: the rounding of
+    1/9 grows with |log x|)."""
+    _check_roots(np.logspace(-250, 250, 200_001))
+    # and around every power of two, where the bit-level guess changes slope
     edges = np.ldexp(1.0, np.arange(-60, 61))
-    near = np.concatenate([edges * (1 - 1e-15), edges, edges * (1 + 1e-15)])
-    assert np.max(np.abs(_ninth_roots(near) / np.cbrt(np.cbrt(near)) - 1.0)) < 4 * np.finfo(float).eps
+    _check_roots(np.concatenate([edges * (1 - 1e-15), edges, edges * (1 + 1e-15)]))
 
 
 def test_palmgren_force_law_and_its_derivatives():
@@ -118,3 +129,25 @@ def test_quasistatic_points_are_converged_to_the_newton_tolerance(steps):
         step = np.linalg.solve(K, -model.static_residual(q, theta))
         worst = max(worst, np.max(np.abs(step) * model.length_scale))
     assert worst < 2e-14
+
+
+@kernel()
+def _contact(constant, p, m_eq, zeta, ramp_depth):
+    return palmgren_contact(constant, p, m_eq, zeta, ramp_depth, True)
+
+
+@pytest.mark.parametrize("p", [0.3e-7, 2.3e-6])  # inside and beyond the damping ramp
+def test_palmgren_contact_damper_is_the_documented_law(p):
+    """c = 2 zeta sqrt(fp m_eq) s(p / ramp), s the smoothstep, and dc/dp its derivative,
+    although the kernel computes them from powers of x^(-1/18) with no division."""
+    constant, m_eq, zeta, ramp = 3.7e9, 0.41, 0.03, 1e-7
+    f, fp, c, dc = _contact(constant, p, m_eq, zeta, ramp)
+    assert (f, fp) == pytest.approx(force_law(PALMGREN, constant, p)[:2], rel=1e-14)
+
+    def damper(pp):
+        x = min(pp / ramp, 1.0)
+        return 2 * zeta * np.sqrt(force_law(PALMGREN, constant, pp)[1] * m_eq) * x * x * (3 - 2 * x)
+
+    assert c == pytest.approx(damper(p), rel=1e-13)
+    h = 1e-5 * p
+    assert dc == pytest.approx((damper(p + h) - damper(p - h)) / (2 * h), rel=1e-7)
