@@ -322,3 +322,20 @@ def test_geometry_rates_are_the_derivative_of_the_geometry():
         for computed, p, m in zip((Adot[rows], bdot[rows], *pin_rates), (*plus[:2], *plus[2]), (*minus[:2], *minus[2])):
             expected = (p - m) / (2 * h) * omega
             assert np.max(np.abs(computed - expected)) <= 1e-7 * np.max(np.abs(expected)), computed.shape
+
+
+def test_element_groups_are_laid_out_as_the_kernels_take_them():
+    """internal_force reads the elements by group (elements.py's order): below the crank
+    bearings the sun support (a linear spring without clearance) and the meshes (scalar);
+    then the Palmgren bearings with a dead zone (assembly.BEARINGS); the pins apart."""
+    from rvmodel.assembly import BEARINGS
+    from rvmodel.elements import (CRANK_BEARING0, ELEMENT_GROUPS, LINEAR, PALMGREN, SCALAR, VECTOR)
+    table = build_model(None, ErrorSet(carrier_clearance=3e-6)).table
+    for e in range(CRANK_BEARING0):
+        assert table.kind[e] == SCALAR or (table.law[e] == LINEAR and table.clearance[e] == 0.0)
+    bearings = [e for group in ("crank_bearing", "cam_bearing", "carrier_bearing")
+                for e in range(N_ELEMENTS)[ELEMENT_GROUPS[group]]]
+    assert sorted(BEARINGS.tolist()) == bearings
+    assert all(table.kind[e] == VECTOR and table.law[e] == PALMGREN for e in bearings)
+    covered = set(range(CRANK_BEARING0)) | set(bearings) | set(range(N_ELEMENTS)[ELEMENT_GROUPS["pin_contact"]])
+    assert covered == set(range(N_ELEMENTS))
