@@ -170,7 +170,8 @@ def reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, out):
 
 @kernel(fastmath=FAST, inline="always")
 def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth, damping, want_tangent, F, K):
-    """Add the 40 Palmgren contacts of disc j to F (and K); returns their elastic energy.
+    """Add the 40 Palmgren contacts of disc j to F (and K); returns their elastic energy
+    (0 with damping, where it is not needed).
 
     ``pins`` (4, 80): the gap row of every pin contact, n_x, n_y, lever (on the
     disc's x, y, u) and the gap offset b; ``pin_rates`` their time derivatives.
@@ -189,8 +190,6 @@ def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth
         touching = g > 0.0
         p = g if touching else 1.0  # a harmless stand-in where the pin is free
         phi, fp, c, dc = palmgren_contact(constant[e], p, m_eq[e], zeta, ramp_depth, damping)
-        if not damping:  # the energy is the line search's potential, which has no damping
-            energy += (9.0 / 19.0) * phi * p if touching else 0.0
         if damping:
             e0, e1, e2 = pin_rates[0, e], pin_rates[1, e], pin_rates[2, e]
             gdot = pin_rates[3, e] + a0 * v0 + a1 * v1 + a2 * v2 + e0 * q0 + e1 * q1 + e2 * q2
@@ -201,6 +200,8 @@ def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth
             r1 = slope * a1 + c * (c1 * a1 + e1)
             r2 = slope * a2 + c * (c1 * a2 + e2)
         else:
+            # the energy is the line search's potential, which only the undamped solve has
+            energy += (9.0 / 19.0) * phi * p if touching else 0.0
             r0, r1, r2 = fp * a0, fp * a1, fp * a2
         if not touching:
             phi = r0 = r1 = r2 = 0.0
