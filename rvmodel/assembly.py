@@ -260,7 +260,7 @@ def _add_element_tangent(K, dofs, e, A, G, rows, nl):
 
 @kernel(fastmath=FAST)
 def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth, regularisation,
-                   damping, want_tangent, F, K):
+                   damping, want_tangent, F, K, work):
     """F = sum over elements of the generalised element force (+ regularisation);
     K = dF/dq, with v = v(q) of slope c1 (0 in statics).  Returns the elastic energy
     (regularisation included; damping is not conservative and has none, and with
@@ -270,6 +270,8 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
     every other element from its rows of A, b, Adot, bdot.  ``table`` is
     :meth:`rvmodel.elements.ElementTable.arrays`; the kernels take the element groups
     in the order elements.py lays them out (sun support and meshes, bearings, pins).
+    ``work`` is the assembly's scratch (:func:`element_workspace`), passed in so that a
+    residual allocates nothing: a heap array per call cost 6 % of a dynamic step.
     """
     kind, law, constant, clearance, compression_only, dofs, n_local = table
     n = q.shape[0]
@@ -294,8 +296,9 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
         else:
             energy += _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth,
                                     False, False, F, K)
-    energy += _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K)
-    G = np.empty((2, 6))
+    energy += _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K,
+                        work)
+    G = work[_G0:_G0 + 2]
     for e in range(CRANK_BEARING0):  # the sun support and the sun-planet meshes
         nl = n_local[e]
         if kind[e] == SCALAR:
@@ -363,12 +366,20 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
 
 # the Palmgren bearings: crank-carrier, cam-disc-bore, carrier-housing (elements.py)
 BEARINGS = np.array(list(range(CRANK_BEARING0, PIN0)) + [CARRIER_BEARING])
-# rows of the bearings' work array (_bearings)
-_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C = range(12)
+# rows of the assembly's work array: the bearings' quantities (_bearings), one per
+# bearing, then an element's two tangent rows G (up to 6 local DOFs)
+_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _G0 = range(13)
+_WORK_ROWS, _WORK_COLUMNS = _G0 + 2, max(BEARINGS.shape[0], 6)
+
+
+@kernel()
+def element_workspace():
+    """The work array of :func:`internal_force`, allocated once per sweep."""
+    return np.empty((_WORK_ROWS, _WORK_COLUMNS))
 
 
 @kernel(fastmath=FAST, inline="always")
-def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K):
+def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K, work):
     """Add the Palmgren bearings (vector elements with a circular dead zone of radius the
     clearance) to F (and K); returns their elastic energy (0 with damping).
 
@@ -379,7 +390,6 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
     """
     kind, law, constant, clearance, compression_only, dofs, n_local = table
     nb = BEARINGS.shape[0]
-    work = np.empty((12, nb))
     for i in range(nb):
         e = BEARINGS[i]
         dx = b[e, 0]
@@ -431,7 +441,7 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
             work[_J10, i] = ny * (a_n * nx + c * wt * tx) + phi * ty * tx / reach
             work[_J11, i] = ny * (a_n * ny + c * wt * ty) + phi * ty * ty / reach
             work[_C, i] = c
-    G = np.empty((2, 6))
+    G = work[_G0:_G0 + 2]
     for i in range(nb):
         phi = work[_PHI, i]
         if phi == 0.0:
@@ -616,7 +626,7 @@ def solve_factored_tangent(groups, S, y, x):
 
 @kernel(inline="always")
 def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta,
-              ramp_depth, regularisation, damping, want_tangent, v, F, K, R, inverse_scale):
+              ramp_depth, regularisation, damping, want_tangent, v, F, K, R, inverse_scale, work):
     """R(q) = M (c0 q + acc_const) + F_int(q, c1 q + vel_const) - f_ext.
 
     Returns the scaled residual max-norm (rotational rows divided by a reference
@@ -627,7 +637,7 @@ def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pi
     for i in range(n):
         v[i] = c1 * q[i] + vel_const[i]
     potential = internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth,
-                               regularisation, damping, want_tangent, F, K)
+                               regularisation, damping, want_tangent, F, K, work)
     norm = 0.0
     for i in range(n):
         R[i] = F[i] + mass[i] * (c0 * q[i] + acc_const[i]) - f_ext[i]
@@ -642,9 +652,9 @@ def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pi
 @kernel()
 def newton_workspace(n):
     """Work arrays of :func:`newton_solve` for ``n`` DOFs: vectors (9, n), matrices (2, n, n),
-    and the tangent's factors (:func:`factor_tangent`)."""
+    the tangent's factors (:func:`factor_tangent`) and the assembly's (:func:`element_workspace`)."""
     return (np.empty((9, n)), np.empty((2, n, n)), np.empty((4, 3, _GROUP_COLUMNS)),
-            np.empty((N_CRANK_DOFS, N_CRANK_DOFS)))
+            np.empty((N_CRANK_DOFS, N_CRANK_DOFS)), element_workspace())
 
 
 # Newton-chord: the tangent is evaluated again only after a step longer than ``chord_step``
@@ -655,7 +665,7 @@ CHORD_CONTRACTION = 0.1
 @kernel()
 def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta,
                  ramp_depth, regularisation, damping, length_scale, xtol, ftol, max_iter, chord_step, vectors, matrices,
-                 groups, crank_system):
+                 groups, crank_system, element_work):
     """Solve R(q) = 0 in place by a Newton-chord iteration with a backtracking line search.
 
     Converged when a full step is below ``xtol`` (m; rotations times a reference
@@ -670,7 +680,7 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     where a Newton step costs a residual, a tangent and a factorisation.  The converged
     point is the same: the stop tests the step, whichever matrix made it.
 
-    ``vectors``, ``matrices``, ``groups``, ``crank_system`` are work arrays
+    ``vectors``, ``matrices``, ``groups``, ``crank_system``, ``element_work`` are work arrays
     (:func:`newton_workspace`), allocated once per sweep rather than once per step.
     Returns (status, iterations, scaled residual norm); iterations count the steps
     (linear solves), chord steps included.  The norm is that of the last residual
@@ -686,7 +696,8 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     for i in range(n):
         inverse_scale[i] = 1.0 / length_scale[i]
     norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates,
-                                table, m_eq, zeta, ramp_depth, regularisation, damping, True, v, F, K, R, inverse_scale)
+                                table, m_eq, zeta, ramp_depth, regularisation, damping, True, v, F, K, R, inverse_scale,
+                                element_work)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
     fresh = True  # K holds the tangent at q, not yet factored
@@ -738,7 +749,8 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                 trial[i] = q[i] + alpha * dq[i]
             norm_t, potential_t = _residual(trial, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
                                             pins, pin_rates, table, m_eq, zeta, ramp_depth, regularisation, damping,
-                                            want_tangent, v, F_t, K_t, R_t, inverse_scale)
+                                            want_tangent, v, F_t, K_t, R_t, inverse_scale,
+                                            element_work)
             if math.isfinite(norm_t):
                 if alpha * step <= xtol or norm_t <= (1.0 - 1e-4 * alpha) * norm:
                     accepted = True

@@ -17,7 +17,7 @@ import numpy as np
 from .elements import (N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
                        crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration,
                        N_PIN_CONTACTS, scatter_pin_rows, gather_pin_rows)
-from .assembly import internal_force, reduced_masses, force_law
+from .assembly import internal_force, reduced_masses, force_law, element_workspace
 from ._jit_cache import ensure_kernels_cached
 from .errors import ErrorSet
 from .parameters import ReducerParameters, OperatingPoint
@@ -103,7 +103,8 @@ class ReducerModel:
         t = self.table
         p = self.parameters
         return internal_force(q, v, c1, A, b, Adot, bdot, gather_pin_rows(A, b), gather_pin_rows(Adot, bdot),
-                              t.arrays(), m_eq, p.damping_ratio, p.damping_ramp_depth, self.regularisation, damping, want_tangent, F, K)
+                              t.arrays(), m_eq, p.damping_ratio, p.damping_ramp_depth, self.regularisation, damping,
+                              want_tangent, F, K, element_workspace())
 
     def reduced_masses(self, A) -> np.ndarray:
         out = np.empty(N_ELEMENTS)

@@ -80,7 +80,7 @@ def loaded_state():
 @pytest.mark.parametrize("damping", [False, True])
 def test_block_factorisation_solves_the_model_tangent(loaded_state, damping):
     model, result = loaded_state
-    _, _, groups, crank_system = newton_workspace(N_DOF)
+    _, _, groups, crank_system, _ = newton_workspace(N_DOF)
     rng = np.random.default_rng(7)
     for k in (0, 37, 101, 250):
         K = _tangent(model, result.output_angle[k], result.q[k], damping)
@@ -101,7 +101,7 @@ def test_block_factorisation_refuses_a_crank_system_that_needs_pivoting():
     K[2, 2] = 0.0  # crank 1 x: its own stiffness vanishes, its coupling to crank 1 y does not
     K[2, 3] = K[3, 2] = 1.0
     K[0, 2] = K[2, 0] = K[11, 5] = K[5, 11] = 1e-4  # some coupling to the eliminated groups
-    _, _, groups, crank_system = newton_workspace(N_DOF)
+    _, _, groups, crank_system, _ = newton_workspace(N_DOF)
     assert not factor_tangent(K, groups, crank_system)
     y = rng.normal(size=N_DOF)
     x = np.empty(N_DOF)

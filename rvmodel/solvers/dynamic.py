@@ -92,7 +92,7 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0,
     v = v0.copy()
     a = a0.copy()
     q_prev = np.empty(n)
-    vectors, matrices, groups, crank_system = newton_workspace(n)
+    vectors, matrices, groups, crank_system, element_work = newton_workspace(n)
     most_iterations = 0
     worst_residual = 0.0
     dt = dtheta / omega
@@ -112,7 +112,7 @@ def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0,
         status, iters, res = newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
                                           pin_rates, table, m_eq, zeta, ramp_depth, regularisation, True,
                                           length_scale, xtol, ftol, max_iter, chord_step, vectors, matrices,
-                                          groups, crank_system)
+                                          groups, crank_system, element_work)
         if status != 0:
             return step, status, res
         deviation = 0.0

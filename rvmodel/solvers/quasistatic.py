@@ -105,7 +105,7 @@ def _sweep(angles, q0, geo, planet_directions, disc_directions, pin_directions, 
     pins = np.empty((4, N_PIN_CONTACTS))
     m_eq = np.zeros(n_el)
     zeros = np.zeros(q0.shape[0])
-    vectors, matrices, groups, crank_system = newton_workspace(q0.shape[0])
+    vectors, matrices, groups, crank_system, element_work = newton_workspace(q0.shape[0])
     q = q0.copy()
     for step in range(angles.shape[0]):
         if step >= 3:
@@ -118,7 +118,8 @@ def _sweep(angles, q0, geo, planet_directions, disc_directions, pin_directions, 
                          profile, profile_orders, A, b, pins)
         status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, table,
                                           m_eq, zeta, ramp_depth, regularisation, False, length_scale, xtol, ftol,
-                                          max_iter, QUASISTATIC_CHORD_STEP, vectors, matrices, groups, crank_system)
+                                          max_iter, QUASISTATIC_CHORD_STEP, vectors, matrices, groups, crank_system,
+                                          element_work)
         iterations[step] = iters
         residuals[step] = res
         if status != 0:
