@@ -27,7 +27,7 @@ import numpy as np
 
 from ._jit import kernel, FAST, float_bits, bits_float
 
-from .elements import SCALAR, LINEAR, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS
+from .elements import SCALAR, LINEAR, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT
 
 __all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newton_solve", "newton_workspace",
            "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
@@ -118,31 +118,6 @@ def palmgren_contact(constant, p, m_eq, zeta, ramp_depth, damping):
     c = 2.0 * zeta * root * s
     dc = 2.0 * zeta * ((constant * scale / 18.0) * y17 * s + root * ds)
     return f, fp, c, dc
-
-
-@kernel()
-def _energy(law, f, p):
-    """Elastic energy stored at penetration p > 0 with force f: k p^2 / 2, or
-    (9/19) p f for the Palmgren law (the integral of (C s)^(10/9) ds)."""
-    if law == LINEAR:
-        return 0.5 * f * p
-    return (9.0 / 19.0) * f * p
-
-
-@kernel()
-def _damper(zeta, fp, fpp, p, m_eq, ramp_depth):
-    """Damping coefficient c(p) = 2 zeta sqrt(fp m_eq) s(p / ramp) and dc/dp."""
-    if fp <= 0.0 or m_eq <= 0.0:
-        return 0.0, 0.0
-    x = p / ramp_depth
-    if x >= 1.0:
-        s, ds = 1.0, 0.0
-    else:
-        s, ds = x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x) / ramp_depth
-    root = math.sqrt(fp * m_eq)
-    c = 2.0 * zeta * root * s
-    dc = 2.0 * zeta * (0.5 * fpp * m_eq / root * s + root * ds)
-    return c, dc
 
 
 @kernel(fastmath=FAST)
@@ -298,69 +273,92 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
                                     False, False, F, K)
     energy += _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K,
                         work)
-    G = work[_G0:_G0 + 2]
-    for e in range(CRANK_BEARING0):  # the sun support and the sun-planet meshes
-        nl = n_local[e]
-        if kind[e] == SCALAR:
-            g = b[e, 0]
-            for m in range(nl):
-                g += A[e, 0, m] * q[dofs[e, m]]
-            if g <= 0.0 and compression_only[e]:
-                continue
-            f, fp, fpp = force_law(law[e], constant[e], g)
-            if not damping:
-                energy += _energy(law[e], f, g)
-            phi = f
-            c = 0.0
-            dc = 0.0
-            gdot = 0.0
-            if damping:
-                gdot = bdot[e, 0]
-                for m in range(nl):
-                    gdot += A[e, 0, m] * v[dofs[e, m]] + Adot[e, 0, m] * q[dofs[e, m]]
-                c, dc = _damper(zeta, fp, fpp, g, m_eq[e], ramp_depth)
-                phi += c * gdot
-                if phi <= 0.0:
-                    continue
-            for m in range(nl):
-                F[dofs[e, m]] += phi * A[e, 0, m]
-            if want_tangent:
-                for m in range(nl):
-                    G[0, m] = (fp + dc * gdot) * A[e, 0, m]
-                    if damping:
-                        G[0, m] += c * (c1 * A[e, 0, m] + Adot[e, 0, m])
-                _add_element_tangent(K, dofs, e, A, G, 1, nl)
-            continue
+    energy += _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_tangent, F, K, work)
+    energy += _meshes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K, work)
+    return energy
 
-        # a plain linear spring (the sun support): F = k d + c w, always engaged
-        dx = b[e, 0]
-        dy = b[e, 1]
-        for m in range(nl):
-            dx += A[e, 0, m] * q[dofs[e, m]]
-            dy += A[e, 1, m] * q[dofs[e, m]]
-        wx = 0.0
-        wy = 0.0
+
+@kernel(fastmath=FAST, inline="always")
+def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_tangent, F, K, work):
+    """Add the sun support, a plain linear spring on the sun's x, y (F = k d + c w, always
+    engaged), to F (and K); returns its elastic energy (0 with damping)."""
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
+    e = SUN_SUPPORT
+    dx = b[e, 0]
+    dy = b[e, 1]
+    wx = bdot[e, 0]
+    wy = bdot[e, 1]
+    for m in range(2):
+        qm = q[dofs[e, m]]
+        dx += A[e, 0, m] * qm
+        dy += A[e, 1, m] * qm
         if damping:
-            wx = bdot[e, 0]
-            wy = bdot[e, 1]
-            for m in range(nl):
-                wx += A[e, 0, m] * v[dofs[e, m]] + Adot[e, 0, m] * q[dofs[e, m]]
-                wy += A[e, 1, m] * v[dofs[e, m]] + Adot[e, 1, m] * q[dofs[e, m]]
+            vm = v[dofs[e, m]]
+            wx += A[e, 0, m] * vm + Adot[e, 0, m] * qm
+            wy += A[e, 1, m] * vm + Adot[e, 1, m] * qm
+    k = constant[e]
+    c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
+    fx = k * dx + c * wx
+    fy = k * dy + c * wy
+    for m in range(2):
+        F[dofs[e, m]] += A[e, 0, m] * fx + A[e, 1, m] * fy
+    if want_tangent:
+        G = work[_G0:_G0 + 2]
+        for r in range(2):
+            for m in range(2):
+                G[r, m] = k * A[e, r, m]
+                if damping:
+                    G[r, m] += c * (c1 * A[e, r, m] + Adot[e, r, m])
+        _add_outer(K, dofs, e, A, G, 2, 2)
+    return 0.0 if damping else 0.5 * k * (dx * dx + dy * dy)
+
+
+@kernel(fastmath=FAST, inline="always")
+def _meshes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K, work):
+    """Add the sun-planet meshes to F (and K); returns their elastic energy (0 with damping).
+
+    Each is a linear, compression-only spring along its line of action, on five DOFs
+    (the sun's x, y, the crank's x, y, u), with the damper c = 2 zeta sqrt(k m_eq) s(g / ramp)
+    of the module docstring written out for the linear law (f'' = 0).
+    """
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
+    energy = 0.0
+    G = work[_G0]
+    for e in range(MESH0, MESH0 + N_CRANKS):
+        g = b[e, 0]
+        gdot = bdot[e, 0]
+        for m in range(5):
+            qm = q[dofs[e, m]]
+            g += A[e, 0, m] * qm
+            if damping:
+                gdot += A[e, 0, m] * v[dofs[e, m]] + Adot[e, 0, m] * qm
+        if g <= 0.0:
+            continue
         k = constant[e]
-        c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
-        if not damping:
-            energy += 0.5 * k * (dx * dx + dy * dy)
-        fx = k * dx + c * wx
-        fy = k * dy + c * wy
-        for m in range(nl):
-            F[dofs[e, m]] += A[e, 0, m] * fx + A[e, 1, m] * fy
+        phi = k * g
+        slope = k
+        c = 0.0
+        if damping:
+            x = min(g / ramp_depth, 1.0)
+            root = 2.0 * zeta * math.sqrt(k * m_eq[e])
+            c = root * x * x * (3.0 - 2.0 * x)
+            phi += c * gdot
+            if phi <= 0.0:
+                continue
+            slope += root * 6.0 * x * (1.0 - x) / ramp_depth * gdot
+        else:
+            energy += 0.5 * phi * g
+        for m in range(5):
+            F[dofs[e, m]] += phi * A[e, 0, m]
         if want_tangent:
-            for r in range(2):
-                for m in range(nl):
-                    G[r, m] = k * A[e, r, m]
-                    if damping:
-                        G[r, m] += c * (c1 * A[e, r, m] + Adot[e, r, m])
-            _add_element_tangent(K, dofs, e, A, G, 2, nl)
+            for m in range(5):
+                G[m] = slope * A[e, 0, m]
+                if damping:
+                    G[m] += c * (c1 * A[e, 0, m] + Adot[e, 0, m])
+            for m in range(5):
+                dm = dofs[e, m]
+                for n in range(5):
+                    K[dm, dofs[e, n]] += A[e, 0, m] * G[n]
     return energy
 
 

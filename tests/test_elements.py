@@ -325,17 +325,24 @@ def test_geometry_rates_are_the_derivative_of_the_geometry():
 
 
 def test_element_groups_are_laid_out_as_the_kernels_take_them():
-    """internal_force reads the elements by group (elements.py's order): below the crank
-    bearings the sun support (a linear spring without clearance) and the meshes (scalar);
-    then the Palmgren bearings with a dead zone (assembly.BEARINGS); the pins apart."""
+    """internal_force reads the elements by group (elements.py's order): the sun support (a
+    linear spring without clearance on the sun's x, y), the meshes (linear, scalar,
+    compression-only, on five DOFs), the Palmgren bearings with a dead zone
+    (assembly.BEARINGS), the pins."""
     from rvmodel.assembly import BEARINGS
-    from rvmodel.elements import (CRANK_BEARING0, ELEMENT_GROUPS, LINEAR, PALMGREN, SCALAR, VECTOR)
+    from rvmodel.elements import (CRANK_BEARING0, ELEMENT_GROUPS, LINEAR, MESH0, PALMGREN, SCALAR, SUN_SUPPORT,
+                                  VECTOR)
     table = build_model(None, ErrorSet(carrier_clearance=3e-6)).table
-    for e in range(CRANK_BEARING0):
-        assert table.kind[e] == SCALAR or (table.law[e] == LINEAR and table.clearance[e] == 0.0)
+    e = SUN_SUPPORT
+    assert (table.kind[e], table.law[e], table.clearance[e], table.n_local[e]) == (VECTOR, LINEAR, 0.0, 2)
+    assert list(table.dofs[e, :2]) == [0, 1] and not table.compression_only[e]
+    meshes = list(range(N_ELEMENTS)[ELEMENT_GROUPS["sun_planet_mesh"]])
+    assert meshes == list(range(MESH0, CRANK_BEARING0)) and SUN_SUPPORT < MESH0
+    for e in meshes:
+        assert (table.kind[e], table.law[e], table.n_local[e]) == (SCALAR, LINEAR, 5) and table.compression_only[e]
     bearings = [e for group in ("crank_bearing", "cam_bearing", "carrier_bearing")
                 for e in range(N_ELEMENTS)[ELEMENT_GROUPS[group]]]
     assert sorted(BEARINGS.tolist()) == bearings
     assert all(table.kind[e] == VECTOR and table.law[e] == PALMGREN for e in bearings)
-    covered = set(range(CRANK_BEARING0)) | set(bearings) | set(range(N_ELEMENTS)[ELEMENT_GROUPS["pin_contact"]])
+    covered = {SUN_SUPPORT} | set(meshes) | set(bearings) | set(range(N_ELEMENTS)[ELEMENT_GROUPS["pin_contact"]])
     assert covered == set(range(N_ELEMENTS))
