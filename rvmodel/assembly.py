@@ -279,16 +279,14 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
 
 
 @kernel(fastmath=FAST, inline="always")
-def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_tangent, F, K, work):
-    """Add the sun support, a plain linear spring on the sun's x, y (F = k d + c w, always
-    engaged), to F (and K); returns its elastic energy (0 with damping)."""
-    kind, law, constant, clearance, compression_only, dofs, n_local = table
-    e = SUN_SUPPORT
+def _vector_gap(e, nl, q, v, A, b, Adot, bdot, dofs, damping):
+    """The gap vector d = A q + b of vector element e (nl local DOFs) and, with damping,
+    its rate w = A q' + A' q + b' (0 without)."""
     dx = b[e, 0]
     dy = b[e, 1]
-    wx = bdot[e, 0]
-    wy = bdot[e, 1]
-    for m in range(2):
+    wx = bdot[e, 0] if damping else 0.0
+    wy = bdot[e, 1] if damping else 0.0
+    for m in range(nl):
         qm = q[dofs[e, m]]
         dx += A[e, 0, m] * qm
         dy += A[e, 1, m] * qm
@@ -296,6 +294,16 @@ def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_ta
             vm = v[dofs[e, m]]
             wx += A[e, 0, m] * vm + Adot[e, 0, m] * qm
             wy += A[e, 1, m] * vm + Adot[e, 1, m] * qm
+    return dx, dy, wx, wy
+
+
+@kernel(fastmath=FAST, inline="always")
+def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_tangent, F, K, work):
+    """Add the sun support, a plain linear spring on the sun's x, y (F = k d + c w, always
+    engaged), to F (and K); returns its elastic energy (0 with damping)."""
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
+    e = SUN_SUPPORT
+    dx, dy, wx, wy = _vector_gap(e, 2, q, v, A, b, Adot, bdot, dofs, damping)
     k = constant[e]
     c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
     fx = k * dx + c * wx
@@ -390,18 +398,7 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
     nb = BEARINGS.shape[0]
     for i in range(nb):
         e = BEARINGS[i]
-        dx = b[e, 0]
-        dy = b[e, 1]
-        wx = bdot[e, 0]
-        wy = bdot[e, 1]
-        for m in range(n_local[e]):
-            qm = q[dofs[e, m]]
-            dx += A[e, 0, m] * qm
-            dy += A[e, 1, m] * qm
-            if damping:
-                vm = v[dofs[e, m]]
-                wx += A[e, 0, m] * vm + Adot[e, 0, m] * qm
-                wy += A[e, 1, m] * vm + Adot[e, 1, m] * qm
+        dx, dy, wx, wy = _vector_gap(e, n_local[e], q, v, A, b, Adot, bdot, dofs, damping)
         work[_DX, i] = dx
         work[_DY, i] = dy
         work[_WX, i] = wx
