@@ -209,28 +209,24 @@ def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth
 
 
 @kernel(fastmath=FAST, inline="always")
-def _add_outer(K, dofs, e, A, G, rows, nl):
-    """K[d_m, d_k] += sum_r A[e, r, m] G[r, k] over the element's local DOFs."""
+def _add_outer(K, dofs, e, A, G, nl):
+    """K[d_m, d_k] += sum_r A[e, r, m] G[r, k] over the vector element's nl local DOFs."""
     for m in range(nl):
         dm = dofs[e, m]
         for k in range(nl):
-            s = A[e, 0, m] * G[0, k]
-            if rows == 2:
-                s += A[e, 1, m] * G[1, k]
-            K[dm, dofs[e, k]] += s
+            K[dm, dofs[e, k]] += A[e, 0, m] * G[0, k] + A[e, 1, m] * G[1, k]
 
 
 @kernel(fastmath=FAST, inline="always")
-def _add_element_tangent(K, dofs, e, A, G, rows, nl):
-    """K += A_e^T G_e, with the element's size known to the compiler (it unrolls the loops)."""
+def _add_element_tangent(K, dofs, e, A, G, nl):
+    """K += A_e^T G_e for a vector element, with its size known to the compiler (it
+    unrolls the loops): 6 (cam bearings), 5 (crank bearings) or 2 DOFs."""
     if nl == 6:
-        _add_outer(K, dofs, e, A, G, rows, 6)
+        _add_outer(K, dofs, e, A, G, 6)
     elif nl == 5:
-        _add_outer(K, dofs, e, A, G, rows, 5)
-    elif nl == 3:
-        _add_outer(K, dofs, e, A, G, rows, 3)
+        _add_outer(K, dofs, e, A, G, 5)
     else:
-        _add_outer(K, dofs, e, A, G, rows, 2)
+        _add_outer(K, dofs, e, A, G, 2)
 
 
 @kernel(fastmath=FAST)
@@ -317,7 +313,7 @@ def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_ta
                 G[r, m] = k * A[e, r, m]
                 if damping:
                     G[r, m] += c * (c1 * A[e, r, m] + Adot[e, r, m])
-        _add_outer(K, dofs, e, A, G, 2, 2)
+        _add_outer(K, dofs, e, A, G, 2)
     return 0.0 if damping else 0.5 * k * (dx * dx + dy * dy)
 
 
@@ -458,7 +454,7 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
                 proj = c * (nx * (c1 * a0 + Adot[e, 0, m]) + ny * (c1 * a1 + Adot[e, 1, m]))
                 G[0, m] += nx * proj
                 G[1, m] += ny * proj
-        _add_element_tangent(K, dofs, e, A, G, 2, nl)
+        _add_element_tangent(K, dofs, e, A, G, nl)
     return energy
 
 
