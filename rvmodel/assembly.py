@@ -29,8 +29,8 @@ from ._jit import kernel, FAST, float_bits, bits_float
 
 from .elements import SCALAR, LINEAR, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT
 
-__all__ = ["force_law", "internal_force", "reduced_masses", "solve_dense", "newton_solve", "newton_workspace",
-           "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
+__all__ = ["force_law", "internal_force", "residual", "reduced_masses", "solve_dense", "newton_solve",
+           "newton_workspace", "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
 
 NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
 
@@ -229,7 +229,7 @@ def _add_element_tangent(K, dofs, e, A, G, nl):
         _add_outer(K, dofs, e, A, G, 2)
 
 
-@kernel(fastmath=FAST)
+@kernel(fastmath=FAST, inline="always")
 def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth, regularisation,
                    damping, want_tangent, F, K, work):
     """F = sum over elements of the generalised element force (+ regularisation);
@@ -615,18 +615,24 @@ def solve_factored_tangent(groups, S, y, x):
             x[first + a] = s
 
 
-@kernel(inline="always")
-def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta,
-              ramp_depth, regularisation, damping, want_tangent, v, F, K, R, inverse_scale, work):
-    """R(q) = M (c0 q + acc_const) + F_int(q, c1 q + vel_const) - f_ext.
+@kernel(fastmath=FAST)
+def residual(q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth,
+             regularisation, damping, want_tangent, F, K, R, inverse_scale, work):
+    """R(q) = M (c0 q + acc_const) + F_int(q, v) - f_ext, with v = v(q) of slope c1
+    (the Newmark velocity; 0 in statics), and its tangent in K.
 
     Returns the scaled residual max-norm (rotational rows divided by a reference
     length: times ``inverse_scale``) and the potential whose gradient R is when there
     is no damping: elastic energy + M (c0 q^2 / 2 + acc_const q) - f_ext q (0 with
-    damping, where there is none)."""
+    damping, where there is none).  With no mass and no load it is the internal force
+    alone, F and K exactly as :func:`internal_force` gives them, and the potential is
+    the elastic energy (:meth:`rvmodel.model.ReducerModel.internal` uses it so).
+
+    This is the one compiled copy of the assembly: :func:`internal_force` is inlined
+    here, and the Newton loop calls this function.  (Called through, the assembly cost
+    8 % more of a dynamic step; inlined into the Newton loop's two call sites, it
+    doubled the compile time.)"""
     n = q.shape[0]
-    for i in range(n):
-        v[i] = c1 * q[i] + vel_const[i]
     potential = internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth,
                                regularisation, damping, want_tangent, F, K, work)
     norm = 0.0
@@ -638,6 +644,13 @@ def _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pi
             K[i, i] += mass[i] * c0
         norm = max(norm, abs(R[i]) * inverse_scale[i])
     return norm, potential
+
+
+@kernel(inline="always")
+def _newmark_velocity(q, c1, vel_const, v):
+    """v = c1 q + vel_const: the velocity the Newmark update gives displacement q (v = 0 in statics)."""
+    for i in range(q.shape[0]):
+        v[i] = c1 * q[i] + vel_const[i]
 
 
 @kernel()
@@ -686,8 +699,9 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
     inverse_scale = vectors[8]
     for i in range(n):
         inverse_scale[i] = 1.0 / length_scale[i]
-    norm, potential = _residual(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates,
-                                table, m_eq, zeta, ramp_depth, regularisation, damping, True, v, F, K, R, inverse_scale,
+    _newmark_velocity(q, c1, vel_const, v)
+    norm, potential = residual(q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates,
+                                table, m_eq, zeta, ramp_depth, regularisation, damping, True, F, K, R, inverse_scale,
                                 element_work)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
@@ -738,9 +752,10 @@ def newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
         for _ in range(40):
             for i in range(n):
                 trial[i] = q[i] + alpha * dq[i]
-            norm_t, potential_t = _residual(trial, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot,
+            _newmark_velocity(trial, c1, vel_const, v)
+            norm_t, potential_t = residual(trial, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot,
                                             pins, pin_rates, table, m_eq, zeta, ramp_depth, regularisation, damping,
-                                            want_tangent, v, F_t, K_t, R_t, inverse_scale,
+                                            want_tangent, F_t, K_t, R_t, inverse_scale,
                                             element_work)
             if math.isfinite(norm_t):
                 if alpha * step <= xtol or norm_t <= (1.0 - 1e-4 * alpha) * norm:

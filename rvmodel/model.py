@@ -17,7 +17,7 @@ import numpy as np
 from .elements import (N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
                        crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration,
                        N_PIN_CONTACTS, scatter_pin_rows, gather_pin_rows)
-from .assembly import internal_force, reduced_masses, force_law, element_workspace
+from .assembly import residual, reduced_masses, force_law, element_workspace
 from ._jit_cache import ensure_kernels_cached
 from .errors import ErrorSet
 from .parameters import ReducerParameters, OperatingPoint
@@ -99,12 +99,18 @@ class ReducerModel:
         return F - load_factor * self.load
 
     def internal(self, q, v, c1, A, b, Adot, bdot, m_eq, damping, F, K, want_tangent=True):
-        """Fill F (and K) with the internal force and its tangent; returns the elastic energy."""
+        """Fill F (and K) with the internal force and its tangent; returns the elastic energy.
+
+        The compiled residual with no mass and no load: its R is F, its potential the energy
+        (:func:`rvmodel.assembly.residual`, the one compiled copy of the assembly)."""
         t = self.table
         p = self.parameters
-        return internal_force(q, v, c1, A, b, Adot, bdot, gather_pin_rows(A, b), gather_pin_rows(Adot, bdot),
-                              t.arrays(), m_eq, p.damping_ratio, p.damping_ramp_depth, self.regularisation, damping,
-                              want_tangent, F, K, element_workspace())
+        none = np.zeros(N_DOF)
+        _, energy = residual(q, v, none, 0.0, none, float(c1), none, A, b, Adot, bdot, gather_pin_rows(A, b),
+                             gather_pin_rows(Adot, bdot), t.arrays(), m_eq, p.damping_ratio, p.damping_ramp_depth,
+                             self.regularisation, bool(damping), bool(want_tangent), F, K, np.empty(N_DOF),
+                             np.ones(N_DOF), element_workspace())
+        return energy
 
     def reduced_masses(self, A) -> np.ndarray:
         out = np.empty(N_ELEMENTS)
