@@ -243,6 +243,9 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
     in the order elements.py lays them out (sun support and meshes, bearings, pins).
     ``work`` is the assembly's scratch (:func:`element_workspace`), passed in so that a
     residual allocates nothing: a heap array per call cost 6 % of a dynamic step.
+    Inlined where it is called (into :func:`residual`); from Python, call
+    :meth:`rvmodel.model.ReducerModel.internal`, which goes through :func:`residual`,
+    rather than this, which would compile a second copy of the assembly.
     """
     kind, law, constant, clearance, compression_only, dofs, n_local = table
     n = q.shape[0]
