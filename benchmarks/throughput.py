@@ -6,7 +6,10 @@ DEFAULT_DYNAMIC_STEPS) it prints
 
 * the median time per output revolution on one core (in this process, one
   run = build_model + solve, one recorded output revolution; the dynamic run
-  also integrates its run-in of 1/8 revolution),
+  also integrates its run-in of 1/8 revolution).  The dynamic solver integrates
+  LANES error sets at once (rvmodel.lanes), as the analyses run it: its runs
+  go in lockstep batches of LANES copies of the case, and a revolution costs a
+  batch / LANES; a model solved on its own (idle lanes) is printed beside it,
 * the throughput (output revolutions per second) with joblib/loky on 1 worker
   and on 2 workers, each worker running a batch of runs after the numba cache
   has been loaded in it (a warm-up run per worker),
@@ -43,6 +46,8 @@ from joblib import Parallel, delayed  # noqa: E402
 
 import rvmodel  # noqa: E402
 from rvmodel import ErrorSet, build_model, solve_dynamic, solve_quasistatic, te_metrics  # noqa: E402
+from rvmodel.lanes import LANES  # noqa: E402
+from rvmodel.solvers import solve_dynamic_batch  # noqa: E402
 from rvmodel.solvers.dynamic import DEFAULT_DYNAMIC_STEPS  # noqa: E402
 from rvmodel.solvers.quasistatic import DEFAULT_QUASISTATIC_STEPS  # noqa: E402
 
@@ -57,6 +62,19 @@ N_CPUS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else o
 def one_run(errors: ErrorSet, solver: str, steps: int | None = None):
     """One output revolution: build the model and solve it (default: the solver's default resolution)."""
     return SOLVE[solver](build_model(None, errors), steps_per_crank_rev=steps or STEPS[solver])
+
+
+RUNS_PER_CALL = {"quasistatic": 1, "dynamic": LANES}
+
+
+def batch_run(errors: ErrorSet, solver: str, steps: int | None = None):
+    """RUNS_PER_CALL[solver] output revolutions as the analyses run them: the quasi-static
+    solver one model at a time, the dynamic one LANES models in lockstep.  Returns the
+    first result."""
+    steps = steps or STEPS[solver]
+    if solver == "dynamic":
+        return solve_dynamic_batch([build_model(None, errors) for _ in range(LANES)], steps_per_crank_rev=steps)[0]
+    return one_run(errors, solver, steps)
 
 
 def _maxrss_mb(who=resource.RUSAGE_SELF) -> float:
@@ -96,7 +114,7 @@ def worker_warm_up(pause: float) -> int:
     worker for ``pause`` s so that every worker of the pool gets one warm-up task."""
     model = build_model()
     solve_quasistatic(model, steps_per_crank_rev=4)
-    solve_dynamic(model, steps_per_crank_rev=16, run_in_revolutions=0.01)
+    solve_dynamic_batch([model] * LANES, steps_per_crank_rev=16, run_in_revolutions=0.01)
     time.sleep(pause)
     return os.getpid()
 
@@ -118,8 +136,8 @@ def worker_batch(errors_dict: dict, solver: str, runs: int, steps: int) -> dict:
     errors = ErrorSet.from_dict(errors_dict)
     cpu0 = time.process_time()
     start = time.perf_counter()
-    for _ in range(runs):
-        one_run(errors, solver, steps)
+    for _ in range(runs // RUNS_PER_CALL[solver]):
+        batch_run(errors, solver, steps)
     wall = time.perf_counter() - start
     return {"pid": os.getpid(), "wall": wall, "cpu": time.process_time() - cpu0, "maxrss_mb": _maxrss_mb(),
             "hwm_mb": _vm_hwm_mb(), "threads": os.environ.get("OMP_NUM_THREADS")}
@@ -158,15 +176,20 @@ def parallel_throughput(parallel: Parallel, n_tasks: int, errors_dict: dict, sol
             "maxrss_mb": max(maxrss), "cpu_share": min(cpu_share), "foreign": max(foreign)}
 
 
-def one_core(errors: ErrorSet, solver: str, repeats: int) -> tuple[float, object, float]:
+def one_core(errors: ErrorSet, solver: str, repeats: int) -> tuple[float, object, float, float]:
+    """Median time per revolution run as the analyses run it (batch_run), the result, the
+    foreign load, and the median time of one model solved on its own (one_run)."""
     one_run(errors, solver)  # warm-up (numba cache)
-    times, result = [], None
+    times, alone, result = [], [], None
     with ForeignLoad() as load:
         for _ in range(repeats):
             start = time.perf_counter()
-            result = one_run(errors, solver)
-            times.append(time.perf_counter() - start)
-    return statistics.median(times), result, load.cores
+            result = batch_run(errors, solver)
+            times.append((time.perf_counter() - start) / RUNS_PER_CALL[solver])
+            start = time.perf_counter()
+            one_run(errors, solver)
+            alone.append(time.perf_counter() - start)
+    return statistics.median(times), result, load.cores, statistics.median(alone)
 
 
 def main():
@@ -183,11 +206,11 @@ def main():
     at_defaults = STEPS == {"quasistatic": DEFAULT_QUASISTATIC_STEPS, "dynamic": DEFAULT_DYNAMIC_STEPS}
     if args.quick:
         repeats_1 = {"quasistatic": 5, "dynamic": 2}
-        batch = {"quasistatic": 10, "dynamic": 1}
+        batch = {"quasistatic": 10, "dynamic": LANES}
         par_repeats = 1
     else:
         repeats_1 = {"quasistatic": 15, "dynamic": 5}
-        batch = {"quasistatic": 40, "dynamic": 4}
+        batch = {"quasistatic": 40, "dynamic": 2 * LANES}
         par_repeats = 3
 
     t_start = time.perf_counter()
@@ -207,14 +230,16 @@ def main():
     for name, errors_dict in CASES.items():
         errors = ErrorSet.from_dict(errors_dict)
         for solver in SOLVE:
-            median, result, foreign = one_core(errors, solver, repeats_1[solver])
+            median, result, foreign, alone = one_core(errors, solver, repeats_1[solver])
             m = te_metrics(result.te)
             single[name, solver] = median
             print(f"  1 core  {name:22s} {solver:11s}: {median * 1e3:8.1f} ms per revolution "
                   f"({1 / median:6.2f} rev/s); {result.te.size} steps recorded, integrated at "
                   f"{result.time_steps_per_crank_rev} per crank revolution, mean Newton iterations "
                   f"{result.newton_iterations.mean():.2f}, TE p2p {m['te_p2p_arcsec']:.4f} arcsec; "
-                  f"foreign load {foreign:.2f} cores")
+                  f"foreign load {foreign:.2f} cores"
+                  + (f"; in lockstep batches of {LANES} (one model on its own: {alone * 1e3:.1f} ms)"
+                     if RUNS_PER_CALL[solver] > 1 else ""))
             contention = max(contention, foreign + 1 - N_CPUS)
 
     # one loky pool of 2 workers: the 1-worker figure sends one batch (the other worker idles),

@@ -12,15 +12,30 @@ IEEE meaning.
 
 ``float_bits`` and ``bits_float`` reinterpret a float64 as an int64 and back
 (a free bit cast), for the initial guess of :func:`rvmodel.assembly.inverse_root18`.
+
+SLP vectorisation.  The lockstep kernels (:mod:`rvmodel.lanes`) work on vectors
+of one value per error set, written as short loops that LLVM unrolls; only its
+SLP ("superword") vectoriser packs those into SIMD registers, and numba leaves
+it off by default.  Importing this module turns it on for the process
+(``NUMBA_SLP_VECTORIZE=1``, in the environment too, so that numba's config
+reloads and subprocesses keep it): the lockstep sweep is then 2x faster; the
+one-set kernels were measured 8 % slower with it, and are not used by the
+dynamic solver.
 """
 
 from __future__ import annotations
 
 import functools
+import os
 
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+os.environ["NUMBA_SLP_VECTORIZE"] = "1"
+
+import numba  # noqa: E402  (after the environment is set)
+from llvmlite import ir  # noqa: E402
+from numba import njit, types  # noqa: E402
+from numba.extending import intrinsic  # noqa: E402
+
+numba.config.SLP_VECTORIZE = 1  # numba may have been imported before this module
 
 __all__ = ["kernel", "FAST", "float_bits", "bits_float"]
 

@@ -31,7 +31,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-KERNEL_FILES = ("_jit.py", "elements.py", "assembly.py", "solvers/quasistatic.py", "solvers/dynamic.py")
+KERNEL_FILES = ("_jit.py", "elements.py", "assembly.py", "lanes.py", "solvers/quasistatic.py",
+                "solvers/dynamic.py")
 
 
 def kernel_source_hash() -> str:

@@ -144,12 +144,15 @@ def reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, out):
 
 
 @kernel(fastmath=FAST, inline="always")
-def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth, damping, want_tangent, F, K):
+def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant, m_eq, zeta, ramp_depth, damping,
+                  want_tangent, F, K):
     """Add the 40 Palmgren contacts of disc j to F (and K); returns their elastic energy
     (0 with damping, where it is not needed).
 
     ``pins`` (4, 80): the gap row of every pin contact, n_x, n_y, lever (on the
-    disc's x, y, u) and the gap offset b; ``pin_rates`` their time derivatives.
+    disc's x, y, u) in its first three rows; ``offsets`` (80) the gap offsets b (the
+    fourth row of pins, or of another error set's: the rows are the same for all);
+    ``pin_rates``, ``offset_rates`` their time derivatives.
     The loop is written branch-free (selects, no libm calls) so that LLVM runs
     it on SIMD lanes: the pins are most of the model's elements.
     """
@@ -161,13 +164,13 @@ def _pin_contacts(j, q, v, c1, pins, pin_rates, constant, m_eq, zeta, ramp_depth
     k00 = k01 = k02 = k10 = k11 = k12 = k20 = k21 = k22 = 0.0
     for e in range(40 * j, 40 * j + 40):
         a0, a1, a2 = pins[0, e], pins[1, e], pins[2, e]
-        g = pins[3, e] + a0 * q0 + a1 * q1 + a2 * q2
+        g = offsets[e] + a0 * q0 + a1 * q1 + a2 * q2
         touching = g > 0.0
         p = g if touching else 1.0  # a harmless stand-in where the pin is free
         phi, fp, c, dc = palmgren_contact(constant[e], p, m_eq[e], zeta, ramp_depth, damping)
         if damping:
             e0, e1, e2 = pin_rates[0, e], pin_rates[1, e], pin_rates[2, e]
-            gdot = pin_rates[3, e] + a0 * v0 + a1 * v1 + a2 * v2 + e0 * q0 + e1 * q1 + e2 * q2
+            gdot = offset_rates[e] + a0 * v0 + a1 * v1 + a2 * v2 + e0 * q0 + e1 * q1 + e2 * q2
             phi += c * gdot
             touching = touching & (phi > 0.0)
             slope = fp + dc * gdot
@@ -261,14 +264,14 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
     for j in range(N_DISCS):
         # the loop compiled for each case, with the flags constant: it drops what it does not need
         if damping and want_tangent:
-            _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth, True, True, F, K)
+            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, True, F, K)
         elif damping:
-            _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth, True, False, F, K)
+            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, False, F, K)
         elif want_tangent:
-            energy += _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth,
+            energy += _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth,
                                     False, True, F, K)
         else:
-            energy += _pin_contacts(j, q, v, c1, pins, pin_rates, pin_constant, pin_m_eq, zeta, ramp_depth,
+            energy += _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth,
                                     False, False, F, K)
     energy += _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K,
                         work)
@@ -321,12 +324,76 @@ def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_ta
 
 
 @kernel(fastmath=FAST, inline="always")
+def bearing_law(dx, dy, wx, wy, clearance, constant, m_eq, zeta, ramp_depth, damping):
+    """The force of a Palmgren bearing with a circular dead zone, from its gap vector d
+    (rate w): (phi, nx, ny, j00, j01, j10, j11, c, energy).
+
+    phi is the force along the normal n = d / |d| (0 where the bearing is free or its
+    damper would pull), J = dF_vec/dd its 2 x 2 tangent, c the damper (dF_vec/dw = c n n^T),
+    energy the elastic energy (0 with damping).  Written branch-free (selects) so that
+    several bearings, or several error sets, run side by side on SIMD lanes; J and c
+    are 0 where phi is.
+    """
+    radius = math.sqrt(dx * dx + dy * dy)
+    touching = radius > clearance
+    p = radius - clearance if touching else 1.0  # a harmless stand-in where the bearing is free
+    reach = radius if touching else 1.0
+    nx = dx / reach
+    ny = dy / reach
+    f, fp, c, dc = palmgren_contact(constant, p, m_eq, zeta, ramp_depth, damping)
+    energy = 0.0
+    if not damping:
+        energy = (9.0 / 19.0) * f * p if touching else 0.0
+    phi = f
+    pdot = 0.0
+    if damping:
+        pdot = nx * wx + ny * wy
+        phi += c * pdot
+        touching = touching & (phi > 0.0)
+    # dF_vec/dd = n (x) [(fp + dc pdot) n + c P w / r] + phi P / r,  P = I - n n^T = t t^T
+    tx, ty = -ny, nx
+    wt = (tx * wx + ty * wy) / reach
+    a_n = fp + dc * pdot
+    j00 = nx * (a_n * nx + c * wt * tx) + phi * tx * tx / reach
+    j01 = nx * (a_n * ny + c * wt * ty) + phi * tx * ty / reach
+    j10 = ny * (a_n * nx + c * wt * tx) + phi * ty * tx / reach
+    j11 = ny * (a_n * ny + c * wt * ty) + phi * ty * ty / reach
+    if not touching:
+        phi = j00 = j01 = j10 = j11 = c = 0.0
+    return phi, nx, ny, j00, j01, j10, j11, c, energy
+
+
+@kernel(fastmath=FAST, inline="always")
+def mesh_law(g, gdot, k, m_eq, zeta, ramp_depth, damping):
+    """The force of a linear, compression-only mesh at gap g (rate gdot), with the damper
+    c = 2 zeta sqrt(k m_eq) s(g / ramp) of the module docstring written out for the linear
+    law (f'' = 0): (touching, phi, slope = dphi/dg, c, energy), phi = slope = c = 0
+    where the mesh is open or its damper would pull (branch-free, as :func:`bearing_law`)."""
+    touching = g > 0.0
+    phi = k * g
+    slope = k
+    c = 0.0
+    energy = 0.0
+    if damping:
+        x = min(max(g, 0.0) / ramp_depth, 1.0)
+        root = 2.0 * zeta * math.sqrt(k * m_eq)
+        c = root * x * x * (3.0 - 2.0 * x)
+        phi += c * gdot
+        touching = touching & (phi > 0.0)
+        slope += root * 6.0 * x * (1.0 - x) / ramp_depth * gdot
+    else:
+        energy = 0.5 * phi * g if touching else 0.0
+    if not touching:
+        phi = slope = c = 0.0
+    return touching, phi, slope, c, energy
+
+
+@kernel(fastmath=FAST, inline="always")
 def _meshes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K, work):
     """Add the sun-planet meshes to F (and K); returns their elastic energy (0 with damping).
 
     Each is a linear, compression-only spring along its line of action, on five DOFs
-    (the sun's x, y, the crank's x, y, u), with the damper c = 2 zeta sqrt(k m_eq) s(g / ramp)
-    of the module docstring written out for the linear law (f'' = 0).
+    (the sun's x, y, the crank's x, y, u), with its damper (:func:`mesh_law`).
     """
     kind, law, constant, clearance, compression_only, dofs, n_local = table
     energy = 0.0
@@ -339,22 +406,10 @@ def _meshes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, 
             g += A[e, 0, m] * qm
             if damping:
                 gdot += A[e, 0, m] * v[dofs[e, m]] + Adot[e, 0, m] * qm
-        if g <= 0.0:
+        touching, phi, slope, c, elastic = mesh_law(g, gdot, constant[e], m_eq[e], zeta, ramp_depth, damping)
+        if not touching:
             continue
-        k = constant[e]
-        phi = k * g
-        slope = k
-        c = 0.0
-        if damping:
-            x = min(g / ramp_depth, 1.0)
-            root = 2.0 * zeta * math.sqrt(k * m_eq[e])
-            c = root * x * x * (3.0 - 2.0 * x)
-            phi += c * gdot
-            if phi <= 0.0:
-                continue
-            slope += root * 6.0 * x * (1.0 - x) / ramp_depth * gdot
-        else:
-            energy += 0.5 * phi * g
+        energy += elastic
         for m in range(5):
             F[dofs[e, m]] += phi * A[e, 0, m]
         if want_tangent:
@@ -389,8 +444,8 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
     clearance) to F (and K); returns their elastic energy (0 with damping).
 
     In three passes: the gap vectors d = A q + b and their rates; the force law of every
-    bearing, written branch-free so that the bearings' square roots and Palmgren powers
-    run side by side (SIMD lanes) rather than one waiting for the other; and the scatter
+    bearing (:func:`bearing_law`, branch-free, so that the bearings' square roots and
+    Palmgren powers run side by side on SIMD lanes rather than one waiting for the other); and the scatter
     of the generalised forces (and the tangent) to the bearings' DOFs.
     """
     kind, law, constant, clearance, compression_only, dofs, n_local = table
@@ -405,35 +460,18 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
     energy = 0.0
     for i in range(nb):
         e = BEARINGS[i]
-        dx, dy, wx, wy = work[_DX, i], work[_DY, i], work[_WX, i], work[_WY, i]
-        radius = math.sqrt(dx * dx + dy * dy)
-        touching = radius > clearance[e]
-        p = radius - clearance[e] if touching else 1.0  # a harmless stand-in where the bearing is free
-        reach = radius if touching else 1.0
-        nx = dx / reach
-        ny = dy / reach
-        f, fp, c, dc = palmgren_contact(constant[e], p, m_eq[e], zeta, ramp_depth, damping)
-        if not damping:
-            energy += (9.0 / 19.0) * f * p if touching else 0.0
-        phi = f
-        pdot = 0.0
-        if damping:
-            pdot = nx * wx + ny * wy
-            phi += c * pdot
-            touching = touching & (phi > 0.0)
-        work[_PHI, i] = phi if touching else 0.0
+        phi, nx, ny, j00, j01, j10, j11, c, elastic = bearing_law(
+            work[_DX, i], work[_DY, i], work[_WX, i], work[_WY, i], clearance[e], constant[e], m_eq[e], zeta,
+            ramp_depth, damping)
+        energy += elastic
+        work[_PHI, i] = phi
         work[_NX, i] = nx
         work[_NY, i] = ny
         if want_tangent:
-            # dF_vec/dd = n (x) [(fp + dc pdot) n + c P w / r] + phi P / r,  P = I - n n^T = t t^T
-            # dF_vec/dw = c n n^T
-            tx, ty = -ny, nx
-            wt = (tx * wx + ty * wy) / reach
-            a_n = fp + dc * pdot
-            work[_J00, i] = nx * (a_n * nx + c * wt * tx) + phi * tx * tx / reach
-            work[_J01, i] = nx * (a_n * ny + c * wt * ty) + phi * tx * ty / reach
-            work[_J10, i] = ny * (a_n * nx + c * wt * tx) + phi * ty * tx / reach
-            work[_J11, i] = ny * (a_n * ny + c * wt * ty) + phi * ty * ty / reach
+            work[_J00, i] = j00
+            work[_J01, i] = j01
+            work[_J10, i] = j10
+            work[_J11, i] = j11
             work[_C, i] = c
     G = work[_G0:_G0 + 2]
     for i in range(nb):

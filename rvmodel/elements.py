@@ -43,7 +43,7 @@ import numpy as np
 from ._jit import kernel
 
 __all__ = [
-    "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry", "element_geometry_and_rates",
+    "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry", "element_geometry_and_rates", "element_geometry_lanes",
     "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "DOF_NAMES", "ELEMENT_GROUPS",
     "rigid_mechanism_motion", "nominal_acceleration", "scatter_pin_rows", "gather_pin_rows", "N_PIN_CONTACTS",
 ]
@@ -189,8 +189,8 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
     Only the sun, crank and carrier angles call sin and cos; every other direction is
     one of them turned by a constant (angle addition).
     """
-    _geometry(theta_c, 0.0, False, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
-              profile, profile_orders, A, b, pins, A, b, pins)
+    _geometry(theta_c, 0.0, False, geo, planet_directions, disc_directions, pin_directions, _one(err_vectors),
+              _one(err_pins), _one(profile), _one(profile_orders), A, _one(b), _one(pins), A, _one(b), _one(pins))
 
 
 @kernel()
@@ -201,29 +201,51 @@ def element_geometry_and_rates(theta_c, omega, geo, planet_directions, disc_dire
     gaps' rates along the theoretical motion, which the dampers act on.  Differentiated
     by hand, term by term, in the same pass (a test checks them against central
     differences of :func:`element_geometry`)."""
+    _geometry(theta_c, omega, True, geo, planet_directions, disc_directions, pin_directions, _one(err_vectors),
+              _one(err_pins), _one(profile), _one(profile_orders), A, _one(b), _one(pins), Adot, _one(bdot),
+              _one(pin_rates))
+
+
+@kernel()
+def element_geometry_lanes(theta_c, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors,
+                           err_pins, profile, profile_orders, A, b, pins, Adot, bdot, pin_rates):
+    """:func:`element_geometry_and_rates` for several error sets at one angle (the lanes
+    of :mod:`rvmodel.lanes`): the errors, b, bdot, pins and pin_rates have a leading axis,
+    one error set each; the gap rows A, A' are the same for all (errors move the gaps'
+    offsets only) and are computed once, as is every trigonometric function.  The pin
+    contacts' rows go to pins[0], pin_rates[0] only; every set's offsets to its row 3."""
     _geometry(theta_c, omega, True, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
               profile, profile_orders, A, b, pins, Adot, bdot, pin_rates)
 
 
 @kernel(inline="always")
+def _one(x):
+    """x as the only error set of a batch (a leading axis of 1; a view)."""
+    return x.reshape((1,) + x.shape)
+
+
+@kernel(inline="always")
 def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
               profile, profile_orders, A, b, pins, Adot, bdot, pin_rates):
-    """The body of :func:`element_geometry` and :func:`element_geometry_and_rates`
-    (``rates`` a constant at each call, so the compiler drops the other's branches).
-    A primed quantity x_ is dx/dtheta_c; the rates are omega x_."""
+    """The body of :func:`element_geometry`, :func:`element_geometry_and_rates` and
+    :func:`element_geometry_lanes` (``rates`` a constant at each call, so the compiler
+    drops the other's branches), for the error sets on the leading axis of the errors,
+    b, bdot, pins and pin_rates.  A primed quantity x_ is dx/dtheta_c; the rates are
+    omega x_."""
     r_dc, r_e, _, r_bp, alpha_op, r_z, r_pin, z_b, z_c, ratio, ecc_ratio = (
         geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10])
     equidistant, radial_shift = geo[11], geo[12]
+    lanes = err_vectors.shape[0]
     # the pin rows of A and b are left as they are: the kernels read ``pins``
     A[:PIN0] = 0.0
-    b[:PIN0] = 0.0
     A[CARRIER_BEARING] = 0.0
-    b[CARRIER_BEARING] = 0.0
+    b[:, :PIN0] = 0.0
+    b[:, CARRIER_BEARING] = 0.0
     if rates:
         Adot[:PIN0] = 0.0
-        bdot[:PIN0] = 0.0
         Adot[CARRIER_BEARING] = 0.0
-        bdot[CARRIER_BEARING] = 0.0
+        bdot[:, :PIN0] = 0.0
+        bdot[:, CARRIER_BEARING] = 0.0
     w = omega
     cos_c, sin_c = math.cos(theta_c), math.sin(theta_c)
     cos_s, sin_s = math.cos(ratio * theta_c), math.sin(ratio * theta_c)
@@ -234,12 +256,9 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
     # sun support: d = d_s - A_s e(gamma_s)
     A[0, 0, 0] = 1.0
     A[0, 1, 1] = 1.0
-    b[0, 0] = -err_vectors[1, 0]
-    b[0, 1] = -err_vectors[1, 1]
-    # the sun's eccentricity, turned with the sun
-    sun_x = cos_s * err_vectors[0, 0] - sin_s * err_vectors[0, 1]
-    sun_y = sin_s * err_vectors[0, 0] + cos_s * err_vectors[0, 1]
-    sun_x_, sun_y_ = -ratio * sun_y, ratio * sun_x
+    for l in range(lanes):
+        b[l, 0, 0] = -err_vectors[l, 1, 0]
+        b[l, 0, 1] = -err_vectors[l, 1, 1]
 
     for i in range(3):
         # radial direction of crank i: theta_c + phi_i
@@ -255,18 +274,24 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         A[e, 0, 2] = -tx
         A[e, 0, 3] = -ty
         A[e, 0, 4] = r_bp
-        # E_s cos(theta_s + beta_s - line) - E_p cos(theta_crank + beta_p - line)
-        planet_x = cos_k * err_vectors[2 + i, 0] - sin_k * err_vectors[2 + i, 1]
-        planet_y = sin_k * err_vectors[2 + i, 0] + cos_k * err_vectors[2 + i, 1]
-        b[e, 0] = (sun_x - planet_x) * tx + (sun_y - planet_y) * ty
         if rates:  # cr_ = -sr, sr_ = cr, so tx_ = -ty, ty_ = tx
             Adot[e, 0, 0] = -w * ty
             Adot[e, 0, 1] = w * tx
             Adot[e, 0, 2] = w * ty
             Adot[e, 0, 3] = -w * tx
-            planet_x_, planet_y_ = -ecc_ratio * planet_y, ecc_ratio * planet_x
-            bdot[e, 0] = w * ((sun_x_ - planet_x_) * tx - (sun_x - planet_x) * ty
-                              + (sun_y_ - planet_y_) * ty + (sun_y - planet_y) * tx)
+        for l in range(lanes):
+            # the sun's eccentricity, turned with the sun
+            sun_x = cos_s * err_vectors[l, 0, 0] - sin_s * err_vectors[l, 0, 1]
+            sun_y = sin_s * err_vectors[l, 0, 0] + cos_s * err_vectors[l, 0, 1]
+            # E_s cos(theta_s + beta_s - line) - E_p cos(theta_crank + beta_p - line)
+            planet_x = cos_k * err_vectors[l, 2 + i, 0] - sin_k * err_vectors[l, 2 + i, 1]
+            planet_y = sin_k * err_vectors[l, 2 + i, 0] + cos_k * err_vectors[l, 2 + i, 1]
+            b[l, e, 0] = (sun_x - planet_x) * tx + (sun_y - planet_y) * ty
+            if rates:
+                sun_x_, sun_y_ = -ratio * sun_y, ratio * sun_x
+                planet_x_, planet_y_ = -ecc_ratio * planet_y, ecc_ratio * planet_x
+                bdot[l, e, 0] = w * ((sun_x_ - planet_x_) * tx - (sun_x - planet_x) * ty
+                                     + (sun_y_ - planet_y_) * ty + (sun_y - planet_y) * tx)
         # crank bearing: d = d_pi - d_ca - R_dc u_ca e_perp(radial) - E_ca e(radial + beta)
         e = 4 + i
         A[e, 0, 0] = 1.0
@@ -275,14 +300,16 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         A[e, 1, 3] = -1.0
         A[e, 0, 4] = r_dc * sr
         A[e, 1, 4] = -r_dc * cr
-        ex, ey = err_vectors[17 + i, 0], err_vectors[17 + i, 1]
-        b[e, 0] = -(cr * ex - sr * ey)
-        b[e, 1] = -(sr * ex + cr * ey)
         if rates:
             Adot[e, 0, 4] = w * r_dc * cr
             Adot[e, 1, 4] = w * r_dc * sr
-            bdot[e, 0] = w * (sr * ex + cr * ey)
-            bdot[e, 1] = -w * (cr * ex - sr * ey)
+        for l in range(lanes):
+            ex, ey = err_vectors[l, 17 + i, 0], err_vectors[l, 17 + i, 1]
+            b[l, e, 0] = -(cr * ex - sr * ey)
+            b[l, e, 1] = -(sr * ex + cr * ey)
+            if rates:
+                bdot[l, e, 0] = w * (sr * ex + cr * ey)
+                bdot[l, e, 1] = -w * (cr * ex - sr * ey)
 
     for j in range(2):
         # crank angle of disc j: chi = theta_crank + psi_j
@@ -303,74 +330,98 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
             A[e, 1, 4] = -1.0
             A[e, 0, 5] = r_dc * sr
             A[e, 1, 5] = -r_dc * cr
-            cx, cy = err_vectors[5 + 3 * j + i, 0], err_vectors[5 + 3 * j + i, 1]
-            hx, hy = err_vectors[11 + 3 * j + i, 0], err_vectors[11 + 3 * j + i, 1]
-            b[e, 0] = (cc * cx - sc * cy) - (cr * hx - sr * hy)
-            b[e, 1] = (sc * cx + cc * cy) - (sr * hx + cr * hy)
             if rates:
                 Adot[e, 0, 2] = -w * r_e * sc_
                 Adot[e, 1, 2] = w * r_e * cc_
                 Adot[e, 0, 5] = w * r_dc * cr
                 Adot[e, 1, 5] = w * r_dc * sr
-                bdot[e, 0] = w * ((cc_ * cx - sc_ * cy) + (sr * hx + cr * hy))
-                bdot[e, 1] = w * ((sc_ * cx + cc_ * cy) - (cr * hx - sr * hy))
+            for l in range(lanes):
+                cx, cy = err_vectors[l, 5 + 3 * j + i, 0], err_vectors[l, 5 + 3 * j + i, 1]
+                hx, hy = err_vectors[l, 11 + 3 * j + i, 0], err_vectors[l, 11 + 3 * j + i, 1]
+                b[l, e, 0] = (cc * cx - sc * cy) - (cr * hx - sr * hy)
+                b[l, e, 1] = (sc * cx + cc * cy) - (sr * hx + cr * hy)
+                if rates:
+                    bdot[l, e, 0] = w * ((cc_ * cx - sc_ * cy) + (sr * hx + cr * hy))
+                    bdot[l, e, 1] = w * ((sc_ * cx + cc_ * cy) - (cr * hx - sr * hy))
 
-        # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k.  A loop
-        # without branches (LLVM runs it on SIMD lanes), then the disc-profile errors, if any
+        # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k.  Loops
+        # without branches (LLVM runs them on SIMD lanes): the rows, the same for every error
+        # set, then each set's offsets, then the disc-profile errors, if any
         px, py = r_e * z_b * cc, r_e * z_b * sc
         px_, py_ = r_e * z_b * cc_, r_e * z_b * sc_
+        rows, row_rates = pins[0], pin_rates[0]
         for k in range(pin_directions.shape[0]):
             cp, sp = pin_directions[k, 0], pin_directions[k, 1]
             nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
             e = 40 * j + k
-            pins[0, e] = nx
-            pins[1, e] = ny
-            pins[2, e] = r_e * z_c * (cc * ny - sc * nx)  # the lever on the disc rotation
-            # pin-centre error (radial, tangential) and pin-radius error
-            dcx = err_pins[k, 0] * cp - err_pins[k, 1] * sp
-            dcy = err_pins[k, 0] * sp + err_pins[k, 1] * cp
-            # pin errors, less the initial clearance c_jk of a modified profile
-            pins[3, e] = -(nx * dcx + ny * dcy) + err_pins[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp)
+            rows[0, e] = nx
+            rows[1, e] = ny
+            rows[2, e] = r_e * z_c * (cc * ny - sc * nx)  # the lever on the disc rotation
             if rates:
-                pin_rates[0, e] = w * nx_
-                pin_rates[1, e] = w * ny_
-                pin_rates[2, e] = w * r_e * z_c * (cc_ * ny + cc * ny_ - sc_ * nx - sc * nx_)
-                pin_rates[3, e] = w * (-(nx_ * dcx + ny_ * dcy) + radial_shift * (nx_ * cp + ny_ * sp))
-        if profile_orders[j] > 0:
-            ox, oy = r_e * cc, r_e * sc
-            ox_, oy_ = r_e * cc_, r_e * sc_
-            for k in range(pin_directions.shape[0]):
-                # disc-profile error at the contact, in the disc's body frame
+                row_rates[0, e] = w * nx_
+                row_rates[1, e] = w * ny_
+                row_rates[2, e] = w * r_e * z_c * (cc_ * ny + cc * ny_ - sc_ * nx - sc * nx_)
+        for l in range(lanes):
+            # one error set's offsets: a loop over the pins reading the shared rows
+            offsets, offset_rates, errors = pins[l, 3, 40 * j:40 * j + 40], pin_rates[l, 3, 40 * j:40 * j + 40], err_pins[l]
+            nxs, nys = rows[0, 40 * j:40 * j + 40], rows[1, 40 * j:40 * j + 40]
+            wnxs, wnys = row_rates[0, 40 * j:40 * j + 40], row_rates[1, 40 * j:40 * j + 40]
+            for k in range(40):
                 cp, sp = pin_directions[k, 0], pin_directions[k, 1]
-                nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
-                e = 40 * j + k
-                # (ca, sa): direction of the contact point from the disc centre, fixed frame;
-                # the body angle is that direction less the disc rotation theta_c
-                qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy
-                reach = math.sqrt(qx * qx + qy * qy)
-                ca, sa = qx / reach, qy / reach
-                radial_dev, pitch_dev, radial_slope, pitch_slope = _profile_deviation(
-                    profile[j], profile_orders[j], ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c)
-                ux, uy = radial_dev * ca - pitch_dev * sa, radial_dev * sa + pitch_dev * ca
-                pins[3, e] += nx * ux + ny * uy
+                nx, ny = nxs[k], nys[k]
+                # pin-centre error (radial, tangential) and pin-radius error
+                dcx = errors[k, 0] * cp - errors[k, 1] * sp
+                dcy = errors[k, 0] * sp + errors[k, 1] * cp
+                # pin errors, less the initial clearance c_jk of a modified profile
+                offsets[k] = (-(nx * dcx + ny * dcy) + errors[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp))
                 if rates:
-                    # (ca, sa) turns at (q_ across it) / reach, q_ = -(r_pin n_ + o_); the body
-                    # angle at that less 1
-                    turn = ((r_pin * nx_ + ox_) * sa - (r_pin * ny_ + oy_) * ca) / reach
-                    ca_, sa_ = -sa * turn, ca * turn
-                    body_ = turn - 1.0
-                    radial_ = radial_slope * body_
-                    pitch_ = pitch_slope * body_
-                    ux_ = radial_ * ca + radial_dev * ca_ - pitch_ * sa - pitch_dev * sa_
-                    uy_ = radial_ * sa + radial_dev * sa_ + pitch_ * ca + pitch_dev * ca_
-                    pin_rates[3, e] += w * (nx_ * ux + nx * ux_ + ny_ * uy + ny * uy_)
+                    # the rows' rates are w n_: so is this, term by term
+                    wnx_, wny_ = wnxs[k], wnys[k]
+                    offset_rates[k] = -(wnx_ * dcx + wny_ * dcy) + radial_shift * (wnx_ * cp + wny_ * sp)
+            if profile_orders[l, j] > 0:
+                _profile_offsets(j, l, rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c,
+                                 pin_directions, profile, profile_orders, pins, pin_rates)
 
     # carrier-housing bearing: d = d_ca - A_c e(gamma_c)
     e = CARRIER_BEARING
     A[e, 0, 0] = 1.0
     A[e, 1, 1] = 1.0
-    b[e, 0] = -err_vectors[20, 0]
-    b[e, 1] = -err_vectors[20, 1]
+    for l in range(lanes):
+        b[l, e, 0] = -err_vectors[l, 20, 0]
+        b[l, e, 1] = -err_vectors[l, 20, 1]
+
+
+@kernel(inline="always")
+def _profile_offsets(j, l, rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c,
+                     pin_directions, profile, profile_orders, pins, pin_rates):
+    """Add the disc-profile errors of disc j, error set l, to its pin contacts' offsets."""
+    ox, oy = r_e * cc, r_e * sc
+    ox_, oy_ = r_e * cc_, r_e * sc_
+    for k in range(pin_directions.shape[0]):
+        # disc-profile error at the contact, in the disc's body frame
+        cp, sp = pin_directions[k, 0], pin_directions[k, 1]
+        nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
+        e = 40 * j + k
+        # (ca, sa): direction of the contact point from the disc centre, fixed frame;
+        # the body angle is that direction less the disc rotation theta_c
+        qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy
+        reach = math.sqrt(qx * qx + qy * qy)
+        ca, sa = qx / reach, qy / reach
+        radial_dev, pitch_dev, radial_slope, pitch_slope = _profile_deviation(
+            profile[l, j], profile_orders[l, j], ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c)
+        ux, uy = radial_dev * ca - pitch_dev * sa, radial_dev * sa + pitch_dev * ca
+        pins[l, 3, e] += nx * ux + ny * uy
+        if rates:
+            # (ca, sa) turns at (q_ across it) / reach, q_ = -(r_pin n_ + o_); the body
+            # angle at that less 1
+            turn = ((r_pin * nx_ + ox_) * sa - (r_pin * ny_ + oy_) * ca) / reach
+            ca_, sa_ = -sa * turn, ca * turn
+            body_ = turn - 1.0
+            radial_ = radial_slope * body_
+            pitch_ = pitch_slope * body_
+            ux_ = radial_ * ca + radial_dev * ca_ - pitch_ * sa - pitch_dev * sa_
+            uy_ = radial_ * sa + radial_dev * sa_ + pitch_ * ca + pitch_dev * ca_
+            pin_rates[l, 3, e] += w * (nx_ * ux + nx * ux_ + ny_ * uy + ny * uy_)
 
 
 @kernel(inline="always")

@@ -15,9 +15,9 @@ from .errors import ErrorSet
 from .metrics import te_metrics
 from .model import build_model
 from .parameters import OperatingPoint, ReducerParameters
-from .solvers import solve_dynamic, solve_quasistatic, SolverResult
+from .solvers import ConvergenceError, SolverResult, solve_dynamic, solve_dynamic_batch, solve_quasistatic
 
-__all__ = ["SOLVERS", "simulate", "run_metrics", "SimulationConfig", "load_simulation_config"]
+__all__ = ["SOLVERS", "simulate", "run_metrics", "run_metrics_batch", "SimulationConfig", "load_simulation_config"]
 
 SOLVERS = {"quasistatic": solve_quasistatic, "dynamic": solve_dynamic}
 
@@ -40,7 +40,35 @@ def run_metrics(errors: ErrorSet | None = None, parameters: ReducerParameters | 
                 operating: OperatingPoint | None = None, solver: str = "quasistatic", **options) -> dict:
     """The TE metrics (arcsec and urad) of one run, plus its Newton record and the time
     step it took (``time_steps_per_crank_rev``)."""
-    result = simulate(errors, parameters, operating, solver, **options)
+    return _result_metrics(simulate(errors, parameters, operating, solver, **options))
+
+
+def run_metrics_batch(error_sets: list[ErrorSet], parameters: ReducerParameters | None = None,
+                      operating: OperatingPoint | None = None, solver: str = "quasistatic", **options) -> list:
+    """:func:`run_metrics` for many error sets: one entry per set, its metrics or the
+    :class:`~rvmodel.solvers.ConvergenceError` of its run.  The dynamic solver
+    integrates the sets together, in lockstep (:func:`~rvmodel.solvers.solve_dynamic_batch`);
+    each set's numbers are the ones :func:`run_metrics` gives it.
+
+    >>> [sorted(m)[:2] for m in run_metrics_batch([None, None], steps_per_crank_rev=8)]
+    [['newton_iterations_max', 'te_max_abs_arcsec'], ['newton_iterations_max', 'te_max_abs_arcsec']]
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: expected one of {sorted(SOLVERS)}, got {solver!r}")
+    models = [build_model(parameters, errors, operating) for errors in error_sets]
+    if solver == "dynamic":
+        results = solve_dynamic_batch(models, **options)
+    else:
+        results = []
+        for model in models:
+            try:
+                results.append(solve_quasistatic(model, **options))
+            except ConvergenceError as error:
+                results.append(error)
+    return [result if isinstance(result, ConvergenceError) else _result_metrics(result) for result in results]
+
+
+def _result_metrics(result: SolverResult) -> dict:
     metrics = te_metrics(result.te)
     metrics["newton_iterations_max"] = result.max_newton_iterations
     metrics["time_steps_per_crank_rev"] = result.time_steps_per_crank_rev

@@ -13,6 +13,11 @@ workers are therefore started with ``inner_max_num_threads=1``, which sets
 ``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``,
 ``NUMBA_NUM_THREADS`` etc. to 1 before they import anything.
 
+Lockstep.  With the dynamic solver, the error sets go to the workers in chunks
+of ``LANES`` (in input order, whatever ``n_jobs``), each integrated in lockstep
+on SIMD lanes (:func:`rvmodel.solvers.solve_dynamic_batch`); a set's numbers
+do not depend on the sets in its chunk.
+
 Batching.  A quasi-static run costs about 0.4 ms per step per crank revolution
 (S = 64: about 25 ms); sending tasks one by one would cost a round trip each
 at small S.  Tasks are sent in batches of about 0.2 s of work, but small
@@ -57,16 +62,32 @@ _SECONDS_PER_STEP = 4e-4   # measured cost of one quasi-static run per step per 
 _TARGET_BATCH_SECONDS = 0.2
 
 
-def _run_one(errors: ErrorSet, kwargs: dict) -> tuple:
-    """One model run (in a worker): the metric values, in RESULT_METRICS order, and the Newton record."""
-    from ..simulation import run_metrics
+def _run_chunk(error_sets: list[ErrorSet], kwargs: dict) -> list[tuple]:
+    """The model runs of a chunk of error sets (in a worker): per set, the metric values in
+    RESULT_METRICS order and the run record, and the failure's message (None if none)."""
+    from ..simulation import run_metrics_batch
     from ..solvers import ConvergenceError
     try:
-        metrics = run_metrics(errors, **kwargs)
-    except (ConvergenceError, FloatingPointError, np.linalg.LinAlgError) as error:
-        return (math.nan,) * len(RESULT_METRICS) + (-1,) * len(RUN_RECORD), f"{type(error).__name__}: {error}"
-    return (tuple(float(metrics[name]) for name in RESULT_METRICS)
-            + tuple(int(metrics[name]) for name in RUN_RECORD)), None
+        outcomes = run_metrics_batch(error_sets, **kwargs)
+    except (FloatingPointError, np.linalg.LinAlgError) as error:
+        outcomes = [error] * len(error_sets)
+    rows = []
+    for outcome in outcomes:
+        if isinstance(outcome, (ConvergenceError, FloatingPointError, np.linalg.LinAlgError)):
+            rows.append(((math.nan,) * len(RESULT_METRICS) + (-1,) * len(RUN_RECORD),
+                         f"{type(outcome).__name__}: {outcome}"))
+        else:
+            rows.append((tuple(float(outcome[name]) for name in RESULT_METRICS)
+                         + tuple(int(outcome[name]) for name in RUN_RECORD), None))
+    return rows
+
+
+def _chunk_size(kwargs: dict) -> int:
+    """Error sets per task: the dynamic solver integrates LANES sets in lockstep."""
+    if kwargs.get("solver") == "dynamic":
+        from ..lanes import LANES
+        return LANES
+    return 1
 
 
 def _check_n_jobs(n_jobs) -> int:
@@ -94,17 +115,20 @@ def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, p
             raise ValueError(f"error_sets[{index}]: expected an ErrorSet, got {type(errors).__name__}")
     kwargs = scenario.simulation_kwargs() if simulation_kwargs is None else simulation_kwargs
 
+    # chunks in input order, whatever n_jobs: a run's numbers never depend on the workers
+    size = _chunk_size(kwargs)
+    chunks = [error_sets[k:k + size] for k in range(0, len(error_sets), size)]
     if n_jobs == 1:
-        outputs = (_run_one(errors, kwargs) for errors in error_sets)
+        outputs = (_run_chunk(chunk, kwargs) for chunk in chunks)
+        outputs = list(_with_progress(outputs, len(chunks), progress, size))
     else:
         from joblib import Parallel, delayed, parallel_config
-        batch = _batch_size(len(error_sets), n_jobs, kwargs["steps_per_crank_rev"])
+        batch = _batch_size(len(chunks), n_jobs, kwargs["steps_per_crank_rev"] * size)
         with parallel_config(backend="loky", inner_max_num_threads=1):
             parallel = Parallel(n_jobs=n_jobs, batch_size=batch, return_as="generator")
-            outputs = parallel(delayed(_run_one)(errors, kwargs) for errors in error_sets)
-            outputs = list(_with_progress(outputs, len(error_sets), progress))
-    if n_jobs == 1:
-        outputs = list(_with_progress(outputs, len(error_sets), progress))
+            outputs = parallel(delayed(_run_chunk)(chunk, kwargs) for chunk in chunks)
+            outputs = list(_with_progress(outputs, len(chunks), progress, size))
+    outputs = [row for chunk in outputs for row in chunk]
 
     failures = [(i, message) for i, (_, message) in enumerate(outputs) if message is not None]
     if failures:
@@ -117,11 +141,12 @@ def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, p
     return table
 
 
-def _with_progress(iterable, total: int, progress: bool):
+def _with_progress(iterable, total: int, progress: bool, size: int = 1):
     if not progress:
         return iterable
     from tqdm.auto import tqdm
-    return tqdm(iterable, total=total, desc="model runs", unit="run", smoothing=0.05)
+    unit = "run" if size == 1 else f"batch of {size}"
+    return tqdm(iterable, total=total, desc="model runs", unit=unit, smoothing=0.05)
 
 
 def evaluate_design(scenario, design: pd.DataFrame, n_jobs: int = 1, progress: bool = False) -> pd.DataFrame:

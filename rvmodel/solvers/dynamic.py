@@ -32,6 +32,14 @@ and the finer run is accepted when halving changed TE(t) by no more than the
 tolerance at any recorded angle; else the halving goes on, up to
 ``max_refinements`` times.  Every run is recorded on the requested grid, and
 the result's options say which time step it took and why.
+
+Lockstep.  Every integration runs ``LANES`` error sets at once, one per SIMD
+lane (:mod:`rvmodel.lanes`; :func:`solve_dynamic_batch` groups the models, and
+a single model is a batch with idle lanes).  Each set still takes its own
+Newton steps, time steps and refinements, and its result does not depend on
+the sets beside it; ``options["steps_solved_alone"]`` counts the time steps at
+which it needed a step the lockstep does not take (a line search) and was
+solved on its own.
 """
 
 from __future__ import annotations
@@ -40,15 +48,17 @@ import numpy as np
 
 from .._jit import kernel
 
-from ..assembly import newton_solve, newton_workspace, reduced_masses
-from ..elements import (CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry_and_rates,
-                        nominal_acceleration, scatter_pin_rows)
+from ..assembly import newton_workspace, reduced_masses
+from ..elements import (CARRIER_BEARING, CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0,
+                        element_geometry_and_rates, element_geometry_lanes, nominal_acceleration,
+                        scatter_pin_rows)
+from ..lanes import LANES, lanes_of, lanes_workspace, newton_solve_lanes
 from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
 from ..metrics import ARCSEC_PER_RAD
 from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE, RESOLUTION_UNCONVERGED
 
-__all__ = ["solve_dynamic", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients", "te_spike", "check_dynamic_options"]
+__all__ = ["solve_dynamic", "solve_dynamic_batch", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients", "te_spike", "check_dynamic_options"]
 
 DEFAULT_DYNAMIC_STEPS = 400  # per crank revolution: ~10 per pin-passing period
 # Newton-chord switch (m; newton_solve): the Newmark predictor lands within a few 1e-8 m,
@@ -68,73 +78,145 @@ def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
     return 0.5 + numerical_damping, (1.0 + numerical_damping) ** 2 / 4.0
 
 
+@kernel(inline="always")
+def _newmark_predictor(alive, q, v, a, a_nom, c0, c1, dt, gamma, beta, q_prev, acc_const, vel_const):
+    """The Newmark predictor of one time step in every ``alive`` lane (:mod:`rvmodel.lanes`
+    layout, (n, L)): q moves to q + dt v + dt^2 / 2 a, and the constants of the step's
+    acceleration (c0 q + acc_const) and velocity (c1 q + vel_const) are set; the old q is
+    kept in q_prev."""
+    go = lanes_of(alive)
+    for i in range(q.shape[0]):
+        x, w, y = lanes_of(q[i]), lanes_of(v[i]), lanes_of(a[i])
+        for l in range(LANES):
+            q_prev[i, l] = x[l]
+            acc_const[i, l] = -c0 * x[l] - c0 * dt * w[l] - (0.5 / beta - 1.0) * y[l] + a_nom[i]
+            vel_const[i, l] = -c1 * x[l] + (1.0 - gamma / beta) * w[l] + dt * (1.0 - 0.5 * gamma / beta) * y[l]
+            q[i, l] = x[l] + dt * w[l] + 0.5 * dt * dt * y[l] if go[l] else x[l]
+
+
+@kernel(inline="always")
+def _newmark_update(alive, q, q_prev, v, a, c0, dt, gamma, beta, length_scale, deviation):
+    """The velocity and acceleration at the end of a time step that moved q_prev to q, in
+    every ``alive`` lane, and each lane's largest deviation from the theoretical motion
+    (m, rotations scaled) into ``deviation``."""
+    go = lanes_of(alive)
+    for l in range(LANES):
+        deviation[l] = 0.0
+    for i in range(q.shape[0]):
+        x, x0, w, y, largest = (lanes_of(q[i]), lanes_of(q_prev[i]), lanes_of(v[i]), lanes_of(a[i]),
+                                lanes_of(deviation))
+        for l in range(LANES):
+            a_new = c0 * (x[l] - x0[l]) - c0 * dt * w[l] - (0.5 / beta - 1.0) * y[l]
+            v[i, l] = w[l] + dt * ((1.0 - gamma) * y[l] + gamma * a_new) if go[l] else w[l]
+            a[i, l] = a_new if go[l] else y[l]
+            deviation[l] = max(largest[l], abs(x[l]) * length_scale[i])
+
+
 @kernel()
-def _newmark_sweep(theta0, dtheta, n_steps, record_offset, record_every, q0, v0, a0, omega, gamma, beta, geo,
-                   planet_directions,
-                   disc_directions, pin_directions, err_vectors, err_pins, profile, profile_orders, mass, f_ext, table,
-                   zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, chord_step, q_out, iterations,
-                   residuals, te_steps):
+def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q0, v0, a0, omega, gamma, beta, geo,
+                   planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
+                   profile_orders, mass, f_ext, table, lane_clearance, zeta, ramp_depth, regularisation, length_scale,
+                   xtol, ftol, max_iter, chord_step, q_out, iterations, residuals, te_steps, failed):
+    """Integrate the ``live`` lanes of a batch (:mod:`rvmodel.lanes`) in lockstep.
+
+    q0, v0, a0 (n, L): the start of every lane; err_vectors, err_pins, profile,
+    profile_orders, lane_clearance: the lanes' errors, one per lane on the first axis.
+    Records into q_out (L, records, n), iterations, residuals (L, records) and
+    te_steps (L, time steps); ``failed`` (4, L) gets a failed lane's time step
+    (-1: none), Newton status and residual, and how many of its time steps it was
+    solved alone (outside the lockstep).  A lane that fails stops (its state is frozen,
+    its pins no longer evaluated); the others go on."""
     kind, _, _, _, _, dofs, n_local = table
     n_el = kind.shape[0]
     n = q0.shape[0]
     A = np.empty((n_el, 2, 6))
-    b = np.empty((n_el, 2))
     Adot = np.empty((n_el, 2, 6))
-    bdot = np.empty((n_el, 2))
-    pins = np.empty((4, N_PIN_CONTACTS))
-    pin_rates = np.empty((4, N_PIN_CONTACTS))
+    lane_b = np.zeros((LANES, n_el, 2))
+    lane_bdot = np.zeros((LANES, n_el, 2))
+    b = np.zeros((n_el, 2, LANES))
+    bdot = np.zeros((n_el, 2, LANES))
+    pins = np.zeros((LANES, 4, N_PIN_CONTACTS))
+    pin_rates = np.zeros((LANES, 4, N_PIN_CONTACTS))
     m_eq = np.empty(n_el)
     inverse_mass = 1.0 / mass
     a_nom = np.empty(n)
-    acc_const = np.empty(n)
-    vel_const = np.empty(n)
+    acc_const = np.zeros((n, LANES))
+    vel_const = np.zeros((n, LANES))
     q = q0.copy()
     v = v0.copy()
     a = a0.copy()
-    q_prev = np.empty(n)
-    vectors, matrices, groups, crank_system, element_work = newton_workspace(n)
-    most_iterations = 0
-    worst_residual = 0.0
+    q_prev = np.empty((n, LANES))
+    deviation = np.zeros(LANES)
+    alive = live.copy()
+    clearance = np.ascontiguousarray(lane_clearance.T)
+    workspace = lanes_workspace(n)
+    scalar_workspace = newton_workspace(n)
+    status = np.zeros(LANES, np.int64)
+    iters = np.zeros(LANES, np.int64)
+    res = np.zeros(LANES)
+    alone = np.zeros(LANES, np.bool_)
+    most_iterations = np.zeros(LANES, np.int64)
+    worst_residual = np.zeros(LANES)
+    for l in range(LANES):
+        failed[0, l] = -1.0
+        failed[1, l] = 0.0
+        failed[2, l] = 0.0
+        failed[3, l] = 0.0
     dt = dtheta / omega
     c0 = 1.0 / (beta * dt * dt)
     c1 = gamma / (beta * dt)
     for step in range(1, n_steps + 1):
         theta = theta0 + step * dtheta
-        element_geometry_and_rates(theta, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors,
-                                   err_pins, profile, profile_orders, A, b, pins, Adot, bdot, pin_rates)
-        reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, m_eq)
+        if not alive.any():
+            break  # every lane has failed
+        element_geometry_lanes(theta, omega, geo, planet_directions, disc_directions, pin_directions, err_vectors,
+                               err_pins, profile, profile_orders, A, lane_b, pins, Adot, lane_bdot, pin_rates)
+        for e in range(n_el):
+            if PIN0 <= e < CARRIER_BEARING:
+                continue
+            for r in range(2):
+                for l in range(LANES):
+                    b[e, r, l] = lane_b[l, e, r]
+                    bdot[e, r, l] = lane_bdot[l, e, r]
+        # the gap rows are the same in every lane: so are the reduced masses
+        reduced_masses(A, pins[0], kind, dofs, n_local, inverse_mass, m_eq)
         nominal_acceleration(theta, geo, planet_directions, disc_directions, omega, a_nom)
-        for i in range(n):
-            q_prev[i] = q[i]
-            acc_const[i] = -c0 * q[i] - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i] + a_nom[i]
-            vel_const[i] = -c1 * q[i] + (1.0 - gamma / beta) * v[i] + dt * (1.0 - 0.5 * gamma / beta) * a[i]
-            q[i] = q[i] + dt * v[i] + 0.5 * dt * dt * a[i]
-        status, iters, res = newton_solve(q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
-                                          pin_rates, table, m_eq, zeta, ramp_depth, regularisation, True,
-                                          length_scale, xtol, ftol, max_iter, chord_step, vectors, matrices,
-                                          groups, crank_system, element_work)
-        if status != 0:
-            return step, status, res
-        deviation = 0.0
-        for i in range(n):
-            a_new = c0 * (q[i] - q_prev[i]) - c0 * dt * v[i] - (0.5 / beta - 1.0) * a[i]
-            v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a_new)
-            a[i] = a_new
-            deviation = max(deviation, abs(q[i]) * length_scale[i])
-        if deviation > DEVIATION_LIMIT:
-            return step, MOTION_UNSTABLE, deviation
-        most_iterations = max(most_iterations, iters)
-        worst_residual = max(worst_residual, res)
-        if step >= record_offset:
-            te_steps[step - record_offset] = q[OUTPUT_ROTATION]
-        if step >= record_offset and (step - record_offset) % record_every == 0:
-            k = (step - record_offset) // record_every
-            q_out[k] = q
-            iterations[k] = most_iterations  # the most over the substeps since the last record
-            residuals[k] = worst_residual
-            most_iterations = 0
-            worst_residual = 0.0
-    return -1, 0, 0.0
+        _newmark_predictor(alive, q, v, a, a_nom, c0, c1, dt, gamma, beta, q_prev, acc_const, vel_const)
+        newton_solve_lanes(alive, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
+                           pin_rates, table, clearance, lane_clearance, lane_b, lane_bdot, m_eq, zeta, ramp_depth,
+                           regularisation, length_scale, xtol, ftol, max_iter, chord_step, workspace,
+                           scalar_workspace, status, iters, res, alone)
+        for l in range(LANES):
+            if alive[l] and status[l] != 0:
+                alive[l] = False
+                failed[0, l] = step
+                failed[1, l] = status[l]
+                failed[2, l] = res[l]
+                for i in range(n):
+                    q[i, l] = q_prev[i, l]
+        _newmark_update(alive, q, q_prev, v, a, c0, dt, gamma, beta, length_scale, deviation)
+        for l in range(LANES):
+            if not alive[l]:
+                continue
+            if deviation[l] > DEVIATION_LIMIT:
+                alive[l] = False
+                failed[0, l] = step
+                failed[1, l] = MOTION_UNSTABLE
+                failed[2, l] = deviation[l]
+                continue
+            failed[3, l] += alone[l]
+            most_iterations[l] = max(most_iterations[l], iters[l])
+            worst_residual[l] = max(worst_residual[l], res[l])
+            if step >= record_offset:
+                te_steps[l, step - record_offset] = q[OUTPUT_ROTATION, l]
+            if step >= record_offset and (step - record_offset) % record_every == 0:
+                k = (step - record_offset) // record_every
+                for i in range(n):
+                    q_out[l, k, i] = q[i, l]
+                iterations[l, k] = most_iterations[l]  # the most over the substeps since the last record
+                residuals[l, k] = worst_residual[l]
+                most_iterations[l] = 0
+                worst_residual[l] = 0.0
 
 
 def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, ftol, max_iter):
@@ -209,43 +291,100 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
     >>> result.solver, result.options["time_steps_per_crank_rev"]
     ('dynamic', 16)
     """
+    outcome, = solve_dynamic_batch([model], steps_per_crank_rev=steps_per_crank_rev,
+                                   numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
+                                   xtol=xtol, ftol=ftol, max_iter=max_iter, max_refinements=max_refinements,
+                                   min_refinements=min_refinements,
+                                   resolution_tolerance_arcsec=resolution_tolerance_arcsec)
+    if isinstance(outcome, ConvergenceError):
+        raise outcome
+    return outcome
+
+
+def solve_dynamic_batch(models: list[ReducerModel], *, steps_per_crank_rev: int = DEFAULT_DYNAMIC_STEPS,
+                        numerical_damping: float = 0.05, run_in_revolutions: float = 0.125,
+                        xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60,
+                        max_refinements: int = 5, min_refinements: int = 0,
+                        resolution_tolerance_arcsec: float | None = DEFAULT_RESOLUTION_TOLERANCE) -> list:
+    """:func:`solve_dynamic` for many models at once: one entry per model, its
+    :class:`SolverResult` or the :class:`ConvergenceError` that solve_dynamic raises.
+
+    Models that differ only in their errors (the error sets of a tolerance study) are
+    integrated ``LANES`` at a time, in lockstep on SIMD lanes (:mod:`rvmodel.lanes`);
+    each still takes its own Newton steps and its own refinements, and its result is
+    the one :func:`solve_dynamic` gives it, bit for bit, whatever the models beside it.
+    Options as for :func:`solve_dynamic`.
+
+    Example
+    -------
+    >>> from rvmodel import build_model, ErrorSet
+    >>> models = [build_model(None, ErrorSet.from_dict({"carrier_hole": {"magnitude_um": e}})) for e in (1.0, 2.0)]
+    >>> [r.options["time_steps_per_crank_rev"] for r in solve_dynamic_batch(
+    ...     models, steps_per_crank_rev=16, run_in_revolutions=0.01)]
+    [16, 16]
+    """
     check_dynamic_options(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
                           max_refinements=max_refinements, min_refinements=min_refinements,
                           resolution_tolerance_arcsec=resolution_tolerance_arcsec)
     gamma, beta = newmark_coefficients(numerical_damping)
-    tolerance = resolution_tolerance_arcsec
-    angles = output_angles(model, steps_per_crank_rev)
-    n = angles.size
-    n_run_in = int(round(run_in_revolutions * n))
-    failures, checks = [], []
-    tried = []  # a line per integration, in the order taken (the time step grows)
-    previous = None  # TE of the last integration the check did not accept
+    options = dict(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions, xtol=xtol,
+                   ftol=ftol, max_iter=max_iter, max_refinements=max_refinements, min_refinements=min_refinements,
+                   resolution_tolerance_arcsec=resolution_tolerance_arcsec)
+    runs = [_Refinement(model, steps_per_crank_rev, run_in_revolutions, resolution_tolerance_arcsec, options)
+            for model in models]
     for refinement in range(min_refinements, max_refinements + 1):
-        substeps = 2 ** refinement
-        time_steps = steps_per_crank_rev * substeps
-        try:
-            q_out, iterations, residuals, te_steps = _integrate(model, n, n_run_in, substeps, gamma, beta,
-                                                                xtol, ftol, max_iter)
-        except ConvergenceError as error:
-            failures.append(f"{time_steps} steps per crank revolution: {error}")
-            tried.append(failures[-1])
-            previous = None
-            if refinement == max_refinements:
-                if len(tried) > 1:
-                    error.add_note(_attempts(tried))
-                raise
-            continue
+        pending = [run for run in runs if run.outcome is None]
+        for group in _lockstep_groups(pending):
+            integrations = _integrate([run.model for run in group], group[0].n, group[0].n_run_in,
+                                      2 ** refinement, gamma, beta, xtol, ftol, max_iter)
+            for run, integration in zip(group, integrations):
+                run.take(refinement, integration, last=refinement == max_refinements)
+    return [run.outcome for run in runs]
+
+
+class _Refinement:
+    """One model's way through the refinements of :func:`solve_dynamic` (its module
+    docstring): each integration is handed to :meth:`take`, which decides whether it is
+    the result, and sets ``outcome`` (a SolverResult, or the ConvergenceError) once it is."""
+
+    def __init__(self, model, steps_per_crank_rev, run_in_revolutions, tolerance, options):
+        self.model = model
+        self.steps_per_crank_rev = steps_per_crank_rev
+        self.tolerance = tolerance
+        self.options = options
+        self.angles = output_angles(model, steps_per_crank_rev)
+        self.n = self.angles.size
+        self.n_run_in = int(round(run_in_revolutions * self.n))
+        self.failures, self.checks = [], []
+        self.tried = []  # a line per integration, in the order taken (the time step grows)
+        self.previous = None  # TE of the last integration the check did not accept
+        self.outcome = None
+
+    def take(self, refinement: int, integration, last: bool) -> None:
+        time_steps = self.steps_per_crank_rev * 2 ** refinement
+        tolerance, angles = self.tolerance, self.angles
+        if isinstance(integration, ConvergenceError):
+            self.failures.append(f"{time_steps} steps per crank revolution: {integration}")
+            self.tried.append(self.failures[-1])
+            self.previous = None
+            if last:
+                if len(self.tried) > 1:
+                    integration.add_note(_attempts(self.tried))
+                self.outcome = integration
+            return
+        q_out, iterations, residuals, te_steps, steps_alone = integration
         te = q_out[:, OUTPUT_ROTATION]
+        checks = self.checks
         if tolerance is None:
             accepted = True
-        elif previous is not None:
-            change = np.abs(te - previous)
+        elif self.previous is not None:
+            change = np.abs(te - self.previous)
             k = int(np.argmax(change))
             checks.append(dict(test="halving", time_steps_per_crank_rev=time_steps,
                                te_arcsec=float(change[k] * ARCSEC_PER_RAD), limit_arcsec=tolerance,
                                output_angle_deg=float(np.degrees(angles[k]))))
             accepted = checks[-1]["te_arcsec"] <= tolerance
-        elif failures:
+        elif self.failures:
             # a time step that failed is too close for a spike test to vouch for this
             # one: it is checked against the next halving instead
             checks.append(dict(test="after_failure", time_steps_per_crank_rev=time_steps, te_arcsec=np.nan,
@@ -253,30 +392,30 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
             accepted = False
         else:
             spike, k = te_spike(te_steps)
+            substeps = 2 ** refinement
             checks.append(dict(test="spike", time_steps_per_crank_rev=time_steps,
                                te_arcsec=spike * ARCSEC_PER_RAD, limit_arcsec=SPIKE_FACTOR * tolerance,
                                output_angle_deg=float(np.degrees(angles[0] + (k + 2) * (angles[1] - angles[0])
                                                                  / substeps))))
             accepted = checks[-1]["te_arcsec"] <= checks[-1]["limit_arcsec"]
         if tolerance is not None:
-            tried.append(_check_line(checks[-1]))
+            self.tried.append(_check_line(checks[-1]))
         if accepted:
-            return SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed, q=q_out,
-                                newton_iterations=iterations, residual_norm=residuals,
-                                steps_per_crank_rev=steps_per_crank_rev, model=model,
-                                options=dict(numerical_damping=numerical_damping,
-                                             run_in_revolutions=run_in_revolutions, xtol=xtol, ftol=ftol,
-                                             max_iter=max_iter, max_refinements=max_refinements,
-                                             min_refinements=min_refinements,
-                                             resolution_tolerance_arcsec=tolerance,
-                                             time_steps_per_crank_rev=time_steps, failed_integrations=failures,
-                                             resolution_checks=checks))
-        previous = te
-    last = checks[-1]  # the finest run's
-    error = ConvergenceError("dynamic", time_steps, np.radians(last["output_angle_deg"]), RESOLUTION_UNCONVERGED,
-                             last["te_arcsec"] / ARCSEC_PER_RAD)
-    error.add_note(_attempts(tried))
-    raise error
+            model = self.model
+            self.outcome = SolverResult(solver="dynamic", output_angle=angles, time=angles / model.carrier_speed,
+                                        q=q_out, newton_iterations=iterations, residual_norm=residuals,
+                                        steps_per_crank_rev=self.steps_per_crank_rev, model=model,
+                                        options=dict(self.options, time_steps_per_crank_rev=time_steps,
+                                                     failed_integrations=self.failures, resolution_checks=checks,
+                                                     steps_solved_alone=steps_alone))
+            return
+        self.previous = te
+        if last:
+            check = checks[-1]  # the finest run's
+            error = ConvergenceError("dynamic", time_steps, np.radians(check["output_angle_deg"]),
+                                     RESOLUTION_UNCONVERGED, check["te_arcsec"] / ARCSEC_PER_RAD)
+            error.add_note(_attempts(self.tried))
+            self.outcome = error
 
 
 def check_dynamic_options(where: str = "", **options) -> None:
@@ -359,28 +498,70 @@ def _attempts(tried: list[str]) -> str:
     return "Integrations tried:\n  " + "\n  ".join(tried)
 
 
-def _integrate(model: ReducerModel, n: int, n_run_in: int, substeps: int, gamma, beta, xtol, ftol, max_iter):
-    """One Newmark integration: ``n_run_in`` + ``n`` - 1 recorded steps of 2 pi / n of
-    the carrier, each taken in ``substeps`` time steps; (q, iterations, residuals) on
-    the n recorded angles, and TE at every time step of the recorded revolution.
-    Raises ConvergenceError."""
-    dtheta = 2 * np.pi / (n * substeps)
-    theta0 = -n_run_in * substeps * dtheta
-    q0, v0, a0 = _quasistatic_start(model, theta0, dtheta, xtol, ftol, max_iter)
-    q_out = np.empty((n, N_DOF))
-    iterations = np.zeros(n, np.int64)
-    residuals = np.zeros(n)
-    q_out[0] = q0  # overwritten by the run-in's last step when there is a run-in
+def _lockstep_key(model: ReducerModel) -> bytes:
+    """What models integrated in lockstep must share: everything but their errors."""
     t = model.table
     p = model.parameters
-    te_steps = np.empty((n - 1) * substeps + 1)
-    te_steps[0] = q0[OUTPUT_ROTATION]  # overwritten by the run-in's last step when there is a run-in
-    failed, status, res = _newmark_sweep(
-        theta0, dtheta, (n_run_in + n - 1) * substeps, n_run_in * substeps, substeps, q0, v0, a0,
-        model.carrier_speed, gamma, beta, model.geo, model.planet_directions, model.disc_directions,
-        model.pin_directions, model.err_vectors, model.err_pins, model.profile, model.profile_orders, model.mass,
-        model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale,
-        xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations, residuals, te_steps)
-    if failed >= 0:
-        raise ConvergenceError("dynamic", int(failed), float(theta0 + failed * dtheta), int(status), float(res))
-    return q_out, iterations, residuals, te_steps
+    parts = [model.geo, model.pin_directions, model.planet_directions, model.disc_directions, model.mass,
+             model.load, model.regularisation, model.length_scale, t.kind, t.law, t.constant, t.compression_only,
+             t.dofs, t.n_local, np.array([model.carrier_speed, p.damping_ratio, p.damping_ramp_depth])]
+    return b"".join(np.ascontiguousarray(part).tobytes() for part in parts)
+
+
+def _lockstep_groups(runs: list) -> list[list]:
+    """The runs in groups of at most LANES that can be integrated in lockstep, in order."""
+    by_key = {}
+    for run in runs:
+        by_key.setdefault(_lockstep_key(run.model), []).append(run)
+    return [group[k:k + LANES] for group in by_key.values() for k in range(0, len(group), LANES)]
+
+
+def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int, gamma, beta, xtol, ftol,
+               max_iter) -> list:
+    """One Newmark integration of up to LANES models in lockstep: ``n_run_in`` + ``n`` - 1
+    recorded steps of 2 pi / n of the carrier, each taken in ``substeps`` time steps.
+    Per model, (q, iterations, residuals) on the n recorded angles and TE at every time
+    step of the recorded revolution, or the ConvergenceError of its failure."""
+    dtheta = 2 * np.pi / (n * substeps)
+    theta0 = -n_run_in * substeps * dtheta
+    outcomes = []
+    for model in models:
+        try:
+            outcomes.append(_quasistatic_start(model, theta0, dtheta, xtol, ftol, max_iter))
+        except ConvergenceError as error:
+            outcomes.append(error)
+    live = np.array([k < len(models) and not isinstance(outcomes[k], ConvergenceError) for k in range(LANES)])
+    if not live.any():
+        return outcomes
+    lead = models[int(np.argmax(live))]
+    lane_models = [models[k] if live[k] else lead for k in range(LANES)]
+    starts = [outcomes[k] if live[k] else outcomes[int(np.argmax(live))] for k in range(LANES)]
+    q0, v0, a0 = (np.ascontiguousarray(np.stack([start[i] for start in starts], axis=1)) for i in range(3))
+    q_out = np.empty((LANES, n, N_DOF))
+    iterations = np.zeros((LANES, n), np.int64)
+    residuals = np.zeros((LANES, n))
+    q_out[:, 0] = q0.T  # overwritten by the run-in's last step when there is a run-in
+    te_steps = np.empty((LANES, (n - 1) * substeps + 1))
+    te_steps[:, 0] = q0[OUTPUT_ROTATION]  # overwritten by the run-in's last step when there is a run-in
+    failed = np.empty((4, LANES))
+    t = lead.table
+    p = lead.parameters
+    _newmark_sweep(
+        live, theta0, dtheta, (n_run_in + n - 1) * substeps, n_run_in * substeps, substeps, q0, v0, a0,
+        lead.carrier_speed, gamma, beta, lead.geo, lead.planet_directions, lead.disc_directions,
+        lead.pin_directions, np.stack([m.err_vectors for m in lane_models]),
+        np.stack([m.err_pins for m in lane_models]), np.stack([m.profile for m in lane_models]),
+        np.stack([m.profile_orders for m in lane_models]), lead.mass, lead.load, t.arrays(),
+        np.stack([m.table.clearance for m in lane_models]), p.damping_ratio, p.damping_ramp_depth,
+        lead.regularisation, lead.length_scale, xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations,
+        residuals, te_steps, failed)
+    for k in range(len(models)):
+        if not live[k]:
+            continue
+        if failed[0, k] >= 0:
+            step = int(failed[0, k])
+            outcomes[k] = ConvergenceError("dynamic", step, float(theta0 + step * dtheta), int(failed[1, k]),
+                                           float(failed[2, k]))
+        else:
+            outcomes[k] = (q_out[k], iterations[k], residuals[k], te_steps[k], int(failed[3, k]))
+    return outcomes

@@ -1,0 +1,593 @@
+"""The dynamic solver's Newton iteration for LANES error sets at once, on SIMD lanes.
+
+A dynamic time step is small, dense and serial: a 20-DOF residual, a 20 x 20
+tangent, a block factorisation, three or four chord iterations.  One error set
+at a time, most of that work (the bearings, the meshes, the factorisation and
+the back-substitutions, the Newton loop's vector work) is scalar code.  But the
+error sets of a tolerance study share everything except their errors, and at
+the same time step their gap rows A, A' (hence the reduced masses) are the
+same: only the gap offsets b, b', the clearances and the states differ.  So
+``LANES`` sets are integrated in lockstep, with every per-DOF quantity laid out
+lanes-last, ``x[..., lane]``, and the innermost loop of every kernel here runs
+over the lanes: the compiler runs it on SIMD registers, one error set per lane.
+
+The pin contacts are the exception: they already run on SIMD lanes across the
+80 pins (:func:`rvmodel.assembly._pin_contacts`), and are evaluated lane by
+lane.
+
+Every lane makes its own decisions, exactly as :func:`rvmodel.assembly.newton_solve`
+would on its own: a lane's iterates, and its result, depend on its own data only,
+never on the other lanes (a test checks this bit for bit).  The common path -
+Newton's first step from the tangent at the predictor, then chord steps with the
+same factors while they contract - is taken here; a lane that needs anything
+else (a fresh tangent, a line search, a pivot too small for the block
+factorisation, a non-finite value) leaves the lockstep at that time step and is
+solved by :func:`~rvmodel.assembly.newton_solve` from its predictor, alone.
+
+Layouts: q, v, F, R, acc_const, vel_const (n, L); K (n, n, L); b, bdot
+(N_ELEMENTS, 2, L), read for the elements other than the pins; pins, pin_rates
+(L, 4, 80), whose rows 0-2 are read from pins[0], pin_rates[0] (the same for all
+lanes) and row 3 per lane; clearance (N_ELEMENTS, L).  A, Adot, m_eq are the lanes' common ones.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from numba.np.unsafe.ndarray import to_fixed_tuple
+
+from ._jit import kernel, FAST
+from .assembly import (BEARINGS, CHORD_CONTRACTION, CRANK_PIVOT_RATIO, GROUP_FIRST, GROUP_SIZE, N_CRANK_DOFS,
+                       CRANK_DOF0, NEWTON_CONVERGED, _GROUP_COLUMNS, _INV, _MCG, _W, _pin_contacts, bearing_law,
+                       mesh_law, newton_solve)
+from .elements import CARRIER_BEARING, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, PIN0, SUN_SUPPORT
+
+__all__ = ["LANES", "lanes_workspace", "residual_lanes", "factor_tangent_lanes", "solve_factored_tangent_lanes",
+           "newton_solve_lanes", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE"]
+
+#: Error sets per lockstep batch: 8 doubles, one AVX-512 register or two AVX2 ones.
+LANES = 8
+
+#: A lane's state in :func:`newton_solve_lanes`: still iterating in lockstep; converged
+#: (or not live); to be solved alone by :func:`~rvmodel.assembly.newton_solve`.
+LANE_ACTIVE, LANE_DONE, LANE_ALONE = 0, 1, 2
+
+# rows of the elements' work array (rows, element x lane): gap, rate, law inputs and results
+_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _CLEARANCE, _CONSTANT, _MASS = range(15)
+_WORK_ROWS = 15
+
+
+@kernel()
+def lanes_workspace(n):
+    """Work arrays of :func:`newton_solve_lanes` for ``n`` DOFs: lane vectors (11, n, L),
+    lane matrices (2, n, n, L), two sets of factors (4, 3, 24, L) and (9, 9, L) (the ones
+    in use and a fresh tangent's), the elements' work (15, bearings x L), an element's
+    tangent rows (2, 6, L), per-lane numbers (5, L) and flags (5, L), vectors (4, n): one
+    lane's, for a lane solved alone, and the inverse length scales, and that lane's pin
+    rows and rates (2, 4, 80)."""
+    return (np.empty((11, n, LANES)), np.empty((2, n, n, LANES)), np.empty((2, 4, 3, _GROUP_COLUMNS, LANES)),
+            np.empty((2, N_CRANK_DOFS, N_CRANK_DOFS, LANES)), np.empty((_WORK_ROWS, BEARINGS.shape[0] * LANES)),
+            np.empty((2, 6, LANES)), np.empty((5, LANES)), np.empty((5, LANES), np.int64), np.empty((4, n)),
+            np.empty((2, 4, N_PIN_CONTACTS)))
+
+
+@kernel(fastmath=FAST, inline="always")
+def _gather_gap(work, c0, e, nl, q, v, A, b, Adot, bdot, dofs, rows):
+    """Gap vectors d = A q + b and rates w = A q' + A' q + b' of element e in every lane, into
+    columns c0 .. c0 + L of the work rows _DX, _DY, _WX, _WY (``rows`` = 1: d_x and w_x only)."""
+    for r in range(rows):
+        g, gd = lanes_of(b[e, r]), lanes_of(bdot[e, r])
+        for l in range(LANES):
+            work[_DX + r, c0 + l] = g[l]
+            work[_WX + r, c0 + l] = gd[l]
+    for m in range(nl):
+        d = dofs[e, m]
+        qm, vm = lanes_of(q[d]), lanes_of(v[d])
+        for r in range(rows):
+            a, ad = A[e, r, m], Adot[e, r, m]
+            g, gd = lanes_of(work[_DX + r, c0:c0 + LANES]), lanes_of(work[_WX + r, c0:c0 + LANES])
+            for l in range(LANES):
+                work[_DX + r, c0 + l] = g[l] + a * qm[l]
+                work[_WX + r, c0 + l] = gd[l] + a * vm[l] + ad * qm[l]
+
+
+@kernel(fastmath=FAST, inline="always")
+def _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ramp_depth, want_tangent, F, K,
+                    work, G):
+    """The damped Palmgren bearings (:func:`rvmodel.assembly._bearings`) of every lane.
+
+    The force laws run as one loop over (bearing, lane), like the pins' loop, which the
+    compiler runs on SIMD lanes; the gathers and scatters load each lane vector whole."""
+    kind, law, constant, _, compression_only, dofs, n_local = table
+    nb = BEARINGS.shape[0]
+    for i in range(nb):
+        e = BEARINGS[i]
+        _gather_gap(work, i * LANES, e, n_local[e], q, v, A, b, Adot, bdot, dofs, 2)
+        gap = lanes_of(clearance[e])
+        for l in range(LANES):
+            work[_CLEARANCE, i * LANES + l] = gap[l]
+            work[_CONSTANT, i * LANES + l] = constant[e]
+            work[_MASS, i * LANES + l] = m_eq[e]
+    for c in range(nb * LANES):
+        phi, nx, ny, j00, j01, j10, j11, damper, _ = bearing_law(
+            work[_DX, c], work[_DY, c], work[_WX, c], work[_WY, c], work[_CLEARANCE, c], work[_CONSTANT, c],
+            work[_MASS, c], zeta, ramp_depth, True)
+        work[_PHI, c] = phi
+        work[_NX, c] = nx
+        work[_NY, c] = ny
+        work[_J00, c] = j00
+        work[_J01, c] = j01
+        work[_J10, c] = j10
+        work[_J11, c] = j11
+        work[_C, c] = damper
+    for i in range(nb):
+        e = BEARINGS[i]
+        nl = n_local[e]
+        c0 = i * LANES
+        phi, nx, ny = (lanes_of(work[_PHI, c0:c0 + LANES]), lanes_of(work[_NX, c0:c0 + LANES]),
+                       lanes_of(work[_NY, c0:c0 + LANES]))
+        for m in range(nl):
+            d = dofs[e, m]
+            a0, a1 = A[e, 0, m], A[e, 1, m]
+            f = lanes_of(F[d])
+            for l in range(LANES):
+                F[d, l] = f[l] + phi[l] * (a0 * nx[l] + a1 * ny[l])
+        if not want_tangent:
+            continue
+        j00, j01, j10, j11 = (lanes_of(work[_J00, c0:c0 + LANES]), lanes_of(work[_J01, c0:c0 + LANES]),
+                              lanes_of(work[_J10, c0:c0 + LANES]), lanes_of(work[_J11, c0:c0 + LANES]))
+        c = lanes_of(work[_C, c0:c0 + LANES])
+        for m in range(nl):
+            a0, a1 = A[e, 0, m], A[e, 1, m]
+            r0, r1 = c1 * a0 + Adot[e, 0, m], c1 * a1 + Adot[e, 1, m]
+            for l in range(LANES):
+                proj = c[l] * (nx[l] * r0 + ny[l] * r1)
+                G[0, m, l] = j00[l] * a0 + j01[l] * a1 + nx[l] * proj
+                G[1, m, l] = j10[l] * a0 + j11[l] * a1 + ny[l] * proj
+        for m in range(nl):
+            dm = dofs[e, m]
+            a0, a1 = A[e, 0, m], A[e, 1, m]
+            for k in range(nl):
+                dk = dofs[e, k]
+                kk, g0, g1 = lanes_of(K[dm, dk]), lanes_of(G[0, k]), lanes_of(G[1, k])
+                for l in range(LANES):
+                    K[dm, dk, l] = kk[l] + a0 * g0[l] + a1 * g1[l]
+
+
+@kernel(fastmath=FAST, inline="always")
+def _sun_support_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, want_tangent, F, K):
+    """The damped sun support (:func:`rvmodel.assembly._sun_support`) of every lane: its
+    rows of A are the unit rows on the sun's x, y (a test holds the layout)."""
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
+    e = SUN_SUPPORT
+    k = constant[e]
+    c = 2.0 * zeta * math.sqrt(k * m_eq[e])
+    for r in range(2):
+        d = dofs[e, r]
+        f, qd, vd, br, bdr = lanes_of(F[d]), lanes_of(q[d]), lanes_of(v[d]), lanes_of(b[e, r]), lanes_of(bdot[e, r])
+        for l in range(LANES):
+            F[d, l] = f[l] + k * (qd[l] + br[l]) + c * (vd[l] + bdr[l])
+        if want_tangent:
+            kk = lanes_of(K[d, d])
+            for l in range(LANES):
+                K[d, d, l] = kk[l] + k + c * c1
+
+
+@kernel(fastmath=FAST, inline="always")
+def _meshes_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G):
+    """The damped sun-planet meshes (:func:`rvmodel.assembly._meshes`) of every lane, their
+    laws as one loop over (mesh, lane)."""
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
+    for i in range(N_CRANKS):
+        e = MESH0 + i
+        _gather_gap(work, i * LANES, e, 5, q, v, A, b, Adot, bdot, dofs, 1)
+        for l in range(LANES):
+            work[_CONSTANT, i * LANES + l] = constant[e]
+            work[_MASS, i * LANES + l] = m_eq[e]
+    for c in range(N_CRANKS * LANES):
+        _, phi, slope, damper, _ = mesh_law(work[_DX, c], work[_WX, c], work[_CONSTANT, c], work[_MASS, c], zeta,
+                                            ramp_depth, True)
+        work[_PHI, c] = phi
+        work[_NX, c] = slope
+        work[_C, c] = damper
+    for i in range(N_CRANKS):
+        e = MESH0 + i
+        c0 = i * LANES
+        phi, slope, c = (lanes_of(work[_PHI, c0:c0 + LANES]), lanes_of(work[_NX, c0:c0 + LANES]),
+                         lanes_of(work[_C, c0:c0 + LANES]))
+        for m in range(5):
+            d = dofs[e, m]
+            a = A[e, 0, m]
+            f = lanes_of(F[d])
+            for l in range(LANES):
+                F[d, l] = f[l] + phi[l] * a
+        if want_tangent:
+            for m in range(5):
+                a = A[e, 0, m]
+                r = c1 * a + Adot[e, 0, m]
+                for l in range(LANES):
+                    G[0, m, l] = slope[l] * a + c[l] * r
+            for m in range(5):
+                dm = dofs[e, m]
+                a = A[e, 0, m]
+                for n in range(5):
+                    dn = dofs[e, n]
+                    kk, gn = lanes_of(K[dm, dn]), lanes_of(G[0, n])
+                    for l in range(LANES):
+                        K[dm, dn, l] = kk[l] + a * gn[l]
+
+
+@kernel(fastmath=FAST)
+def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, clearance,
+                   m_eq, zeta, ramp_depth, regularisation, want_tangent, F, K, R, inverse_scale, work, G, norm):
+    """The damped residual of :func:`rvmodel.assembly.residual` (R, and its tangent in K)
+    in every lane, and each lane's scaled max-norm into ``norm`` (L).  The pins are
+    evaluated only in the ``live`` lanes: the others hold no error set (a batch's padding)."""
+    kind, law, constant, _, compression_only, dofs, n_local = table
+    n = q.shape[0]
+    for i in range(n):
+        x = lanes_of(q[i])
+        for l in range(LANES):
+            F[i, l] = regularisation[i] * x[l]
+    if want_tangent:
+        K[:, :, :] = 0.0
+        for i in range(n):
+            for l in range(LANES):
+                K[i, i, l] = regularisation[i]
+    pin_constant, pin_m_eq = constant[PIN0:CARRIER_BEARING], m_eq[PIN0:CARRIER_BEARING]
+    for l in range(LANES):
+        if not live[l]:
+            continue
+        q_l, v_l, F_l, K_l = q[:, l], v[:, l], F[:, l], K[:, :, l]
+        for j in range(N_DISCS):
+            if want_tangent:
+                _pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
+                              True, True, F_l, K_l)
+            else:
+                _pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
+                              True, False, F_l, K_l)
+    _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
+    _sun_support_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, want_tangent, F, K)
+    _meshes_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
+    for l in range(LANES):
+        norm[l] = 0.0
+    for i in range(n):
+        f, x, ac, largest = lanes_of(F[i]), lanes_of(q[i]), lanes_of(acc_const[i]), lanes_of(norm)
+        for l in range(LANES):
+            r = f[l] + mass[i] * (c0 * x[l] + ac[l]) - f_ext[i]
+            R[i, l] = r
+            norm[l] = max(largest[l], abs(r) * inverse_scale[i])
+        if want_tangent:
+            kk = lanes_of(K[i, i])
+            for l in range(LANES):
+                K[i, i, l] = kk[l] + mass[i] * c0
+
+
+@kernel(inline="always")
+def lanes_of(x):
+    """The LANES values of a lane vector (a 1-d view) as a tuple: loaded together, before
+    anything is stored, so that LLVM's SLP vectoriser can pack them into SIMD registers
+    (it cannot prove that a store to one array leaves another unchanged, and so would
+    keep loads that follow a store in their scalar order)."""
+    return to_fixed_tuple(x, LANES)
+
+
+@kernel(fastmath=FAST, inline="always")
+def _factor_group_lanes(M, first, size, B, S, ok, inv):
+    """:func:`rvmodel.assembly._factor_group` in every lane; a lane with a zero pivot gets
+    ok = 0 (its factors are then not used)."""
+    for a in range(size):
+        for k in range(size):
+            x = lanes_of(M[first + a, first + k])
+            for l in range(LANES):
+                B[a, k, l] = x[l]
+                B[a, _INV + k, l] = 1.0 if a == k else 0.0
+        for m in range(N_CRANK_DOFS):
+            x = lanes_of(M[first + a, CRANK_DOF0 + m])
+            y = lanes_of(M[CRANK_DOF0 + m, first + a])
+            for l in range(LANES):
+                B[a, _W + m, l] = x[l]
+                B[a, _MCG + m, l] = y[l]
+    for col in range(size):
+        pivot = lanes_of(B[col, col])
+        good = lanes_of(ok)
+        for l in range(LANES):
+            ok[l] = good[l] if pivot[l] != 0.0 else 0
+            inv[l] = 1.0 / pivot[l] if pivot[l] != 0.0 else 0.0
+        scale = lanes_of(inv)
+        for k in range(_MCG):
+            x = lanes_of(B[col, k])
+            for l in range(LANES):
+                B[col, k, l] = x[l] * scale[l]
+        for a in range(size):
+            if a != col:
+                factor = lanes_of(B[a, col])
+                for k in range(_MCG):
+                    x = lanes_of(B[a, k])
+                    y = lanes_of(B[col, k])
+                    for l in range(LANES):
+                        B[a, k, l] = x[l] - factor[l] * y[l]
+    for m in range(N_CRANK_DOFS):
+        for a in range(size):
+            coupling = lanes_of(B[a, _MCG + m])
+            for n in range(N_CRANK_DOFS):
+                x = lanes_of(S[m, n])
+                y = lanes_of(B[a, _W + n])
+                for l in range(LANES):
+                    S[m, n, l] = x[l] - coupling[l] * y[l]
+
+
+@kernel(fastmath=FAST)
+def factor_tangent_lanes(M, groups, S, ok, inv):
+    """:func:`rvmodel.assembly.factor_tangent` in every lane: ``ok`` (L) is 0 in a lane
+    whose pivots the block factorisation cannot take (it is solved alone, by pivoting);
+    ``inv`` (L) is scratch."""
+    for l in range(LANES):
+        ok[l] = 1
+    for m in range(N_CRANK_DOFS):
+        for n in range(N_CRANK_DOFS):
+            x = lanes_of(M[CRANK_DOF0 + m, CRANK_DOF0 + n])
+            for l in range(LANES):
+                S[m, n, l] = x[l]
+    for g in range(4):
+        _factor_group_lanes(M, GROUP_FIRST[g], GROUP_SIZE[g], groups[g], S, ok, inv)
+    for col in range(N_CRANK_DOFS):
+        biggest = lanes_of(S[col, col])
+        for l in range(LANES):
+            inv[l] = abs(biggest[l])
+        for row in range(col + 1, N_CRANK_DOFS):
+            x = lanes_of(S[row, col])
+            y = lanes_of(inv)
+            for l in range(LANES):
+                inv[l] = max(y[l], abs(x[l]))
+        pivot = lanes_of(S[col, col])
+        largest = lanes_of(inv)
+        good = lanes_of(ok)
+        for l in range(LANES):
+            fine = abs(pivot[l]) >= CRANK_PIVOT_RATIO * largest[l] and largest[l] > 0.0
+            ok[l] = good[l] if fine else 0
+            inv[l] = 1.0 / pivot[l] if fine else 0.0
+        scale = lanes_of(inv)
+        for row in range(col + 1, N_CRANK_DOFS):
+            x = lanes_of(S[row, col])
+            for l in range(LANES):
+                S[row, col, l] = x[l] * scale[l]
+            factor = lanes_of(S[row, col])
+            for k in range(col + 1, N_CRANK_DOFS):
+                x = lanes_of(S[row, k])
+                y = lanes_of(S[col, k])
+                for l in range(LANES):
+                    S[row, k, l] = x[l] - factor[l] * y[l]
+    return ok
+
+
+@kernel(fastmath=FAST)
+def solve_factored_tangent_lanes(groups, S, y, x):
+    """x = M^-1 y in every lane, from the factors of :func:`factor_tangent_lanes`."""
+    for g in range(4):
+        first = GROUP_FIRST[g]
+        for a in range(GROUP_SIZE[g]):
+            for l in range(LANES):
+                x[first + a, l] = 0.0
+            for k in range(GROUP_SIZE[g]):
+                z = lanes_of(x[first + a])
+                w = lanes_of(groups[g, a, _INV + k])
+                u = lanes_of(y[first + k])
+                for l in range(LANES):
+                    x[first + a, l] = z[l] + w[l] * u[l]
+    for m in range(N_CRANK_DOFS):
+        s = lanes_of(y[CRANK_DOF0 + m])
+        for l in range(LANES):
+            x[CRANK_DOF0 + m, l] = s[l]
+        for g in range(4):
+            for a in range(GROUP_SIZE[g]):
+                z = lanes_of(x[CRANK_DOF0 + m])
+                w = lanes_of(groups[g, a, _MCG + m])
+                u = lanes_of(x[GROUP_FIRST[g] + a])
+                for l in range(LANES):
+                    x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
+        for k in range(m):
+            z = lanes_of(x[CRANK_DOF0 + m])
+            w = lanes_of(S[m, k])
+            u = lanes_of(x[CRANK_DOF0 + k])
+            for l in range(LANES):
+                x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
+    for m in range(N_CRANK_DOFS - 1, -1, -1):
+        for k in range(m + 1, N_CRANK_DOFS):
+            z = lanes_of(x[CRANK_DOF0 + m])
+            w = lanes_of(S[m, k])
+            u = lanes_of(x[CRANK_DOF0 + k])
+            for l in range(LANES):
+                x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
+        z = lanes_of(x[CRANK_DOF0 + m])
+        w = lanes_of(S[m, m])
+        for l in range(LANES):
+            x[CRANK_DOF0 + m, l] = z[l] / w[l]
+    for g in range(4):
+        first = GROUP_FIRST[g]
+        for a in range(GROUP_SIZE[g]):
+            for n in range(N_CRANK_DOFS):
+                z = lanes_of(x[first + a])
+                w = lanes_of(groups[g, a, _W + n])
+                u = lanes_of(x[CRANK_DOF0 + n])
+                for l in range(LANES):
+                    x[first + a, l] = z[l] - w[l] * u[l]
+
+
+@kernel(fastmath=FAST, inline="always")
+def _take_lanes(take, x, y, weight):
+    """In the lanes with take = 1, x[:, l] becomes weight * x[:, l] + y[:, l] (weight 1: take
+    a step y; 0: copy y); elsewhere it is left as it is."""
+    flags = lanes_of(take)
+    for i in range(x.shape[0]):
+        old, new = lanes_of(x[i]), lanes_of(y[i])
+        for l in range(LANES):
+            x[i, l] = weight * old[l] + new[l] if flags[l] != 0 else old[l]
+
+
+@kernel()
+def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates,
+                       table, clearance, lane_clearance, lane_b, lane_bdot, m_eq, zeta, ramp_depth, regularisation,
+                       length_scale, xtol, ftol, max_iter, chord_step, workspace, scalar_workspace, status, iterations,
+                       norms, alone):
+    """Solve R(q) = 0 in place in every live lane; per lane, ``status``, ``iterations`` and
+    ``norms`` as :func:`rvmodel.assembly.newton_solve` returns them (dead lanes: 0, 0, 0),
+    and ``alone`` whether the lane was solved alone.
+
+    Each lane takes the steps newton_solve would take, with the same tests and constants:
+    Newton's step from the tangent at the start, then chord steps with the same factors,
+    and a fresh tangent (evaluated and factored in lockstep, taken by the lanes that need
+    it) after a step beyond ``chord_step`` or a contraction worse than CHORD_CONTRACTION.
+    Every lane evaluates its first residual with the tangent and the others without it
+    (a fresh tangent is evaluated apart), so that a lane's numbers never depend on what
+    the other lanes need.  A lane
+    that needs a line search, or a factorisation by pivoting, is solved instead by
+    newton_solve, alone, from its start: ``lane_b``, ``lane_bdot`` (L, N_ELEMENTS, 2) and
+    ``lane_clearance`` (L, N_ELEMENTS) are the lanes' offsets and clearances in the scalar
+    layout, for that.
+    """
+    n = q.shape[0]
+    vectors, matrices, factor_groups, factor_cranks, bearing_work, G, numbers, flags, lane_vectors, lane_pins = \
+        workspace
+    v, F, R, dq, trial, F_t, R_t, rhs, start, F_k, R_k = (
+        vectors[0], vectors[1], vectors[2], vectors[3], vectors[4], vectors[5], vectors[6], vectors[7], vectors[8],
+        vectors[9], vectors[10])
+    K, K_t = matrices[0], matrices[1]
+    groups, crank_system, fresh_groups, fresh_cranks = factor_groups[0], factor_cranks[0], factor_groups[1], \
+        factor_cranks[1]
+    norm, norm_t, step, previous_step, inv = numbers[0], numbers[1], numbers[2], numbers[3], numbers[4]
+    state, ok, take, chords, refresh = flags[0], flags[1], flags[2], flags[3], flags[4]
+    q_l, acc_l, vel_l, inverse_scale = lane_vectors[0], lane_vectors[1], lane_vectors[2], lane_vectors[3]
+    for i in range(n):
+        inverse_scale[i] = 1.0 / length_scale[i]
+    for l in range(LANES):
+        state[l] = LANE_ACTIVE if live[l] else LANE_DONE
+        status[l] = NEWTON_CONVERGED
+        iterations[l] = 0
+        norms[l] = 0.0
+        previous_step[l] = 0.0
+        chords[l] = 0
+    for i in range(n):
+        x, w = lanes_of(q[i]), lanes_of(vel_const[i])
+        for l in range(LANES):
+            start[i, l] = x[l]
+            v[i, l] = c1 * x[l] + w[l]
+    residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, clearance,
+                   m_eq, zeta, ramp_depth, regularisation, True, F, K, R, inverse_scale, bearing_work, G, norm)
+    factor_tangent_lanes(K, groups, crank_system, ok, inv)
+    for l in range(LANES):
+        if state[l] == LANE_ACTIVE and not (math.isfinite(norm[l]) and ok[l] != 0):
+            state[l] = LANE_ALONE
+    for iteration in range(1, max_iter + 1):
+        for l in range(LANES):
+            if state[l] == LANE_ACTIVE and norm[l] <= ftol:
+                state[l] = LANE_DONE
+                iterations[l] = iteration - 1
+                norms[l] = norm[l]
+        for i in range(n):
+            x = lanes_of(R[i])
+            for l in range(LANES):
+                rhs[i, l] = -x[l]
+        solve_factored_tangent_lanes(groups, crank_system, rhs, dq)
+        for l in range(LANES):
+            step[l] = 0.0
+        for i in range(n):
+            x, largest = lanes_of(dq[i]), lanes_of(step)
+            for l in range(LANES):
+                step[l] = max(largest[l], abs(x[l]) * length_scale[i])
+        any_active = False
+        any_refresh = False
+        for l in range(LANES):
+            take[l] = 0
+            refresh[l] = 0
+            if state[l] != LANE_ACTIVE:
+                continue
+            s = step[l]
+            if not math.isfinite(s):
+                state[l] = LANE_ALONE
+                continue
+            theta = s / previous_step[l] if previous_step[l] > 0.0 else 1.0
+            trusted = chords[l] != 1  # chords: the steps taken with these factors before this one
+            if s <= xtol or (trusted and previous_step[l] > 0.0 and theta < 0.5
+                             and theta / (1.0 - theta) * s <= xtol):
+                take[l] = 1
+                state[l] = LANE_DONE
+                iterations[l] = iteration
+                norms[l] = norm[l]
+            else:
+                any_active = True
+                # newton_solve evaluates the tangent again at the end of this step
+                if s > chord_step or (previous_step[l] > 0.0 and theta > CHORD_CONTRACTION):
+                    refresh[l] = 1
+                    any_refresh = True
+        _take_lanes(take, q, dq, 1.0)
+        if not any_active:
+            break
+        moving = lanes_of(state)
+        for i in range(n):
+            x, d, w = lanes_of(q[i]), lanes_of(dq[i]), lanes_of(vel_const[i])
+            for l in range(LANES):
+                y = x[l] + (d[l] if moving[l] == LANE_ACTIVE else 0.0)
+                trial[i, l] = y
+                v[i, l] = c1 * y + w[l]
+        residual_lanes(live, trial, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
+                       clearance, m_eq, zeta, ramp_depth, regularisation, False, F_t, K_t, R_t, inverse_scale,
+                       bearing_work, G, norm_t)
+        for l in range(LANES):
+            take[l] = 0
+            if state[l] != LANE_ACTIVE:
+                refresh[l] = 0
+                continue
+            # newton_solve's line search accepts the full step on this test (damped: no potential)
+            if math.isfinite(norm_t[l]) and norm_t[l] <= (1.0 - 1e-4) * norm[l]:
+                take[l] = 1
+                norm[l] = norm_t[l]
+                previous_step[l] = step[l]
+                chords[l] += 1
+            else:
+                state[l] = LANE_ALONE
+                refresh[l] = 0
+        _take_lanes(take, q, trial, 0.0)
+        _take_lanes(take, R, R_t, 0.0)
+        if any_refresh:
+            residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
+                           clearance, m_eq, zeta, ramp_depth, regularisation, True, F_k, K_t, R_k, inverse_scale,
+                           bearing_work, G, norm_t)
+            factor_tangent_lanes(K_t, fresh_groups, fresh_cranks, ok, inv)
+            _take_lanes(refresh, groups.reshape((-1, LANES)), fresh_groups.reshape((-1, LANES)), 0.0)
+            _take_lanes(refresh, crank_system.reshape((-1, LANES)), fresh_cranks.reshape((-1, LANES)), 0.0)
+            for l in range(LANES):
+                if refresh[l] != 0:
+                    chords[l] = 0
+                    if ok[l] == 0:
+                        state[l] = LANE_ALONE
+    for l in range(LANES):
+        if state[l] == LANE_ACTIVE:
+            state[l] = LANE_ALONE  # max_iter steps: newton_solve decides
+    sv, sm, sg, sc, sw = scalar_workspace
+    kind, law, constant, _, compression_only, dofs, n_local = table
+    for l in range(LANES):
+        alone[l] = state[l] == LANE_ALONE
+        if state[l] != LANE_ALONE:
+            continue
+        for i in range(n):
+            q_l[i] = start[i, l]
+            acc_l[i] = acc_const[i, l]
+            vel_l[i] = vel_const[i, l]
+        # the lanes share the pin rows (in pins[0]); each has its own offsets (row 3)
+        lane_pins[0, :3] = pins[0, :3]
+        lane_pins[1, :3] = pin_rates[0, :3]
+        lane_pins[0, 3] = pins[l, 3]
+        lane_pins[1, 3] = pin_rates[l, 3]
+        st, it, res = newton_solve(q_l, mass, c0, acc_l, c1, vel_l, f_ext, A,
+                                   lane_b[l], Adot, lane_bdot[l], lane_pins[0], lane_pins[1],
+                                   (kind, law, constant, lane_clearance[l], compression_only, dofs, n_local), m_eq, zeta,
+                                   ramp_depth, regularisation, True, length_scale, xtol, ftol, max_iter, chord_step,
+                                   sv, sm, sg, sc, sw)
+        for i in range(n):
+            q[i, l] = q_l[i]
+        status[l] = st
+        iterations[l] = it
+        norms[l] = res

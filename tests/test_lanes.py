@@ -1,0 +1,109 @@
+"""The lockstep dynamic solver (rvmodel.lanes): each error set takes the Newton steps
+newton_solve would take, and its numbers never depend on the sets beside it."""
+
+import numpy as np
+import pytest
+
+from rvmodel import ErrorSet, build_model
+from rvmodel.assembly import newton_solve, newton_workspace, reduced_masses
+from rvmodel.elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry_lanes
+from rvmodel.lanes import LANES, lanes_workspace, newton_solve_lanes
+from rvmodel.solvers import solve_dynamic, solve_dynamic_batch, solve_quasistatic
+from rvmodel.solvers.dynamic import DYNAMIC_CHORD_STEP, newmark_coefficients
+
+FAST = dict(steps_per_crank_rev=16, run_in_revolutions=0.02, resolution_tolerance_arcsec=None, max_refinements=0)
+
+
+def _cam(e):
+    return build_model(None, ErrorSet.from_dict({
+        "cam_eccentricity": {"magnitude_um": [[e, 0, 0], [0, e, 0]], "phase_deg": [[90, 0, 0], [0, 180, 0]]},
+        "cam_bore_clearance": {"clearance_um": [[2.0, 2.0, 0.0], [2.0, 0.0, 2.0]]}}))
+
+
+def test_a_set_gives_the_same_numbers_whatever_the_sets_beside_it():
+    a, b, c = _cam(3.0), _cam(8.0), build_model(None, ErrorSet.from_dict({"carrier_hole": {"magnitude_um": [4.0, 0.0, 2.0]}}))
+    alone = solve_dynamic(a, **FAST)
+    first, *_ = solve_dynamic_batch([a, b, c], **FAST)
+    *_, last = solve_dynamic_batch([c, b] * 3 + [b, a], **FAST)  # a in the last lane of a full batch
+    assert np.array_equal(first.q, alone.q)
+    assert np.array_equal(last.q, alone.q)
+    assert np.array_equal(last.newton_iterations, alone.newton_iterations)
+
+
+def test_more_sets_than_lanes_and_different_operating_points_are_grouped():
+    fast = build_model(None, ErrorSet(), _operating(3000.0))
+    models = [_cam(float(e)) for e in range(LANES + 2)] + [fast]
+    results = solve_dynamic_batch(models, **FAST)
+    assert [r.model for r in results] == models
+    assert np.array_equal(results[-1].q, solve_dynamic(fast, **FAST).q)
+    assert np.array_equal(results[LANES + 1].q, solve_dynamic(models[LANES + 1], **FAST).q)
+
+
+def _operating(rpm):
+    from rvmodel.parameters import OperatingPoint
+    return OperatingPoint(output_speed_rpm=rpm / 81.0)
+
+
+def _newmark_step_inputs(model, theta, start_offsets):
+    """The equations of one dynamic time step at carrier angle theta (400 steps per crank
+    revolution), in every lane, about the quasi-static state there; Newton starts from that
+    state plus each lane's offset (m, on every DOF)."""
+    gamma, beta = newmark_coefficients(0.05)
+    dt = 2 * np.pi / 16384 / model.carrier_speed
+    c0, c1 = 1.0 / (beta * dt * dt), gamma / (beta * dt)
+    q_static = solve_quasistatic(model, steps_per_crank_rev=4).q[0]
+    A, Adot = np.empty((N_ELEMENTS, 2, 6)), np.empty((N_ELEMENTS, 2, 6))
+    lane_b, lane_bdot = np.zeros((LANES, N_ELEMENTS, 2)), np.zeros((LANES, N_ELEMENTS, 2))
+    pins, pin_rates = np.zeros((LANES, 4, N_PIN_CONTACTS)), np.zeros((LANES, 4, N_PIN_CONTACTS))
+    stack = lambda x: np.ascontiguousarray(np.stack([x] * LANES))  # noqa: E731
+    element_geometry_lanes(theta, model.carrier_speed, model.geo, model.planet_directions, model.disc_directions,
+                           model.pin_directions, stack(model.err_vectors), stack(model.err_pins),
+                           stack(model.profile), stack(model.profile_orders), A, lane_b, pins, Adot, lane_bdot,
+                           pin_rates)
+    t = model.table
+    m_eq = np.empty(N_ELEMENTS)
+    reduced_masses(A, pins[0], t.kind, t.dofs, t.n_local, 1.0 / model.mass, m_eq)
+    q0 = np.ascontiguousarray(np.stack([q_static + offset / model.length_scale for offset in start_offsets], 1))
+    return dict(q0=q0, q_static=q_static, c0=c0, c1=c1, A=A, Adot=Adot, lane_b=lane_b, lane_bdot=lane_bdot, pins=pins,
+                pin_rates=pin_rates, m_eq=m_eq)
+
+
+@pytest.mark.parametrize("max_iter", [60, 8])
+def test_lockstep_newton_takes_the_steps_newton_solve_takes_in_each_lane(max_iter):
+    """Starts at the predictor's usual distance and beyond the chord step (fresh tangents,
+    in lockstep), and one 0.3 mm away that needs 9 steps: with max_iter = 8 it leaves the
+    lockstep and newton_solve, alone, gives its verdict (too many iterations)."""
+    model = _cam(5.0)
+    offsets = [2e-8, 1e-9, 5 * DYNAMIC_CHORD_STEP, 3e-4, 0.0, 4e-8, 1e-6, 0.0]
+    live = np.array([True] * 7 + [False])
+    s = _newmark_step_inputs(model, 0.3, offsets)
+    c0, c1 = s["c0"], s["c1"]
+    acc_const = np.ascontiguousarray(np.repeat((-c0 * s["q_static"])[:, None], LANES, 1))
+    vel_const = np.ascontiguousarray(np.repeat((-c1 * s["q_static"])[:, None], LANES, 1))
+    t, p = model.table, model.parameters
+    lane_clearance = np.ascontiguousarray(np.stack([t.clearance] * LANES))
+    q = s["q0"].copy()
+    status, iterations = np.zeros(LANES, np.int64), np.zeros(LANES, np.int64)
+    norms, alone = np.zeros(LANES), np.zeros(LANES, np.bool_)
+    args = (model.mass, c0)
+    newton_solve_lanes(live, q, *args, acc_const, c1, vel_const, model.load, s["A"],
+                       np.ascontiguousarray(s["lane_b"].transpose(1, 2, 0)), s["Adot"],
+                       np.ascontiguousarray(s["lane_bdot"].transpose(1, 2, 0)), s["pins"], s["pin_rates"], t.arrays(),
+                       np.ascontiguousarray(lane_clearance.T), lane_clearance, s["lane_b"], s["lane_bdot"], s["m_eq"],
+                       p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale, 1e-14, 1e-8,
+                       max_iter, DYNAMIC_CHORD_STEP, lanes_workspace(N_DOF), newton_workspace(N_DOF), status, iterations,
+                       norms, alone)
+    pins = s["pins"][0].copy()
+    rates = s["pin_rates"][0].copy()
+    for lane in np.flatnonzero(live):
+        q_alone = s["q0"][:, lane].copy()
+        result = newton_solve(q_alone, model.mass, c0, acc_const[:, lane].copy(), c1, vel_const[:, lane].copy(),
+                              model.load, s["A"], s["lane_b"][lane], s["Adot"], s["lane_bdot"][lane], pins, rates,
+                              t.arrays(), s["m_eq"], p.damping_ratio, p.damping_ramp_depth, model.regularisation, True,
+                              model.length_scale, 1e-14, 1e-8, max_iter, DYNAMIC_CHORD_STEP,
+                              *newton_workspace(N_DOF))
+        assert (status[lane], iterations[lane]) == result[:2], lane
+        assert np.max(np.abs(q[:, lane] - q_alone) * model.length_scale) < 1e-13, lane
+    assert alone.tolist() == [False, False, False, max_iter < 9, False, False, False, False]
+    assert status[3] == (0 if max_iter >= 9 else 1)  # NEWTON_MAX_ITER
+    assert np.array_equal(q[:, 7], s["q0"][:, 7])  # an idle lane is left as it is
