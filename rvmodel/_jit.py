@@ -16,28 +16,23 @@ IEEE meaning.
 SLP vectorisation.  The lockstep kernels (:mod:`rvmodel.lanes`) work on vectors
 of one value per error set, written as short loops that LLVM unrolls; only its
 SLP ("superword") vectoriser packs those into SIMD registers, and numba leaves
-it off by default.  Importing this module turns it on for the process
-(``NUMBA_SLP_VECTORIZE=1``, in the environment too, so that numba's config
-reloads and subprocesses keep it): the lockstep sweep is then 2x faster; the
-one-set kernels were measured 8 % slower with it, and are not used by the
-dynamic solver.
+it off.  :func:`slp_vectorization` turns it on for what is compiled inside it:
+the dynamic solver's lockstep sweep (2x faster with it).  The one-set kernels
+are compiled without it (it made the quasi-static solver 8-11 % slower): the
+warm-up (:mod:`rvmodel._warmup`) compiles them first, outside.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
-import os
 
-os.environ["NUMBA_SLP_VECTORIZE"] = "1"
+import numba
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
-import numba  # noqa: E402  (after the environment is set)
-from llvmlite import ir  # noqa: E402
-from numba import njit, types  # noqa: E402
-from numba.extending import intrinsic  # noqa: E402
-
-numba.config.SLP_VECTORIZE = 1  # numba may have been imported before this module
-
-__all__ = ["kernel", "FAST", "float_bits", "bits_float"]
+__all__ = ["kernel", "FAST", "float_bits", "bits_float", "slp_vectorization"]
 
 kernel = functools.partial(njit, cache=True, error_model="numpy")
 FAST = {"reassoc", "contract", "arcp", "nsz"}
@@ -57,3 +52,15 @@ def bits_float(typingctx, i):
     def codegen(context, builder, signature, args):
         return builder.bitcast(args[0], ir.DoubleType())
     return types.float64(types.int64), codegen
+
+
+@contextlib.contextmanager
+def slp_vectorization():
+    """Kernels compiled inside this context get LLVM's SLP vectoriser (a kernel compiled
+    before, or loaded from the cache, is as it was)."""
+    before = numba.config.SLP_VECTORIZE
+    numba.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.config.SLP_VECTORIZE = before

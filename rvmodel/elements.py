@@ -346,7 +346,7 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
 
         # disc-pin contacts: normal from the pitch point P_j to the pin centre C_k.  Loops
         # without branches (LLVM runs them on SIMD lanes): the rows, the same for every error
-        # set, then each set's offsets, then the disc-profile errors, if any
+        # set, with the first set's offsets; the other sets' offsets; the disc-profile errors
         px, py = r_e * z_b * cc, r_e * z_b * sc
         px_, py_ = r_e * z_b * cc_, r_e * z_b * sc_
         rows, row_rates = pins[0], pin_rates[0]
@@ -357,27 +357,27 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
             rows[0, e] = nx
             rows[1, e] = ny
             rows[2, e] = r_e * z_c * (cc * ny - sc * nx)  # the lever on the disc rotation
+            # the first error set's offsets in the same pass (the only one, in the one-set solvers)
+            rows[3, e] = _pin_offset(nx, ny, cp, sp, err_pins[0, k, 0], err_pins[0, k, 1], err_pins[0, k, 2],
+                                     equidistant, radial_shift)
             if rates:
                 row_rates[0, e] = w * nx_
                 row_rates[1, e] = w * ny_
                 row_rates[2, e] = w * r_e * z_c * (cc_ * ny + cc * ny_ - sc_ * nx - sc * nx_)
+                row_rates[3, e] = _pin_offset_rate(w * nx_, w * ny_, cp, sp, err_pins[0, k, 0], err_pins[0, k, 1],
+                                                   radial_shift)
         for l in range(lanes):
-            # one error set's offsets: a loop over the pins reading the shared rows
-            offsets, offset_rates, errors = pins[l, 3, 40 * j:40 * j + 40], pin_rates[l, 3, 40 * j:40 * j + 40], err_pins[l]
-            nxs, nys = rows[0, 40 * j:40 * j + 40], rows[1, 40 * j:40 * j + 40]
-            wnxs, wnys = row_rates[0, 40 * j:40 * j + 40], row_rates[1, 40 * j:40 * j + 40]
-            for k in range(40):
-                cp, sp = pin_directions[k, 0], pin_directions[k, 1]
-                nx, ny = nxs[k], nys[k]
-                # pin-centre error (radial, tangential) and pin-radius error
-                dcx = errors[k, 0] * cp - errors[k, 1] * sp
-                dcy = errors[k, 0] * sp + errors[k, 1] * cp
-                # pin errors, less the initial clearance c_jk of a modified profile
-                offsets[k] = (-(nx * dcx + ny * dcy) + errors[k, 2] - equidistant + radial_shift * (nx * cp + ny * sp))
-                if rates:
-                    # the rows' rates are w n_: so is this, term by term
-                    wnx_, wny_ = wnxs[k], wnys[k]
-                    offset_rates[k] = -(wnx_ * dcx + wny_ * dcy) + radial_shift * (wnx_ * cp + wny_ * sp)
+            if l > 0:
+                # another set's offsets: a loop over the disc's pins reading the shared rows
+                offsets, offset_rates, errors = pins[l, 3], pin_rates[l, 3], err_pins[l]
+                for k in range(pin_directions.shape[0]):
+                    cp, sp = pin_directions[k, 0], pin_directions[k, 1]
+                    e = 40 * j + k
+                    offsets[e] = _pin_offset(rows[0, e], rows[1, e], cp, sp, errors[k, 0], errors[k, 1],
+                                             errors[k, 2], equidistant, radial_shift)
+                    if rates:
+                        offset_rates[e] = _pin_offset_rate(row_rates[0, e], row_rates[1, e], cp, sp, errors[k, 0],
+                                                           errors[k, 1], radial_shift)
             if profile_orders[l, j] > 0:
                 _profile_offsets(j, l, rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c,
                                  pin_directions, profile, profile_orders, pins, pin_rates)
@@ -422,6 +422,24 @@ def _profile_offsets(j, l, rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, 
             ux_ = radial_ * ca + radial_dev * ca_ - pitch_ * sa - pitch_dev * sa_
             uy_ = radial_ * sa + radial_dev * sa_ + pitch_ * ca + pitch_dev * ca_
             pin_rates[l, 3, e] += w * (nx_ * ux + nx * ux_ + ny_ * uy + ny * uy_)
+
+
+@kernel(inline="always")
+def _pin_offset(nx, ny, cp, sp, radial, tangential, radius, equidistant, radial_shift):
+    """Gap offset of a disc-pin contact with normal n at a pin at angle (cp, sp): the pin's
+    centre error (radial, tangential) and radius error, less the initial clearance of a
+    modified profile."""
+    dcx = radial * cp - tangential * sp
+    dcy = radial * sp + tangential * cp
+    return -(nx * dcx + ny * dcy) + radius - equidistant + radial_shift * (nx * cp + ny * sp)
+
+
+@kernel(inline="always")
+def _pin_offset_rate(wnx, wny, cp, sp, radial, tangential, radial_shift):
+    """Rate of :func:`_pin_offset` when the normal turns at (wnx, wny) = omega n'."""
+    dcx = radial * cp - tangential * sp
+    dcy = radial * sp + tangential * cp
+    return -(wnx * dcx + wny * dcy) + radial_shift * (wnx * cp + wny * sp)
 
 
 @kernel(inline="always")

@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import kernel
+from .._jit import kernel, slp_vectorization
 
 from ..assembly import newton_workspace, reduced_masses
 from ..elements import (CARRIER_BEARING, CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0,
@@ -546,15 +546,16 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
     failed = np.empty((4, LANES))
     t = lead.table
     p = lead.parameters
-    _newmark_sweep(
-        live, theta0, dtheta, (n_run_in + n - 1) * substeps, n_run_in * substeps, substeps, q0, v0, a0,
-        lead.carrier_speed, gamma, beta, lead.geo, lead.planet_directions, lead.disc_directions,
-        lead.pin_directions, np.stack([m.err_vectors for m in lane_models]),
-        np.stack([m.err_pins for m in lane_models]), np.stack([m.profile for m in lane_models]),
-        np.stack([m.profile_orders for m in lane_models]), lead.mass, lead.load, t.arrays(),
-        np.stack([m.table.clearance for m in lane_models]), p.damping_ratio, p.damping_ramp_depth,
-        lead.regularisation, lead.length_scale, xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations,
-        residuals, te_steps, failed)
+    with slp_vectorization():  # the lockstep kernels need it (rvmodel/_jit.py); compiled once
+        _newmark_sweep(
+            live, theta0, dtheta, (n_run_in + n - 1) * substeps, n_run_in * substeps, substeps, q0, v0, a0,
+            lead.carrier_speed, gamma, beta, lead.geo, lead.planet_directions, lead.disc_directions,
+            lead.pin_directions, np.stack([m.err_vectors for m in lane_models]),
+            np.stack([m.err_pins for m in lane_models]), np.stack([m.profile for m in lane_models]),
+            np.stack([m.profile_orders for m in lane_models]), lead.mass, lead.load, t.arrays(),
+            np.stack([m.table.clearance for m in lane_models]), p.damping_ratio, p.damping_ramp_depth,
+            lead.regularisation, lead.length_scale, xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations,
+            residuals, te_steps, failed)
     for k in range(len(models)):
         if not live[k]:
             continue
