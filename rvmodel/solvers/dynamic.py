@@ -564,5 +564,7 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
             outcomes[k] = ConvergenceError("dynamic", step, float(theta0 + step * dtheta), int(failed[1, k]),
                                            float(failed[2, k]))
         else:
-            outcomes[k] = (q_out[k], iterations[k], residuals[k], te_steps[k], int(failed[3, k]))
+            # copies: a view would keep the whole batch's arrays alive with each result
+            outcomes[k] = (q_out[k].copy(), iterations[k].copy(), residuals[k].copy(), te_steps[k].copy(),
+                           int(failed[3, k]))
     return outcomes
