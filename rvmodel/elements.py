@@ -221,7 +221,7 @@ def element_geometry_lanes(theta_c, omega, geo, planet_directions, disc_directio
 @kernel(inline="always")
 def _one(x):
     """x as the only error set of a batch (a leading axis of 1; a view)."""
-    return x.reshape((1,) + x.shape)
+    return x[np.newaxis]
 
 
 @kernel(inline="always")
