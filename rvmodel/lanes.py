@@ -9,7 +9,9 @@ the same time step their gap rows A, A' (hence the reduced masses) are the
 same: only the gap offsets b, b', the clearances and the states differ.  So
 ``LANES`` sets are integrated in lockstep, with every per-DOF quantity laid out
 lanes-last, ``x[..., lane]``, and the innermost loop of every kernel here runs
-over the lanes: the compiler runs it on SIMD registers, one error set per lane.
+over the lanes, loaded whole before anything is stored (:func:`lanes_of`), which
+LLVM's SLP vectoriser packs into SIMD registers, one error set per lane; the
+force laws of the bearings and meshes run as one loop over (element, lane).
 
 The pin contacts are the exception: they already run on SIMD lanes across the
 80 pins (:func:`rvmodel.assembly._pin_contacts`), and are evaluated lane by
@@ -17,11 +19,12 @@ lane.
 
 Every lane makes its own decisions, exactly as :func:`rvmodel.assembly.newton_solve`
 would on its own: a lane's iterates, and its result, depend on its own data only,
-never on the other lanes (a test checks this bit for bit).  The common path -
-Newton's first step from the tangent at the predictor, then chord steps with the
-same factors while they contract - is taken here; a lane that needs anything
-else (a fresh tangent, a line search, a pivot too small for the block
-factorisation, a non-finite value) leaves the lockstep at that time step and is
+never on the other lanes (a test checks this bit for bit).  Newton's first step
+from the tangent at the predictor, chord steps with its factors, and fresh
+tangents where newton_solve would take them (evaluated and factored in lockstep,
+taken by the lanes that need them) are done here; a lane that needs anything else
+(a line search, a pivot too small for the block factorisation, a non-finite
+value, more than max_iter steps) leaves the lockstep at that time step and is
 solved by :func:`~rvmodel.assembly.newton_solve` from its predictor, alone.
 
 Layouts: q, v, F, R, acc_const, vel_const (n, L); K (n, n, L); b, bdot

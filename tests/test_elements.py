@@ -326,7 +326,7 @@ def test_geometry_rates_are_the_derivative_of_the_geometry():
 
 def test_element_groups_are_laid_out_as_the_kernels_take_them():
     """internal_force reads the elements by group (elements.py's order): the sun support (a
-    linear spring without clearance on the sun's x, y), the meshes (linear, scalar,
+    linear spring without clearance on the sun's x, y, its gap rows the unit rows), the meshes (linear, scalar,
     compression-only, on five DOFs), the Palmgren bearings with a dead zone
     (assembly.BEARINGS), the pins."""
     from rvmodel.assembly import BEARINGS
@@ -346,3 +346,15 @@ def test_element_groups_are_laid_out_as_the_kernels_take_them():
     assert all(table.kind[e] == VECTOR and table.law[e] == PALMGREN for e in bearings)
     covered = {SUN_SUPPORT} | set(meshes) | set(bearings) | set(range(N_ELEMENTS)[ELEMENT_GROUPS["pin_contact"]])
     assert covered == set(range(N_ELEMENTS))
+    # the lockstep kernel of the sun support (lanes._sun_support_lanes) takes its gap rows as
+    # the unit rows on the sun's x, y, which do not turn
+    from rvmodel.elements import element_geometry_and_rates
+    model = build_model(None, ErrorSet(sun_assembly=2e-6))
+    for theta in (0.0, 1.3, 4.0):
+        A, Adot = np.empty((N_ELEMENTS, 2, 6)), np.empty((N_ELEMENTS, 2, 6))
+        b, bdot = np.empty((N_ELEMENTS, 2)), np.empty((N_ELEMENTS, 2))
+        pins, rates = np.empty((4, 80)), np.empty((4, 80))
+        element_geometry_and_rates(theta, model.carrier_speed, model.geo, model.planet_directions,
+                                   model.disc_directions, model.pin_directions, model.err_vectors, model.err_pins,
+                                   model.profile, model.profile_orders, A, b, pins, Adot, bdot, rates)
+        assert np.array_equal(A[SUN_SUPPORT], np.eye(2, 6)) and not Adot[SUN_SUPPORT].any()
