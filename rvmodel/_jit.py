@@ -10,8 +10,13 @@ vectorising the loops over the pins.
 sums over pins vectorise) and fused multiply-add; NaN and infinity keep their
 IEEE meaning.
 
-``float_bits`` and ``bits_float`` reinterpret a float64 as an int64 and back
-(a free bit cast), for the initial guess of :func:`rvmodel.assembly.inverse_root18`.
+``high_word`` and ``from_high_word`` read the upper 32 bits of a float64 (sign,
+exponent and the top 20 bits of the mantissa) as an int32, and make a float64 of
+an int32 upper word with a zero lower word: bit operations, for the initial guess
+of :func:`rvmodel.assembly.inverse_root18`.  Only 32-bit integers take part, because
+only they convert to and from float64 on SIMD lanes without AVX-512: with 64-bit
+words (a conversion of the whole bit pattern) the pin loop left its SIMD lanes for
+four scalar conversions each way per vector of pins on an AVX2 machine.
 
 SLP vectorisation.  The lockstep kernels (:mod:`rvmodel.lanes`) work on vectors
 of one value per error set, written as short loops that LLVM unrolls; only its
@@ -32,26 +37,28 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["kernel", "FAST", "float_bits", "bits_float", "slp_vectorization"]
+__all__ = ["kernel", "FAST", "high_word", "from_high_word", "slp_vectorization"]
 
 kernel = functools.partial(njit, cache=True, error_model="numpy")
 FAST = {"reassoc", "contract", "arcp", "nsz"}
 
 
 @intrinsic
-def float_bits(typingctx, x):
-    """The IEEE-754 bits of a float64, as an int64."""
+def high_word(typingctx, x):
+    """The upper 32 bits of a float64's IEEE-754 bits, as an int32."""
     def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(64))
-    return types.int64(types.float64), codegen
+        bits = builder.bitcast(args[0], ir.IntType(64))
+        return builder.trunc(builder.lshr(bits, ir.Constant(ir.IntType(64), 32)), ir.IntType(32))
+    return types.int32(types.float64), codegen
 
 
 @intrinsic
-def bits_float(typingctx, i):
-    """The float64 whose IEEE-754 bits are the int64 ``i``."""
+def from_high_word(typingctx, word):
+    """The float64 whose upper 32 IEEE-754 bits are the int32 ``word`` and whose lower 32 are zero."""
     def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.DoubleType())
-    return types.float64(types.int64), codegen
+        bits = builder.shl(builder.zext(args[0], ir.IntType(64)), ir.Constant(ir.IntType(64), 32))
+        return builder.bitcast(bits, ir.DoubleType())
+    return types.float64(types.int32), codegen
 
 
 @contextlib.contextmanager

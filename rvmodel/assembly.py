@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel, FAST, float_bits, bits_float
+from ._jit import kernel, FAST, high_word, from_high_word
 
 from .elements import SCALAR, LINEAR, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT
 
@@ -36,8 +36,9 @@ NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE 
 
 
 # x^(-1/18) from the IEEE bits: bits(x) / -18 + (19/18) 1023 2^52, less 0.05 2^52 (which
-# minimises the error left after the first Newton step), is within 3.6 % of it for every normal x > 0
-_ROOT18_MAGIC = (19.0 / 18.0) * 1023.0 * 4503599627370496.0 - 0.05 * 4503599627370496.0
+# minimises the error left after the first Newton step), is within 3.6 % of it for every normal x > 0.
+# It is taken on the upper 32-bit words (2^52 -> 2^20): the lower word shifts the guess by < 2^-20.
+_ROOT18_MAGIC = (19.0 / 18.0) * 1023.0 * 1048576.0 - 0.05 * 1048576.0
 _A = 1.0 / 18.0
 _Q1, _Q2 = _A, _A * (_A + 1.0) / 2.0
 _Q3 = _Q2 * (_A + 2.0) / 3.0
@@ -59,12 +60,13 @@ def inverse_root18(x):
 
     The Palmgren law's powers are all powers of it: with y = x^(-1/18),
     x^(1/9) = x y^16, x^(-8/9) = y^16, x^(1/18) = x y^17, x^(-17/18) = y^17.
-    From the bit-level guess (:data:`_ROOT18_MAGIC`, 3.6 %), one Newton step for
+    From the bit-level guess (:data:`_ROOT18_MAGIC`, 3.6 %, on the upper 32-bit word,
+    whose int32 converts to and from float64 on SIMD lanes without AVX-512), one Newton step for
     x y^18 = 1 leaves 0.92 %, and each of two steps of the fourth-order series
     y (1 - r)^(-1/18), r = 1 - x y^18, takes the relative error e to about
     0.012 (18 e)^5: 1.2e-6, then rounding (a test checks every binade).
     """
-    y = bits_float(np.int64(_ROOT18_MAGIC - float(float_bits(x)) * (1.0 / 18.0)))
+    y = from_high_word(np.int32(_ROOT18_MAGIC - float(high_word(x)) * (1.0 / 18.0)))
     y = y + y * (_root18_residual(y, x) * (1.0 / 18.0))
     r = _root18_residual(y, x)
     y = y + y * (r * (_Q1 + r * (_Q2 + r * (_Q3 + r * _Q4))))
