@@ -23,7 +23,8 @@ with the targets beside the figures (>= 100 quasi-static and >= 30 dynamic
 revolutions per second on 2 cores, reference / project >= 50x, metrics equal
 to 1e-6).  It never asserts on time: it only prints.
 
-    python benchmarks/throughput.py [--quick] [--quasistatic-steps S] [--dynamic-steps S] [--no-reference]
+    python benchmarks/throughput.py [--quick] [--solver quasistatic|dynamic] [--quasistatic-steps S]
+                                    [--dynamic-steps S] [--no-reference]
 """
 
 from __future__ import annotations
@@ -199,10 +200,13 @@ def main():
                         help="steps per crank revolution of the quasi-static runs (default: the solver's default)")
     parser.add_argument("--dynamic-steps", type=int, default=DEFAULT_DYNAMIC_STEPS,
                         help="steps per crank revolution of the dynamic runs (default: the solver's default)")
+    parser.add_argument("--solver", choices=sorted(SOLVE), default=None,
+                        help="measure this solver only (default: both)")
     parser.add_argument("--no-reference", action="store_true",
                         help="skip the NumPy/SciPy reference of the quasi-static solve (reference_scipy.py)")
     args = parser.parse_args()
     STEPS.update(quasistatic=args.quasistatic_steps, dynamic=args.dynamic_steps)
+    solvers = [args.solver] if args.solver else list(SOLVE)
     at_defaults = STEPS == {"quasistatic": DEFAULT_QUASISTATIC_STEPS, "dynamic": DEFAULT_DYNAMIC_STEPS}
     if args.quick:
         repeats_1 = {"quasistatic": 5, "dynamic": 2}
@@ -229,7 +233,7 @@ def main():
     print(f"load average before start: {os.getloadavg()[0]:.2f}")
     for name, errors_dict in CASES.items():
         errors = ErrorSet.from_dict(errors_dict)
-        for solver in SOLVE:
+        for solver in solvers:
             median, result, foreign, alone = one_core(errors, solver, repeats_1[solver])
             m = te_metrics(result.te)
             single[name, solver] = median
@@ -249,7 +253,7 @@ def main():
         pids = warm_pool(parallel, 2)
         print(f"  loky pool (n_jobs=2): numba cache loaded in workers {sorted(pids)}")
         for name, errors_dict in CASES.items():
-            for solver in SOLVE:
+            for solver in solvers:
                 for n_tasks in (1, 2):
                     fig = parallel_throughput(parallel, n_tasks, errors_dict, solver, batch[solver], par_repeats)
                     parallel_figures[n_tasks, name, solver] = fig
@@ -270,7 +274,7 @@ def main():
     print(f"{'case':22s} {'solver':11s} {'1 core ms/rev':>13s} {'1 core rev/s':>12s} {'1 worker rev/s':>14s} "
           f"{'2 workers rev/s':>15s} {'efficiency':>10s} {'target rev/s':>12s}  verdict")
     for name in CASES:
-        for solver in SOLVE:
+        for solver in solvers:
             t1 = single[name, solver]
             r1 = parallel_figures[1, name, solver]["rate"]
             r2 = parallel_figures[2, name, solver]["rate"]
@@ -282,7 +286,7 @@ def main():
     print("efficiency = 2-worker throughput / (2 x 1-worker throughput), both in the same loky pool; "
           "against the in-process 1-core figure it is "
           + ", ".join(f"{n.split()[0]}/{s[:5]} {parallel_figures[2, n, s]['rate'] / (2 / single[n, s]):.0%}"
-                      for n in CASES for s in SOLVE))
+                      for n in CASES for s in solvers))
     worker_hwm = max(f["hwm_mb"] for f in parallel_figures.values())
     worker_maxrss = max(f["maxrss_mb"] for f in parallel_figures.values())
     print(f"peak memory: this process ru_maxrss {_maxrss_mb():.0f} MB (VmHWM {_vm_hwm_mb():.0f} MB); "
