@@ -62,15 +62,24 @@ _SECONDS_PER_STEP = 4e-4   # measured cost of one quasi-static run per step per 
 _TARGET_BATCH_SECONDS = 0.2
 
 
+def _chunk_outcomes(error_sets: list[ErrorSet], kwargs: dict) -> list:
+    """run_metrics_batch on a chunk, with a FloatingPointError or LinAlgError raised outside
+    the solver's own checks kept to the set that raised it: the chunk's sets are then run
+    again one by one (each set's numbers are the same in a batch of one as in any batch)."""
+    from ..simulation import run_metrics_batch
+    try:
+        return run_metrics_batch(error_sets, **kwargs)
+    except (FloatingPointError, np.linalg.LinAlgError) as error:
+        if len(error_sets) == 1:
+            return [error]
+        return [_chunk_outcomes([errors], kwargs)[0] for errors in error_sets]
+
+
 def _run_chunk(error_sets: list[ErrorSet], kwargs: dict) -> list[tuple]:
     """The model runs of a chunk of error sets (in a worker): per set, the metric values in
     RESULT_METRICS order and the run record, and the failure's message (None if none)."""
-    from ..simulation import run_metrics_batch
     from ..solvers import ConvergenceError
-    try:
-        outcomes = run_metrics_batch(error_sets, **kwargs)
-    except (FloatingPointError, np.linalg.LinAlgError) as error:
-        outcomes = [error] * len(error_sets)
+    outcomes = _chunk_outcomes(error_sets, kwargs)
     rows = []
     for outcome in outcomes:
         if isinstance(outcome, (ConvergenceError, FloatingPointError, np.linalg.LinAlgError)):
