@@ -62,6 +62,10 @@ _SECONDS_PER_STEP = 4e-4   # measured cost of one quasi-static run per step per 
 _TARGET_BATCH_SECONDS = 0.2
 
 
+# errors a run can raise outside the solver's own checks (which raise ConvergenceError)
+_RUN_ERRORS = (FloatingPointError, np.linalg.LinAlgError)
+
+
 def _chunk_outcomes(error_sets: list[ErrorSet], kwargs: dict) -> list:
     """run_metrics_batch on a chunk, with a FloatingPointError or LinAlgError raised outside
     the solver's own checks kept to the set that raised it: the chunk's sets are then run
@@ -69,7 +73,7 @@ def _chunk_outcomes(error_sets: list[ErrorSet], kwargs: dict) -> list:
     from ..simulation import run_metrics_batch
     try:
         return run_metrics_batch(error_sets, **kwargs)
-    except (FloatingPointError, np.linalg.LinAlgError) as error:
+    except _RUN_ERRORS as error:
         if len(error_sets) == 1:
             return [error]
         return [_chunk_outcomes([errors], kwargs)[0] for errors in error_sets]
@@ -82,7 +86,7 @@ def _run_chunk(error_sets: list[ErrorSet], kwargs: dict) -> list[tuple]:
     outcomes = _chunk_outcomes(error_sets, kwargs)
     rows = []
     for outcome in outcomes:
-        if isinstance(outcome, (ConvergenceError, FloatingPointError, np.linalg.LinAlgError)):
+        if isinstance(outcome, (ConvergenceError, *_RUN_ERRORS)):
             rows.append(((math.nan,) * len(RESULT_METRICS) + (-1,) * len(RUN_RECORD),
                          f"{type(outcome).__name__}: {outcome}"))
         else:
