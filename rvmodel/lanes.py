@@ -67,12 +67,12 @@ def lanes_workspace(n):
     """Work arrays of :func:`newton_solve_lanes` for ``n`` DOFs: lane vectors (11, n, L),
     lane matrices (2, n, n, L), two sets of factors (4, 3, 24, L) and (9, 9, L) (the ones
     in use and a fresh tangent's), the elements' work (15, bearings x L), an element's
-    tangent rows (2, 6, L), per-lane numbers (5, L) and flags (5, L), vectors (4, n): one
+    tangent rows (2, 6, L), per-lane numbers (5, L) and flags (6, L), vectors (4, n): one
     lane's, for a lane solved alone, and the inverse length scales, and that lane's pin
     rows and rates (2, 4, 80)."""
     return (np.empty((11, n, LANES)), np.empty((2, n, n, LANES)), np.empty((2, 4, 3, _GROUP_COLUMNS, LANES)),
             np.empty((2, N_CRANK_DOFS, N_CRANK_DOFS, LANES)), np.empty((_WORK_ROWS, BEARINGS.shape[0] * LANES)),
-            np.empty((2, 6, LANES)), np.empty((5, LANES)), np.empty((5, LANES), np.int64), np.empty((4, n)),
+            np.empty((2, 6, LANES)), np.empty((5, LANES)), np.empty((6, LANES), np.int64), np.empty((4, n)),
             np.empty((2, 4, N_PIN_CONTACTS)))
 
 
@@ -227,7 +227,10 @@ def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot,
                    m_eq, zeta, ramp_depth, regularisation, want_tangent, F, K, R, inverse_scale, work, G, norm):
     """The damped residual of :func:`rvmodel.assembly.residual` (R, and its tangent in K)
     in every lane, and each lane's scaled max-norm into ``norm`` (L).  The pins are
-    evaluated only in the ``live`` lanes: the others hold no error set (a batch's padding)."""
+    evaluated only in the ``live`` lanes (L, nonzero: live): the others' R, K and norm are
+    left incomplete, to be ignored.  They hold no error set (a batch's padding), or
+    need no residual at this point (:func:`newton_solve_lanes`): the pins are a lane's
+    own work, where the other elements are computed on all lanes at once."""
     kind, law, constant, _, compression_only, dofs, n_local = table
     n = q.shape[0]
     for i in range(n):
@@ -461,12 +464,13 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
     groups, crank_system, fresh_groups, fresh_cranks = factor_groups[0], factor_cranks[0], factor_groups[1], \
         factor_cranks[1]
     norm, norm_t, step, previous_step, inv = numbers[0], numbers[1], numbers[2], numbers[3], numbers[4]
-    state, ok, take, chords, refresh = flags[0], flags[1], flags[2], flags[3], flags[4]
+    state, ok, take, chords, refresh, needed = flags[0], flags[1], flags[2], flags[3], flags[4], flags[5]
     q_l, acc_l, vel_l, inverse_scale = lane_vectors[0], lane_vectors[1], lane_vectors[2], lane_vectors[3]
     for i in range(n):
         inverse_scale[i] = 1.0 / length_scale[i]
     for l in range(LANES):
         state[l] = LANE_ACTIVE if live[l] else LANE_DONE
+        needed[l] = 1 if live[l] else 0
         status[l] = NEWTON_CONVERGED
         iterations[l] = 0
         norms[l] = 0.0
@@ -477,7 +481,7 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
         for l in range(LANES):
             start[i, l] = x[l]
             v[i, l] = c1 * x[l] + w[l]
-    residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, clearance,
+    residual_lanes(needed, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, clearance,
                    m_eq, zeta, ramp_depth, regularisation, True, F, K, R, inverse_scale, bearing_work, G, norm)
     factor_tangent_lanes(K, groups, crank_system, ok, inv)
     for l in range(LANES):
@@ -529,13 +533,15 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
         if not any_active:
             break
         moving = lanes_of(state)
+        for l in range(LANES):
+            needed[l] = 1 if moving[l] == LANE_ACTIVE else 0  # the lanes done need no trial residual
         for i in range(n):
             x, d, w = lanes_of(q[i]), lanes_of(dq[i]), lanes_of(vel_const[i])
             for l in range(LANES):
                 y = x[l] + (d[l] if moving[l] == LANE_ACTIVE else 0.0)
                 trial[i, l] = y
                 v[i, l] = c1 * y + w[l]
-        residual_lanes(live, trial, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
+        residual_lanes(needed, trial, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
                        clearance, m_eq, zeta, ramp_depth, regularisation, False, F_t, K_t, R_t, inverse_scale,
                        bearing_work, G, norm_t)
         for l in range(LANES):
@@ -555,7 +561,7 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
         _take_lanes(take, q, trial, 0.0)
         _take_lanes(take, R, R_t, 0.0)
         if any_refresh:
-            residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
+            residual_lanes(refresh, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
                            clearance, m_eq, zeta, ramp_depth, regularisation, True, F_k, K_t, R_k, inverse_scale,
                            bearing_work, G, norm_t)
             factor_tangent_lanes(K_t, fresh_groups, fresh_cranks, ok, inv)
