@@ -189,6 +189,11 @@ def test_max_refinements_is_validated(value):
         solve_dynamic(build_model(), steps_per_crank_rev=16, max_refinements=value)
 
 
+def test_predictor_is_validated():
+    with pytest.raises(ValueError, match=r"predictor: expected one of \['extrapolation', 'newmark'\], got 'taylor'"):
+        solve_dynamic(build_model(), steps_per_crank_rev=16, predictor="taylor")
+
+
 def test_min_refinements_fixes_the_time_step(chattering):
     """A run told to take the refined time step from the start (as a finite-difference
     stencil's points must share one) integrates exactly as the refinement did."""

@@ -8,6 +8,7 @@ import pytest
 from rvmodel import (ErrorSet, OperatingPoint, ReducerParameters, RVGeometry, ContactStiffness, build_model,
                      solve_quasistatic, solve_dynamic, te_metrics, ARCSEC_PER_RAD)
 from rvmodel.elements import N_ELEMENTS, rigid_mechanism_motion, ELEMENT_GROUPS
+from rvmodel.solvers.dynamic import PREDICTORS
 
 STEPS = 16  # per crank revolution: enough for these checks, fast
 
@@ -112,6 +113,18 @@ def test_results_do_not_depend_on_the_regularisation():
     params = ReducerParameters(regularisation_translation=1.0, regularisation_rotation=1e-3)
     stiffer = quasistatic_te(errors=asymmetric_errors(), parameters=params).te
     assert np.max(np.abs(stiffer - base)) * ARCSEC_PER_RAD < 1e-5
+
+
+def test_dynamic_results_do_not_depend_on_where_newton_starts():
+    """The predictor is only Newton's starting point: from the parabola through the last
+    displacements or from the Newmark predictor, each time step converges to the same
+    point, to the Newton tolerance (steps below xtol = 1e-14 m)."""
+    model = build_model(None, asymmetric_errors())
+    runs = {name: solve_dynamic(model, steps_per_crank_rev=100, run_in_revolutions=0.02, predictor=name)
+            for name in PREDICTORS}
+    start, newmark = runs["extrapolation"], runs["newmark"]
+    assert start.newton_iterations.sum() != newmark.newton_iterations.sum()  # the starts do differ
+    assert np.max(np.abs(start.te - newmark.te)) < 1e-11  # rad
 
 
 # -- 5. superposition ------------------------------------------------------------------------

@@ -12,6 +12,10 @@ The run starts from the quasi-static state at the first angle (including the
 inertial load, with the velocity of the quasi-static motion), runs in over
 ``run_in_revolutions`` of the output, then records one output revolution on
 the same angles as :func:`~rvmodel.solvers.quasistatic.solve_quasistatic`.
+Each time step's Newton iteration starts from the parabola through the last
+three displacements (``predictor``, :data:`PREDICTORS`), which reaches the
+same solution in fewer iterations than the Newmark predictor does: far fewer
+steps need a fresh tangent (docs/model.md).
 
 Refinement.  With clearances, a crank can carry no load over part of the
 revolution; its sun-planet mesh (compression-only, about 7 kHz against the
@@ -58,10 +62,11 @@ from .quasistatic import output_angles, static_equilibrium
 from ..metrics import ARCSEC_PER_RAD
 from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE, RESOLUTION_UNCONVERGED
 
-__all__ = ["solve_dynamic", "solve_dynamic_batch", "DEFAULT_DYNAMIC_STEPS", "newmark_coefficients", "te_spike", "check_dynamic_options"]
+__all__ = ["solve_dynamic", "solve_dynamic_batch", "DEFAULT_DYNAMIC_STEPS", "PREDICTORS", "newmark_coefficients", "te_spike",
+           "check_dynamic_options"]
 
 DEFAULT_DYNAMIC_STEPS = 400  # per crank revolution: ~10 per pin-passing period
-# Newton-chord switch (m; newton_solve): the Newmark predictor lands within a few 1e-8 m,
+# Newton-chord switch (m; newton_solve): the predictor lands within a few 1e-8 m,
 # close enough for chord steps from the first tangent to contract fast
 DYNAMIC_CHORD_STEP = 1e-7
 # m (rotations times the reference length): physical deviations are tens of um (errors,
@@ -70,6 +75,12 @@ DEVIATION_LIMIT = 5e-3
 OUTPUT_ROTATION = CARRIER_DOFS[2]  # the DOF whose deviation is TE
 DEFAULT_RESOLUTION_TOLERANCE = 0.5  # arcsec of TE; see the module docstring
 SPIKE_FACTOR = 6.0  # a one-step spike of height H has a fourth difference of 6 H
+#: Where a time step's Newton iteration starts (``predictor``; docs/model.md):
+#: "extrapolation", the parabola through the last three displacements,
+#: 3 q_n - 3 q_n-1 + q_n-2 (the Newmark predictor for the first two steps), or
+#: "newmark", q_n + dt v_n + dt^2 / 2 a_n.  The solution is the same to the Newton
+#: tolerance; from the parabola it takes fewer iterations.
+PREDICTORS = ("extrapolation", "newmark")
 
 
 def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
@@ -95,6 +106,18 @@ def _newmark_predictor(alive, q, v, a, a_nom, c0, c1, dt, gamma, beta, q_prev, a
 
 
 @kernel(inline="always")
+def _extrapolated_start(alive, q, q_prev, q_back1, q_back2):
+    """Start the Newton iteration of a time step from the parabola through the last three
+    displacements in every ``alive`` lane: q = 3 q_n - 3 q_n-1 + q_n-2, with q_n in
+    q_prev, q_n-1 in q_back1, q_n-2 in q_back2."""
+    go = lanes_of(alive)
+    for i in range(q.shape[0]):
+        x, y, z, w = lanes_of(q_prev[i]), lanes_of(q_back1[i]), lanes_of(q_back2[i]), lanes_of(q[i])
+        for l in range(LANES):
+            q[i, l] = 3.0 * (x[l] - y[l]) + z[l] if go[l] else w[l]
+
+
+@kernel(inline="always")
 def _newmark_update(alive, q, q_prev, v, a, c0, dt, gamma, beta, length_scale, deviation):
     """The velocity and acceleration at the end of a time step that moved q_prev to q, in
     every ``alive`` lane, and each lane's largest deviation from the theoretical motion
@@ -113,7 +136,8 @@ def _newmark_update(alive, q, q_prev, v, a, c0, dt, gamma, beta, length_scale, d
 
 
 @kernel()
-def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q0, v0, a0, omega, gamma, beta, geo,
+def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q0, v0, a0, omega, gamma, beta,
+                   extrapolate, geo,
                    planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
                    profile_orders, mass, f_ext, table, lane_clearance, zeta, ramp_depth, regularisation, length_scale,
                    xtol, ftol, max_iter, chord_step, q_out, iterations, residuals, te_steps, failed):
@@ -146,6 +170,8 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
     v = v0.copy()
     a = a0.copy()
     q_prev = np.empty((n, LANES))
+    q_back1 = np.zeros((n, LANES))  # the displacements of the two time steps before q_prev's
+    q_back2 = np.zeros((n, LANES))
     deviation = np.zeros(LANES)
     alive = live.copy()
     clearance = np.ascontiguousarray(lane_clearance.T)
@@ -182,6 +208,8 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
         reduced_masses(A, pins[0], kind, dofs, n_local, inverse_mass, m_eq)
         nominal_acceleration(theta, geo, planet_directions, disc_directions, omega, a_nom)
         _newmark_predictor(alive, q, v, a, a_nom, c0, c1, dt, gamma, beta, q_prev, acc_const, vel_const)
+        if extrapolate and step >= 3:
+            _extrapolated_start(alive, q, q_prev, q_back1, q_back2)
         newton_solve_lanes(alive, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
                            pin_rates, table, clearance, lane_clearance, lane_b, lane_bdot, m_eq, zeta, ramp_depth,
                            regularisation, length_scale, xtol, ftol, max_iter, chord_step, workspace,
@@ -195,6 +223,10 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
                 for i in range(n):
                     q[i, l] = q_prev[i, l]
         _newmark_update(alive, q, q_prev, v, a, c0, dt, gamma, beta, length_scale, deviation)
+        for i in range(n):
+            for l in range(LANES):
+                q_back2[i, l] = q_back1[i, l]
+                q_back1[i, l] = q_prev[i, l]
         for l in range(LANES):
             if not alive[l]:
                 continue
@@ -251,7 +283,8 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
                   numerical_damping: float = 0.05, run_in_revolutions: float = 0.125,
                   xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60,
                   max_refinements: int = 5, min_refinements: int = 0,
-                  resolution_tolerance_arcsec: float | None = DEFAULT_RESOLUTION_TOLERANCE) -> SolverResult:
+                  resolution_tolerance_arcsec: float | None = DEFAULT_RESOLUTION_TOLERANCE,
+                  predictor: str = "extrapolation") -> SolverResult:
     """Dynamic TE over one steady-state output revolution (Newmark-beta).
 
     Parameters
@@ -276,6 +309,10 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
         to this at every recorded angle, else the halving goes on.  A run that follows a
         failed integration is always checked so, against the next halving.  None
         switches the check off (for convergence studies).
+    predictor : where each time step's Newton iteration starts, one of
+        :data:`PREDICTORS`: "extrapolation" (the default; the parabola through the
+        last three displacements) or "newmark" (the Newmark predictor).  The solution
+        is the same to the Newton tolerance.
 
     The result is recorded on the requested grid whatever the time step;
     ``options["time_steps_per_crank_rev"]`` says which one it took, and
@@ -295,7 +332,7 @@ def solve_dynamic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT_DYN
                                    numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
                                    xtol=xtol, ftol=ftol, max_iter=max_iter, max_refinements=max_refinements,
                                    min_refinements=min_refinements,
-                                   resolution_tolerance_arcsec=resolution_tolerance_arcsec)
+                                   resolution_tolerance_arcsec=resolution_tolerance_arcsec, predictor=predictor)
     if isinstance(outcome, ConvergenceError):
         raise outcome
     return outcome
@@ -305,7 +342,8 @@ def solve_dynamic_batch(models: list[ReducerModel], *, steps_per_crank_rev: int 
                         numerical_damping: float = 0.05, run_in_revolutions: float = 0.125,
                         xtol: float = 1e-14, ftol: float = 1e-8, max_iter: int = 60,
                         max_refinements: int = 5, min_refinements: int = 0,
-                        resolution_tolerance_arcsec: float | None = DEFAULT_RESOLUTION_TOLERANCE) -> list:
+                        resolution_tolerance_arcsec: float | None = DEFAULT_RESOLUTION_TOLERANCE,
+                        predictor: str = "extrapolation") -> list:
     """:func:`solve_dynamic` for many models at once: one entry per model, its
     :class:`SolverResult` or the :class:`ConvergenceError` that solve_dynamic raises.
 
@@ -325,18 +363,19 @@ def solve_dynamic_batch(models: list[ReducerModel], *, steps_per_crank_rev: int 
     """
     check_dynamic_options(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
                           max_refinements=max_refinements, min_refinements=min_refinements,
-                          resolution_tolerance_arcsec=resolution_tolerance_arcsec)
+                          resolution_tolerance_arcsec=resolution_tolerance_arcsec, predictor=predictor)
     gamma, beta = newmark_coefficients(numerical_damping)
     options = dict(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions, xtol=xtol,
                    ftol=ftol, max_iter=max_iter, max_refinements=max_refinements, min_refinements=min_refinements,
-                   resolution_tolerance_arcsec=resolution_tolerance_arcsec)
+                   resolution_tolerance_arcsec=resolution_tolerance_arcsec, predictor=predictor)
     runs = [_Refinement(model, steps_per_crank_rev, run_in_revolutions, resolution_tolerance_arcsec, options)
             for model in models]
     for refinement in range(min_refinements, max_refinements + 1):
         pending = [run for run in runs if run.outcome is None]
         for group in _lockstep_groups(pending):
             integrations = _integrate([run.model for run in group], group[0].n, group[0].n_run_in,
-                                      2 ** refinement, gamma, beta, xtol, ftol, max_iter)
+                                      2 ** refinement, gamma, beta, predictor == "extrapolation", xtol, ftol,
+                                      max_iter)
             for run, integration in zip(group, integrations):
                 run.take(refinement, integration, last=refinement == max_refinements)
     return [run.outcome for run in runs]
@@ -421,7 +460,7 @@ class _Refinement:
 def check_dynamic_options(where: str = "", **options) -> None:
     """Raise ValueError naming the option (prefixed by ``where``) for a value
     :func:`solve_dynamic` refuses, among numerical_damping, run_in_revolutions,
-    max_refinements, min_refinements and resolution_tolerance_arcsec, so that a
+    max_refinements, min_refinements, resolution_tolerance_arcsec and predictor, so that a
     configuration can be checked before any run.
 
     >>> check_dynamic_options("scenario.solver.", max_refinements=-1)
@@ -460,10 +499,12 @@ def check_dynamic_options(where: str = "", **options) -> None:
         if value is not None and not (number(value) and 0 < value < np.inf):
             raise ValueError(f"{where}resolution_tolerance_arcsec: expected a number > 0 (arcsec) or None, "
                              f"got {value!r}")
+    if "predictor" in options and options["predictor"] not in PREDICTORS:
+        raise ValueError(f"{where}predictor: expected one of {list(PREDICTORS)}, got {options['predictor']!r}")
 
 
 _DYNAMIC_OPTIONS = ("numerical_damping", "run_in_revolutions", "max_refinements", "min_refinements",
-                    "resolution_tolerance_arcsec")
+                    "resolution_tolerance_arcsec", "predictor")
 
 
 def te_spike(te_steps: np.ndarray) -> tuple[float, int]:
@@ -516,8 +557,8 @@ def _lockstep_groups(runs: list) -> list[list]:
     return [group[k:k + LANES] for group in by_key.values() for k in range(0, len(group), LANES)]
 
 
-def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int, gamma, beta, xtol, ftol,
-               max_iter) -> list:
+def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int, gamma, beta, extrapolate: bool,
+               xtol, ftol, max_iter) -> list:
     """One Newmark integration of up to LANES models in lockstep: ``n_run_in`` + ``n`` - 1
     recorded steps of 2 pi / n of the carrier, each taken in ``substeps`` time steps.
     Per model, (q, iterations, residuals) on the n recorded angles and TE at every time
@@ -549,7 +590,7 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
     with slp_vectorization():  # the lockstep kernels need it (rvmodel/_jit.py); compiled once
         _newmark_sweep(
             live, theta0, dtheta, (n_run_in + n - 1) * substeps, n_run_in * substeps, substeps, q0, v0, a0,
-            lead.carrier_speed, gamma, beta, lead.geo, lead.planet_directions, lead.disc_directions,
+            lead.carrier_speed, gamma, beta, extrapolate, lead.geo, lead.planet_directions, lead.disc_directions,
             lead.pin_directions, np.stack([m.err_vectors for m in lane_models]),
             np.stack([m.err_pins for m in lane_models]), np.stack([m.profile for m in lane_models]),
             np.stack([m.profile_orders for m in lane_models]), lead.mass, lead.load, t.arrays(),
