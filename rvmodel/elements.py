@@ -150,25 +150,6 @@ def element_table(stiffness_si: dict, errors) -> ElementTable:
 
 
 @kernel()
-def _profile_deviation(coefficients, n_orders, c1, s1):
-    """Radial and pitch deviation sum_n c_n cos(n theta) + s_n sin(n theta) of a disc profile
-    at the body angle theta with cos theta = c1, sin theta = s1 (angle-addition recurrence;
-    coefficients rows: radial cos, radial sin, pitch cos, pitch sin), and their derivatives
-    with respect to theta."""
-    radial = coefficients[0, 0]
-    pitch = coefficients[2, 0]
-    radial_slope = pitch_slope = 0.0
-    cn, sn = 1.0, 0.0
-    for n in range(1, n_orders):
-        cn, sn = cn * c1 - sn * s1, sn * c1 + cn * s1
-        radial += coefficients[0, n] * cn + coefficients[1, n] * sn
-        pitch += coefficients[2, n] * cn + coefficients[3, n] * sn
-        radial_slope += n * (coefficients[1, n] * cn - coefficients[0, n] * sn)
-        pitch_slope += n * (coefficients[3, n] * cn - coefficients[2, n] * sn)
-    return radial, pitch, radial_slope, pitch_slope
-
-
-@kernel()
 def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
                      profile, profile_orders, A, b, pins):
     """Fill A (N_ELEMENTS, 2, 6) and b (N_ELEMENTS, 2) at carrier angle theta_c, but for the
@@ -366,21 +347,27 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
                 row_rates[2, e] = w * r_e * z_c * (cc_ * ny + cc * ny_ - sc_ * nx - sc * nx_)
                 row_rates[3, e] = _pin_offset_rate(w * nx_, w * ny_, cp, sp, err_pins[0, k, 0], err_pins[0, k, 1],
                                                    radial_shift)
+        for l in range(1, lanes):
+            # another set's offsets: a loop over the disc's pins reading the shared rows
+            offsets, offset_rates, errors = pins[l, 3], pin_rates[l, 3], err_pins[l]
+            for k in range(pin_directions.shape[0]):
+                cp, sp = pin_directions[k, 0], pin_directions[k, 1]
+                e = 40 * j + k
+                offsets[e] = _pin_offset(rows[0, e], rows[1, e], cp, sp, errors[k, 0], errors[k, 1],
+                                         errors[k, 2], equidistant, radial_shift)
+                if rates:
+                    offset_rates[e] = _pin_offset_rate(row_rates[0, e], row_rates[1, e], cp, sp, errors[k, 0],
+                                                       errors[k, 1], radial_shift)
+        n_orders = 0
         for l in range(lanes):
-            if l > 0:
-                # another set's offsets: a loop over the disc's pins reading the shared rows
-                offsets, offset_rates, errors = pins[l, 3], pin_rates[l, 3], err_pins[l]
-                for k in range(pin_directions.shape[0]):
-                    cp, sp = pin_directions[k, 0], pin_directions[k, 1]
-                    e = 40 * j + k
-                    offsets[e] = _pin_offset(rows[0, e], rows[1, e], cp, sp, errors[k, 0], errors[k, 1],
-                                             errors[k, 2], equidistant, radial_shift)
-                    if rates:
-                        offset_rates[e] = _pin_offset_rate(row_rates[0, e], row_rates[1, e], cp, sp, errors[k, 0],
-                                                           errors[k, 1], radial_shift)
-            if profile_orders[l, j] > 0:
-                _profile_offsets(j, l, rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c,
-                                 pin_directions, profile, profile_orders, pins, pin_rates)
+            n_orders = max(n_orders, profile_orders[l, j])
+        if n_orders > 0:
+            basis = np.empty((8 if rates else 4, n_orders, pin_directions.shape[0]))
+            _profile_basis(rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c,
+                           pin_directions, basis)
+            for l in range(lanes):
+                _add_profile_offsets(j, rates, profile[l, j], profile_orders[l, j], basis, pins[l, 3],
+                                     pin_rates[l, 3])
 
     # carrier-housing bearing: d = d_ca - A_c e(gamma_c)
     e = CARRIER_BEARING
@@ -392,36 +379,63 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
 
 
 @kernel(inline="always")
-def _profile_offsets(j, l, rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c,
-                     pin_directions, profile, profile_orders, pins, pin_rates):
-    """Add the disc-profile errors of disc j, error set l, to its pin contacts' offsets."""
+def _profile_basis(rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions,
+                   basis):
+    """What a unit disc-profile coefficient adds to a disc's pin offsets: basis[r, n, k]
+    for the coefficient r (radial cos, radial sin, pitch cos, pitch sin) of order n at
+    contact k, and in rows 4-7 its rate (``rates``).  The same for every error set (the
+    contact points are the nominal ones), so computed once a step: an error set's
+    offsets are then sums of these (:func:`_add_profile_offsets`).
+
+    The deviation is radial r(b) and pitch t(b) at the contact's body angle b, the
+    direction (ca, sa) of the contact point from the disc centre less the disc rotation;
+    it moves the profile by r (ca, sa) + t (-sa, ca), which adds n . that to the gap."""
     ox, oy = r_e * cc, r_e * sc
     ox_, oy_ = r_e * cc_, r_e * sc_
     for k in range(pin_directions.shape[0]):
-        # disc-profile error at the contact, in the disc's body frame
         cp, sp = pin_directions[k, 0], pin_directions[k, 1]
         nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
-        e = 40 * j + k
-        # (ca, sa): direction of the contact point from the disc centre, fixed frame;
-        # the body angle is that direction less the disc rotation theta_c
+        # the contact point Q = C_k - r_pin n, seen from the disc centre, fixed frame
         qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy
-        reach = math.sqrt(qx * qx + qy * qy)
-        ca, sa = qx / reach, qy / reach
-        radial_dev, pitch_dev, radial_slope, pitch_slope = _profile_deviation(
-            profile[l, j], profile_orders[l, j], ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c)
-        ux, uy = radial_dev * ca - pitch_dev * sa, radial_dev * sa + pitch_dev * ca
-        pins[l, 3, e] += nx * ux + ny * uy
+        inverse = 1.0 / math.sqrt(qx * qx + qy * qy)
+        ca, sa = qx * inverse, qy * inverse
+        cos_b, sin_b = ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c
+        radial_gain, pitch_gain = nx * ca + ny * sa, ny * ca - nx * sa  # gap per unit r, t
+        # (ca, sa) turns at (Q_ across it) / |Q|, Q_ = -(r_pin n_ + o_); the body angle at that less 1
+        turn = ((r_pin * nx_ + ox_) * sa - (r_pin * ny_ + oy_) * ca) * inverse
+        body_ = turn - 1.0
+        radial_gain_ = nx_ * ca + ny_ * sa + turn * pitch_gain
+        pitch_gain_ = ny_ * ca - nx_ * sa - turn * radial_gain
+        cn, sn = 1.0, 0.0  # cos(n b), sin(n b), by angle addition
+        for n in range(basis.shape[1]):
+            if n > 0:
+                cn, sn = cn * cos_b - sn * sin_b, sn * cos_b + cn * sin_b
+            basis[0, n, k] = cn * radial_gain
+            basis[1, n, k] = sn * radial_gain
+            basis[2, n, k] = cn * pitch_gain
+            basis[3, n, k] = sn * pitch_gain
+            if rates:
+                slope_c, slope_s = -n * sn * body_, n * cn * body_  # d/dtheta_c of cos(n b), sin(n b)
+                basis[4, n, k] = w * (cn * radial_gain_ + slope_c * radial_gain)
+                basis[5, n, k] = w * (sn * radial_gain_ + slope_s * radial_gain)
+                basis[6, n, k] = w * (cn * pitch_gain_ + slope_c * pitch_gain)
+                basis[7, n, k] = w * (sn * pitch_gain_ + slope_s * pitch_gain)
+
+
+@kernel(inline="always")
+def _add_profile_offsets(j, rates, coefficients, n_orders, basis, offsets, offset_rates):
+    """Add an error set's disc-profile errors (``coefficients`` (4, orders), the first
+    ``n_orders`` used) to disc j's pin offsets and their rates, from the
+    :func:`_profile_basis` of this step: a loop over the pins, on SIMD lanes."""
+    first = 40 * j
+    for n in range(n_orders):
+        c0, c1, c2, c3 = coefficients[0, n], coefficients[1, n], coefficients[2, n], coefficients[3, n]
+        for k in range(basis.shape[2]):
+            offsets[first + k] += c0 * basis[0, n, k] + c1 * basis[1, n, k] + c2 * basis[2, n, k] + c3 * basis[3, n, k]
         if rates:
-            # (ca, sa) turns at (q_ across it) / reach, q_ = -(r_pin n_ + o_); the body
-            # angle at that less 1
-            turn = ((r_pin * nx_ + ox_) * sa - (r_pin * ny_ + oy_) * ca) / reach
-            ca_, sa_ = -sa * turn, ca * turn
-            body_ = turn - 1.0
-            radial_ = radial_slope * body_
-            pitch_ = pitch_slope * body_
-            ux_ = radial_ * ca + radial_dev * ca_ - pitch_ * sa - pitch_dev * sa_
-            uy_ = radial_ * sa + radial_dev * sa_ + pitch_ * ca + pitch_dev * ca_
-            pin_rates[l, 3, e] += w * (nx_ * ux + nx * ux_ + ny_ * uy + ny * uy_)
+            for k in range(basis.shape[2]):
+                offset_rates[first + k] += (c0 * basis[4, n, k] + c1 * basis[5, n, k] + c2 * basis[6, n, k]
+                                            + c3 * basis[7, n, k])
 
 
 @kernel(inline="always")

@@ -30,6 +30,23 @@ def test_a_set_gives_the_same_numbers_whatever_the_sets_beside_it():
     assert np.array_equal(last.newton_iterations, alone.newton_iterations)
 
 
+def _profile(order, amplitude_um):
+    return build_model(None, ErrorSet.from_dict({
+        "disc_profile_radial": {"harmonics": [{"order": order, "amplitude_um": amplitude_um, "disc": 1}]},
+        "disc_pitch": {"harmonics": [{"order": order - 1, "amplitude_um": 0.5 * amplitude_um, "phase_deg": 30,
+                                      "disc": 2}]}}))
+
+
+def test_a_set_with_profile_errors_gives_the_same_numbers_beside_sets_of_other_orders():
+    """The disc-profile terms of a step are computed once for the batch, up to its highest
+    order (rvmodel.elements._profile_basis): a set's numbers must not depend on that."""
+    low = _profile(2, 3.0)
+    alone = solve_dynamic(low, **FAST)
+    *_, beside = solve_dynamic_batch([_profile(5, 1.0), _cam(3.0), low], **FAST)
+    assert np.array_equal(beside.q, alone.q)
+    assert np.array_equal(beside.newton_iterations, alone.newton_iterations)
+
+
 def test_more_sets_than_lanes_and_different_operating_points_are_grouped():
     fast = build_model(None, ErrorSet(), _operating(3000.0))
     models = [_cam(float(e)) for e in range(LANES + 2)] + [fast]
