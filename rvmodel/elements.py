@@ -363,8 +363,8 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
             n_orders = max(n_orders, profile_orders[l, j])
         if n_orders > 0:
             basis = np.empty((8 if rates else 4, n_orders, pin_directions.shape[0]))
-            _profile_basis(rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c,
-                           pin_directions, basis)
+            _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions, rows,
+                           row_rates, basis, np.empty((9, pin_directions.shape[0])))
             for l in range(lanes):
                 _add_profile_offsets(j, rates, profile[l, j], profile_orders[l, j], basis, pins[l, 3],
                                      pin_rates[l, 3])
@@ -379,47 +379,67 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
 
 
 @kernel(inline="always")
-def _profile_basis(rates, w, r_e, r_z, r_pin, px, py, px_, py_, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions,
-                   basis):
-    """What a unit disc-profile coefficient adds to a disc's pin offsets: basis[r, n, k]
+def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions, rows, row_rates,
+                   basis, contact):
+    """What a unit disc-profile coefficient adds to disc j's pin offsets: basis[r, n, k]
     for the coefficient r (radial cos, radial sin, pitch cos, pitch sin) of order n at
     contact k, and in rows 4-7 its rate (``rates``).  The same for every error set (the
     contact points are the nominal ones), so computed once a step: an error set's
-    offsets are then sums of these (:func:`_add_profile_offsets`).
+    offsets are then sums of these (:func:`_add_profile_offsets`).  The contacts'
+    normals n and their rates omega n' are read from the gap rows (``rows``,
+    ``row_rates``); ``contact`` (9, pins) is scratch.
 
     The deviation is radial r(b) and pitch t(b) at the contact's body angle b, the
     direction (ca, sa) of the contact point from the disc centre less the disc rotation;
-    it moves the profile by r (ca, sa) + t (-sa, ca), which adds n . that to the gap."""
+    it moves the profile by r (ca, sa) + t (-sa, ca), which adds n . that to the gap.
+    Both loops run over the pins, without branches, on SIMD lanes."""
     ox, oy = r_e * cc, r_e * sc
-    ox_, oy_ = r_e * cc_, r_e * sc_
+    wox_, woy_ = w * r_e * cc_, w * r_e * sc_
+    # contact rows: cos(n b), sin(n b), the gap per unit r and per unit t, their rates,
+    # the rate of b, cos b, sin b (one array: fewer run-time alias checks for the vectoriser)
+    _COS_N, _SIN_N, _RADIAL, _PITCH, _RADIAL_RATE, _PITCH_RATE, _BODY_RATE, _COS_B, _SIN_B = range(9)
     for k in range(pin_directions.shape[0]):
-        cp, sp = pin_directions[k, 0], pin_directions[k, 1]
-        nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
+        e = 40 * j + k
+        nx, ny = rows[0, e], rows[1, e]
         # the contact point Q = C_k - r_pin n, seen from the disc centre, fixed frame
-        qx, qy = r_z * cp - r_pin * nx - ox, r_z * sp - r_pin * ny - oy
+        qx, qy = r_z * pin_directions[k, 0] - r_pin * nx - ox, r_z * pin_directions[k, 1] - r_pin * ny - oy
         inverse = 1.0 / math.sqrt(qx * qx + qy * qy)
         ca, sa = qx * inverse, qy * inverse
-        cos_b, sin_b = ca * cos_c + sa * sin_c, sa * cos_c - ca * sin_c
-        radial_gain, pitch_gain = nx * ca + ny * sa, ny * ca - nx * sa  # gap per unit r, t
-        # (ca, sa) turns at (Q_ across it) / |Q|, Q_ = -(r_pin n_ + o_); the body angle at that less 1
-        turn = ((r_pin * nx_ + ox_) * sa - (r_pin * ny_ + oy_) * ca) * inverse
-        body_ = turn - 1.0
-        radial_gain_ = nx_ * ca + ny_ * sa + turn * pitch_gain
-        pitch_gain_ = ny_ * ca - nx_ * sa - turn * radial_gain
-        cn, sn = 1.0, 0.0  # cos(n b), sin(n b), by angle addition
-        for n in range(basis.shape[1]):
-            if n > 0:
-                cn, sn = cn * cos_b - sn * sin_b, sn * cos_b + cn * sin_b
-            basis[0, n, k] = cn * radial_gain
-            basis[1, n, k] = sn * radial_gain
-            basis[2, n, k] = cn * pitch_gain
-            basis[3, n, k] = sn * pitch_gain
+        rg, pg = nx * ca + ny * sa, ny * ca - nx * sa  # gap per unit r, t
+        contact[_COS_N, k] = 1.0  # cos(n b), sin(n b) at n = 0
+        contact[_SIN_N, k] = 0.0
+        contact[_RADIAL, k] = rg
+        contact[_PITCH, k] = pg
+        contact[_COS_B, k] = ca * cos_c + sa * sin_c
+        contact[_SIN_B, k] = sa * cos_c - ca * sin_c
+        if rates:
+            wnx_, wny_ = row_rates[0, e], row_rates[1, e]  # omega n'
+            # (ca, sa) turns at (Q' across it) / |Q|, Q' = -(r_pin n' + o'); the body angle at that less 1
+            wturn = ((r_pin * wnx_ + wox_) * sa - (r_pin * wny_ + woy_) * ca) * inverse
+            contact[_RADIAL_RATE, k] = wnx_ * ca + wny_ * sa + wturn * pg
+            contact[_PITCH_RATE, k] = wny_ * ca - wnx_ * sa - wturn * rg
+            contact[_BODY_RATE, k] = wturn - w
+    for n in range(basis.shape[1]):
+        for k in range(pin_directions.shape[0]):
+            cn, sn = contact[_COS_N, k], contact[_SIN_N, k]
+            if n > 0:  # by angle addition
+                cb, sb = contact[_COS_B, k], contact[_SIN_B, k]
+                cn, sn = cn * cb - sn * sb, sn * cb + cn * sb
+                contact[_COS_N, k] = cn
+                contact[_SIN_N, k] = sn
+            rg, pg = contact[_RADIAL, k], contact[_PITCH, k]
+            basis[0, n, k] = cn * rg
+            basis[1, n, k] = sn * rg
+            basis[2, n, k] = cn * pg
+            basis[3, n, k] = sn * pg
             if rates:
-                slope_c, slope_s = -n * sn * body_, n * cn * body_  # d/dtheta_c of cos(n b), sin(n b)
-                basis[4, n, k] = w * (cn * radial_gain_ + slope_c * radial_gain)
-                basis[5, n, k] = w * (sn * radial_gain_ + slope_s * radial_gain)
-                basis[6, n, k] = w * (cn * pitch_gain_ + slope_c * pitch_gain)
-                basis[7, n, k] = w * (sn * pitch_gain_ + slope_s * pitch_gain)
+                body_rate = contact[_BODY_RATE, k]
+                cn_rate, sn_rate = -n * sn * body_rate, n * cn * body_rate  # of cos(n b), sin(n b)
+                rg_rate, pg_rate = contact[_RADIAL_RATE, k], contact[_PITCH_RATE, k]
+                basis[4, n, k] = cn * rg_rate + cn_rate * rg
+                basis[5, n, k] = sn * rg_rate + sn_rate * rg
+                basis[6, n, k] = cn * pg_rate + cn_rate * pg
+                basis[7, n, k] = sn * pg_rate + sn_rate * pg
 
 
 @kernel(inline="always")
