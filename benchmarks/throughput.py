@@ -1,15 +1,17 @@
 """Throughput of the quasi-static and dynamic solvers at their default resolutions.
 
-For each case (a cam-eccentricity error set, and random pin deviations) and
-each solver (quasi-static at DEFAULT_QUASISTATIC_STEPS, dynamic at
+For each case (a cam-eccentricity error set, random pin deviations, and the
+first LANES Monte Carlo sets of the tight scenario, a tolerance study's batch:
+eight different sets, with disc-profile errors and clearances) and each solver (quasi-static at DEFAULT_QUASISTATIC_STEPS, dynamic at
 DEFAULT_DYNAMIC_STEPS) it prints
 
 * the median time per output revolution on one core (in this process, one
   run = build_model + solve, one recorded output revolution; the dynamic run
   also integrates its run-in of 1/8 revolution).  The dynamic solver integrates
   LANES error sets at once (rvmodel.lanes), as the analyses run it: its runs
-  go in lockstep batches of LANES copies of the case, and a revolution costs a
-  batch / LANES; a model solved on its own (idle lanes) is printed beside it,
+  go in lockstep batches of LANES copies of a one-set case, or of the LANES
+  sets of the Monte Carlo case, and a revolution costs a batch / LANES; a
+  model solved on its own (idle lanes) is printed beside it,
 * the throughput (output revolutions per second) with joblib/loky on 1 worker
   and on 2 workers, each worker running a batch of runs after the numba cache
   has been loaded in it (a warm-up run per worker),
@@ -42,22 +44,40 @@ import platform  # noqa: E402
 import resource  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 from joblib import Parallel, delayed  # noqa: E402
 
 import rvmodel  # noqa: E402
 from rvmodel import ErrorSet, build_model, solve_dynamic, solve_quasistatic, te_metrics  # noqa: E402
 from rvmodel.lanes import LANES  # noqa: E402
+from rvmodel.analysis.design import row_error_set, sample_design  # noqa: E402
+from rvmodel.analysis.scenario import Scenario  # noqa: E402
 from rvmodel.solvers import solve_dynamic_batch  # noqa: E402
 from rvmodel.solvers.dynamic import DEFAULT_DYNAMIC_STEPS  # noqa: E402
 from rvmodel.solvers.quasistatic import DEFAULT_QUASISTATIC_STEPS  # noqa: E402
 
-from reference_scipy import CASES, run_case as reference_case, verdict_line  # noqa: E402  (benchmarks/ is on sys.path)
+from reference_scipy import CASES as REFERENCE_CASES, run_case as reference_case, verdict_line  # noqa: E402  (benchmarks/ is on sys.path)
 
 TARGETS = {"quasistatic": 100.0, "dynamic": 30.0}  # output revolutions per second on 2 cores
 STEPS = {"quasistatic": DEFAULT_QUASISTATIC_STEPS, "dynamic": DEFAULT_DYNAMIC_STEPS}
 SOLVE = {"quasistatic": solve_quasistatic, "dynamic": solve_dynamic}
 N_CPUS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+MONTE_CARLO_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "scenarios" / "tight.yaml"
+
+
+def monte_carlo_sets(path: Path = MONTE_CARLO_SCENARIO, count: int = LANES) -> list[dict]:
+    """The first ``count`` error sets of a scenario's Monte Carlo design, as dicts."""
+    scenario = Scenario.from_yaml(path)
+    design = sample_design(scenario, "montecarlo").head(count)
+    return [row_error_set(scenario, row).to_dict() for _, row in design.iterrows()]
+
+
+def benchmark_cases() -> dict[str, list[dict]]:
+    """Each case's error sets: the reference's one-set cases, and a Monte Carlo batch."""
+    cases = {name: [errors] for name, errors in REFERENCE_CASES.items()}
+    cases[f"tight Monte Carlo x{LANES}"] = monte_carlo_sets()
+    return cases
 
 
 def one_run(errors: ErrorSet, solver: str, steps: int | None = None):
@@ -65,17 +85,20 @@ def one_run(errors: ErrorSet, solver: str, steps: int | None = None):
     return SOLVE[solver](build_model(None, errors), steps_per_crank_rev=steps or STEPS[solver])
 
 
-RUNS_PER_CALL = {"quasistatic": 1, "dynamic": LANES}
+def runs_per_call(sets: list, solver: str) -> int:
+    """Output revolutions one :func:`batch_run` makes."""
+    return LANES if solver == "dynamic" else len(sets)
 
 
-def batch_run(errors: ErrorSet, solver: str, steps: int | None = None):
-    """RUNS_PER_CALL[solver] output revolutions as the analyses run them: the quasi-static
-    solver one model at a time, the dynamic one LANES models in lockstep.  Returns the
-    first result."""
+def batch_run(sets: list[ErrorSet], solver: str, steps: int | None = None):
+    """Output revolutions of the sets as the analyses run them: the quasi-static solver one
+    model at a time, the dynamic one LANES models in lockstep (the sets repeated to fill
+    the lanes).  Returns the first result."""
     steps = steps or STEPS[solver]
     if solver == "dynamic":
-        return solve_dynamic_batch([build_model(None, errors) for _ in range(LANES)], steps_per_crank_rev=steps)[0]
-    return one_run(errors, solver, steps)
+        models = [build_model(None, sets[k % len(sets)]) for k in range(LANES)]
+        return solve_dynamic_batch(models, steps_per_crank_rev=steps)[0]
+    return [one_run(errors, solver, steps) for errors in sets][0]
 
 
 def _maxrss_mb(who=resource.RUSAGE_SELF) -> float:
@@ -132,16 +155,19 @@ def _vm_hwm_mb() -> float:
     return float("nan")
 
 
-def worker_batch(errors_dict: dict, solver: str, runs: int, steps: int) -> dict:
-    """Run a batch of ``runs`` output revolutions in this worker."""
-    errors = ErrorSet.from_dict(errors_dict)
+def worker_batch(errors_dicts: list[dict], solver: str, runs: int, steps: int) -> dict:
+    """Run a batch of about ``runs`` output revolutions in this worker (whole batch_run
+    calls, at least one); ``runs`` in the answer says how many."""
+    sets = [ErrorSet.from_dict(errors) for errors in errors_dicts]
+    calls = max(1, runs // runs_per_call(sets, solver))
     cpu0 = time.process_time()
     start = time.perf_counter()
-    for _ in range(runs // RUNS_PER_CALL[solver]):
-        batch_run(errors, solver, steps)
+    for _ in range(calls):
+        batch_run(sets, solver, steps)
     wall = time.perf_counter() - start
     return {"pid": os.getpid(), "wall": wall, "cpu": time.process_time() - cpu0, "maxrss_mb": _maxrss_mb(),
-            "hwm_mb": _vm_hwm_mb(), "threads": os.environ.get("OMP_NUM_THREADS")}
+            "hwm_mb": _vm_hwm_mb(), "threads": os.environ.get("OMP_NUM_THREADS"),
+            "runs": calls * runs_per_call(sets, solver)}
 
 
 # -- parent side ---------------------------------------------------------------------
@@ -156,7 +182,7 @@ def warm_pool(parallel: Parallel, n_workers: int) -> set[int]:
     return pids
 
 
-def parallel_throughput(parallel: Parallel, n_tasks: int, errors_dict: dict, solver: str, runs: int,
+def parallel_throughput(parallel: Parallel, n_tasks: int, errors_dicts: list[dict], solver: str, runs: int,
                         repeats: int) -> dict:
     """Output revolutions per second over the wall clock of the whole Parallel call (dispatch
     included), median over repeats; ``n_tasks`` batches go to as many workers of the pool."""
@@ -164,11 +190,11 @@ def parallel_throughput(parallel: Parallel, n_tasks: int, errors_dict: dict, sol
     for _ in range(repeats):
         with ForeignLoad() as load:
             start = time.perf_counter()
-            out = parallel(delayed(worker_batch)(errors_dict, solver, runs, STEPS[solver]) for _ in range(n_tasks))
+            out = parallel(delayed(worker_batch)(errors_dicts, solver, runs, STEPS[solver]) for _ in range(n_tasks))
             wall = time.perf_counter() - start
             load.ours = sum(o["cpu"] for o in out)
         foreign.append(load.cores)
-        rates.append(n_tasks * runs / wall)
+        rates.append(sum(o["runs"] for o in out) / wall)
         cpu_share.append(min(o["cpu"] / o["wall"] for o in out))
         pids |= {o["pid"] for o in out}
         hwm += [o["hwm_mb"] for o in out]
@@ -177,18 +203,19 @@ def parallel_throughput(parallel: Parallel, n_tasks: int, errors_dict: dict, sol
             "maxrss_mb": max(maxrss), "cpu_share": min(cpu_share), "foreign": max(foreign)}
 
 
-def one_core(errors: ErrorSet, solver: str, repeats: int) -> tuple[float, object, float, float]:
-    """Median time per revolution run as the analyses run it (batch_run), the result, the
-    foreign load, and the median time of one model solved on its own (one_run)."""
-    one_run(errors, solver)  # warm-up (numba cache)
+def one_core(sets: list[ErrorSet], solver: str, repeats: int) -> tuple[float, object, float, float]:
+    """Median time per revolution run as the analyses run it (batch_run), the first set's
+    result, the foreign load, and the median time of the first set solved on its own
+    (one_run)."""
+    one_run(sets[0], solver)  # warm-up (numba cache)
     times, alone, result = [], [], None
     with ForeignLoad() as load:
         for _ in range(repeats):
             start = time.perf_counter()
-            result = batch_run(errors, solver)
-            times.append((time.perf_counter() - start) / RUNS_PER_CALL[solver])
+            result = batch_run(sets, solver)
+            times.append((time.perf_counter() - start) / runs_per_call(sets, solver))
             start = time.perf_counter()
-            one_run(errors, solver)
+            one_run(sets[0], solver)
             alone.append(time.perf_counter() - start)
     return statistics.median(times), result, load.cores, statistics.median(alone)
 
@@ -214,7 +241,7 @@ def main():
         par_repeats = 1
     else:
         repeats_1 = {"quasistatic": 15, "dynamic": 5}
-        batch = {"quasistatic": 40, "dynamic": 2 * LANES}
+        batch = {"quasistatic": 40, "dynamic": 4 * LANES}  # runs per worker task: dispatch stays small
         par_repeats = 3
 
     t_start = time.perf_counter()
@@ -231,19 +258,20 @@ def main():
     single = {}
     contention = 0.0  # cores short: foreign load + cores we use - cores of the machine
     print(f"load average before start: {os.getloadavg()[0]:.2f}")
-    for name, errors_dict in CASES.items():
-        errors = ErrorSet.from_dict(errors_dict)
+    cases = benchmark_cases()
+    for name, errors_dicts in cases.items():
+        sets = [ErrorSet.from_dict(errors) for errors in errors_dicts]
         for solver in solvers:
-            median, result, foreign, alone = one_core(errors, solver, repeats_1[solver])
+            median, result, foreign, alone = one_core(sets, solver, repeats_1[solver])
             m = te_metrics(result.te)
             single[name, solver] = median
             print(f"  1 core  {name:22s} {solver:11s}: {median * 1e3:8.1f} ms per revolution "
                   f"({1 / median:6.2f} rev/s); {result.te.size} steps recorded, integrated at "
                   f"{result.time_steps_per_crank_rev} per crank revolution, mean Newton iterations "
-                  f"{result.newton_iterations.mean():.2f}, TE p2p {m['te_p2p_arcsec']:.4f} arcsec; "
-                  f"foreign load {foreign:.2f} cores"
+                  f"{result.newton_iterations.mean():.2f}, TE p2p {m['te_p2p_arcsec']:.4f} arcsec"
+                  + (" (first set)" if len(sets) > 1 else "") + f"; foreign load {foreign:.2f} cores"
                   + (f"; in lockstep batches of {LANES} (one model on its own: {alone * 1e3:.1f} ms)"
-                     if RUNS_PER_CALL[solver] > 1 else ""))
+                     if solver == "dynamic" else ""))
             contention = max(contention, foreign + 1 - N_CPUS)
 
     # one loky pool of 2 workers: the 1-worker figure sends one batch (the other worker idles),
@@ -252,10 +280,10 @@ def main():
     with Parallel(n_jobs=2, backend="loky") as parallel:
         pids = warm_pool(parallel, 2)
         print(f"  loky pool (n_jobs=2): numba cache loaded in workers {sorted(pids)}")
-        for name, errors_dict in CASES.items():
+        for name, errors_dicts in cases.items():
             for solver in solvers:
                 for n_tasks in (1, 2):
-                    fig = parallel_throughput(parallel, n_tasks, errors_dict, solver, batch[solver], par_repeats)
+                    fig = parallel_throughput(parallel, n_tasks, errors_dicts, solver, batch[solver], par_repeats)
                     parallel_figures[n_tasks, name, solver] = fig
                     print(f"  {n_tasks} worker{'s' if n_tasks > 1 else ' '} {name:22s} {solver:11s}: "
                           f"{fig['rate']:7.2f} rev/s (batches: {', '.join(f'{r:.2f}' for r in fig['rates'])}; "
@@ -273,7 +301,7 @@ def main():
     print("\nsummary (targets are on 2 cores)")
     print(f"{'case':22s} {'solver':11s} {'1 core ms/rev':>13s} {'1 core rev/s':>12s} {'1 worker rev/s':>14s} "
           f"{'2 workers rev/s':>15s} {'efficiency':>10s} {'target rev/s':>12s}  verdict")
-    for name in CASES:
+    for name in cases:
         for solver in solvers:
             t1 = single[name, solver]
             r1 = parallel_figures[1, name, solver]["rate"]
@@ -286,7 +314,7 @@ def main():
     print("efficiency = 2-worker throughput / (2 x 1-worker throughput), both in the same loky pool; "
           "against the in-process 1-core figure it is "
           + ", ".join(f"{n.split()[0]}/{s[:5]} {parallel_figures[2, n, s]['rate'] / (2 / single[n, s]):.0%}"
-                      for n in CASES for s in solvers))
+                      for n in cases for s in solvers))
     worker_hwm = max(f["hwm_mb"] for f in parallel_figures.values())
     worker_maxrss = max(f["maxrss_mb"] for f in parallel_figures.values())
     print(f"peak memory: this process ru_maxrss {_maxrss_mb():.0f} MB (VmHWM {_vm_hwm_mb():.0f} MB); "
@@ -305,7 +333,7 @@ def main():
         print("\nreference: the quasi-static solve again with a NumPy residual and scipy.optimize.root per angle")
         verdicts = [(name, *reference_case(name, errors_dict, STEPS["quasistatic"], "hybr",
                                            repeats=1 if args.quick else 3, project_repeats=7))
-                    for name, errors_dict in CASES.items()]
+                    for name, errors_dict in REFERENCE_CASES.items()]
         for name, ratio, worst in verdicts:
             print(verdict_line(name, ratio, worst))
     print(f"total benchmark time {time.perf_counter() - t_start:.0f} s")
