@@ -2,7 +2,8 @@
 
 For each case (a cam-eccentricity error set, random pin deviations, and the
 first LANES Monte Carlo sets of the tight scenario, a tolerance study's batch:
-eight different sets, with disc-profile errors and clearances) and each solver (quasi-static at DEFAULT_QUASISTATIC_STEPS, dynamic at
+eight different sets, with disc-profile errors and clearances) and each
+solver (quasi-static at DEFAULT_QUASISTATIC_STEPS, dynamic at
 DEFAULT_DYNAMIC_STEPS) it prints
 
 * the median time per output revolution on one core (in this process, one

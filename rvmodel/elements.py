@@ -364,7 +364,7 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         if n_orders > 0:
             basis = np.empty((8 if rates else 4, n_orders, pin_directions.shape[0]))
             _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions, rows,
-                           row_rates, basis, np.empty((9, pin_directions.shape[0])))
+                           row_rates, basis, np.empty((_SIN_B + 1, pin_directions.shape[0])))
             for l in range(lanes):
                 _add_profile_offsets(j, rates, profile[l, j], profile_orders[l, j], basis, pins[l, 3],
                                      pin_rates[l, 3])
@@ -378,6 +378,12 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         b[l, e, 1] = -err_vectors[l, 20, 1]
 
 
+# rows of _profile_basis's scratch array, per contact: cos(n b), sin(n b), the gap per unit
+# radial and pitch deviation, their rates, the rate of b, cos b, sin b (one array rather than
+# nine: fewer run-time alias checks for the vectoriser)
+_COS_N, _SIN_N, _RADIAL, _PITCH, _RADIAL_RATE, _PITCH_RATE, _BODY_RATE, _COS_B, _SIN_B = range(9)
+
+
 @kernel(inline="always")
 def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions, rows, row_rates,
                    basis, contact):
@@ -387,7 +393,7 @@ def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c,
     contact points are the nominal ones), so computed once a step: an error set's
     offsets are then sums of these (:func:`_add_profile_offsets`).  The contacts'
     normals n and their rates omega n' are read from the gap rows (``rows``,
-    ``row_rates``); ``contact`` (9, pins) is scratch.
+    ``row_rates``); ``contact`` (9, pins) is scratch (rows ``_COS_N`` .. ``_SIN_B``).
 
     The deviation is radial r(b) and pitch t(b) at the contact's body angle b, the
     direction (ca, sa) of the contact point from the disc centre less the disc rotation;
@@ -395,9 +401,6 @@ def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c,
     Both loops run over the pins, without branches, on SIMD lanes."""
     ox, oy = r_e * cc, r_e * sc
     wox_, woy_ = w * r_e * cc_, w * r_e * sc_
-    # contact rows: cos(n b), sin(n b), the gap per unit r and per unit t, their rates,
-    # the rate of b, cos b, sin b (one array: fewer run-time alias checks for the vectoriser)
-    _COS_N, _SIN_N, _RADIAL, _PITCH, _RADIAL_RATE, _PITCH_RATE, _BODY_RATE, _COS_B, _SIN_B = range(9)
     for k in range(pin_directions.shape[0]):
         e = 40 * j + k
         nx, ny = rows[0, e], rows[1, e]
