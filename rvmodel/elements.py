@@ -398,7 +398,8 @@ def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c,
     The deviation is radial r(b) and pitch t(b) at the contact's body angle b, the
     direction (ca, sa) of the contact point from the disc centre less the disc rotation;
     it moves the profile by r (ca, sa) + t (-sa, ca), which adds n . that to the gap.
-    Both loops run over the pins, without branches, on SIMD lanes."""
+    Both loops run over the pins with no branch on the data, so that the loop vectoriser
+    can take them (the first one's roots and divisions are its cost)."""
     ox, oy = r_e * cc, r_e * sc
     wox_, woy_ = w * r_e * cc_, w * r_e * sc_
     for k in range(pin_directions.shape[0]):
