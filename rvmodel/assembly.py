@@ -27,7 +27,7 @@ import numpy as np
 
 from ._jit import kernel, FAST, high_word, from_high_word
 
-from .elements import SCALAR, LINEAR, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT
+from .elements import SCALAR, LINEAR, N_PINS, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT
 
 __all__ = ["force_law", "internal_force", "residual", "reduced_masses", "solve_dense", "newton_solve",
            "newton_workspace", "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
@@ -147,7 +147,7 @@ def reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, out):
 
 @kernel(fastmath=FAST, inline="always")
 def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant, m_eq, zeta, ramp_depth, damping,
-                  want_tangent, F, K):
+                  want_tangent, F, K, first, count):
     """Add the 40 Palmgren contacts of disc j to F (and K); returns their elastic energy
     (0 with damping, where it is not needed).
 
@@ -155,6 +155,10 @@ def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant,
     disc's x, y, u) in its first three rows; ``offsets`` (80) the gap offsets b (the
     fourth row of pins, or of another error set's: the rows are the same for all);
     ``pin_rates``, ``offset_rates`` their time derivatives.
+    ``first``, ``count``: only the disc's pins first, first + 1, ..., first + count - 1
+    (counted round the disc, from 0 to 39) are evaluated, the window of
+    :func:`rvmodel.lanes.pin_window`; the others must be free (a gap below 0), where
+    they add nothing.  0, N_PINS: every pin.
     The loop is written branch-free (selects, no libm calls) so that LLVM runs
     it on SIMD lanes: the pins are most of the model's elements.
     """
@@ -164,39 +168,48 @@ def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant,
     energy = 0.0
     f0 = f1 = f2 = 0.0
     k00 = k01 = k02 = k10 = k11 = k12 = k20 = k21 = k22 = 0.0
-    for e in range(40 * j, 40 * j + 40):
-        a0, a1, a2 = pins[0, e], pins[1, e], pins[2, e]
-        g = offsets[e] + a0 * q0 + a1 * q1 + a2 * q2
-        touching = g > 0.0
-        p = g if touching else 1.0  # a harmless stand-in where the pin is free
-        phi, fp, c, dc = palmgren_contact(constant[e], p, m_eq[e], zeta, ramp_depth, damping)
-        if damping:
-            e0, e1, e2 = pin_rates[0, e], pin_rates[1, e], pin_rates[2, e]
-            gdot = offset_rates[e] + a0 * v0 + a1 * v1 + a2 * v2 + e0 * q0 + e1 * q1 + e2 * q2
-            phi += c * gdot
-            touching = touching & (phi > 0.0)
-            slope = fp + dc * gdot
-            r0 = slope * a0 + c * (c1 * a0 + e0)
-            r1 = slope * a1 + c * (c1 * a1 + e1)
-            r2 = slope * a2 + c * (c1 * a2 + e2)
-        else:
-            # the energy is the line search's potential, which only the undamped solve has
-            energy += (9.0 / 19.0) * phi * p if touching else 0.0
-            r0, r1, r2 = fp * a0, fp * a1, fp * a2
-        if not touching:
-            phi = r0 = r1 = r2 = 0.0
-        f0 += phi * a0
-        f1 += phi * a1
-        f2 += phi * a2
-        k00 += a0 * r0
-        k01 += a0 * r1
-        k02 += a0 * r2
-        k10 += a1 * r0
-        k11 += a1 * r1
-        k12 += a1 * r2
-        k20 += a2 * r0
-        k21 += a2 * r1
-        k22 += a2 * r2
+    # a window that passes pin 39 is two runs of pins: first to 39, then 0 onwards
+    wrapped = max(first + count - N_PINS, 0)
+    for run in range(2 if wrapped > 0 else 1):
+        start = N_PINS * j + (first if run == 0 else 0)
+        stop = start + (count - wrapped if run == 0 else wrapped)
+        for k in range(start, stop):
+            # an unsigned index, which numba does not test for negative values: with a
+            # window's bounds unknown at compile time, that test made LLVM load the pin
+            # arrays element by element instead of as vectors
+            e = np.uint64(k)
+            a0, a1, a2 = pins[0, e], pins[1, e], pins[2, e]
+            g = offsets[e] + a0 * q0 + a1 * q1 + a2 * q2
+            touching = g > 0.0
+            p = g if touching else 1.0  # a harmless stand-in where the pin is free
+            phi, fp, c, dc = palmgren_contact(constant[e], p, m_eq[e], zeta, ramp_depth, damping)
+            if damping:
+                e0, e1, e2 = pin_rates[0, e], pin_rates[1, e], pin_rates[2, e]
+                gdot = offset_rates[e] + a0 * v0 + a1 * v1 + a2 * v2 + e0 * q0 + e1 * q1 + e2 * q2
+                phi += c * gdot
+                touching = touching & (phi > 0.0)
+                slope = fp + dc * gdot
+                r0 = slope * a0 + c * (c1 * a0 + e0)
+                r1 = slope * a1 + c * (c1 * a1 + e1)
+                r2 = slope * a2 + c * (c1 * a2 + e2)
+            else:
+                # the energy is the line search's potential, which only the undamped solve has
+                energy += (9.0 / 19.0) * phi * p if touching else 0.0
+                r0, r1, r2 = fp * a0, fp * a1, fp * a2
+            if not touching:
+                phi = r0 = r1 = r2 = 0.0
+            f0 += phi * a0
+            f1 += phi * a1
+            f2 += phi * a2
+            k00 += a0 * r0
+            k01 += a0 * r1
+            k02 += a0 * r2
+            k10 += a1 * r0
+            k11 += a1 * r1
+            k12 += a1 * r2
+            k20 += a2 * r0
+            k21 += a2 * r1
+            k22 += a2 * r2
     F[d0] += f0
     F[d0 + 1] += f1
     F[d0 + 2] += f2
@@ -266,15 +279,15 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
     for j in range(N_DISCS):
         # the loop compiled for each case, with the flags constant: it drops what it does not need
         if damping and want_tangent:
-            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, True, F, K)
+            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, True, F, K, 0, N_PINS)
         elif damping:
-            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, False, F, K)
+            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, False, F, K, 0, N_PINS)
         elif want_tangent:
             energy += _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                                    False, True, F, K)
+                                    False, True, F, K, 0, N_PINS)
         else:
             energy += _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                                    False, False, F, K)
+                                    False, False, F, K, 0, N_PINS)
     energy += _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K,
                         work)
     energy += _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_tangent, F, K, work)

@@ -15,7 +15,10 @@ force laws of the bearings and meshes run as one loop over (element, lane).
 
 The pin contacts are the exception: they already run on SIMD lanes across the
 80 pins (:func:`rvmodel.assembly._pin_contacts`), and are evaluated lane by
-lane.
+lane, each disc on its window of pins near contact only (:func:`pin_window`:
+about 21-25 of its 40 pins at rated load), fixed at the Newton start of each
+time step and exact while the disc stays within WINDOW_DRIFT of that start;
+beyond, all 40 are evaluated.
 
 Every lane makes its own decisions, exactly as :func:`rvmodel.assembly.newton_solve`
 would on its own: a lane's iterates, and its result, depend on its own data only,
@@ -45,10 +48,11 @@ from ._jit import kernel, FAST
 from .assembly import (BEARINGS, CHORD_CONTRACTION, CRANK_PIVOT_RATIO, GROUP_FIRST, GROUP_SIZE, N_CRANK_DOFS,
                        CRANK_DOF0, NEWTON_CONVERGED, _GROUP_COLUMNS, _INV, _MCG, _W, _pin_contacts, bearing_law,
                        mesh_law, newton_solve)
-from .elements import CARRIER_BEARING, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, PIN0, SUN_SUPPORT
+from .elements import CARRIER_BEARING, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0, SUN_SUPPORT
 
 __all__ = ["LANES", "lanes_workspace", "residual_lanes", "factor_tangent_lanes", "solve_factored_tangent_lanes",
-           "newton_solve_lanes", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE"]
+           "newton_solve_lanes", "pin_window", "pin_windows", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE", "WINDOW_MARGIN",
+           "WINDOW_DRIFT"]
 
 #: Error sets per lockstep batch: 8 doubles, one AVX-512 register or two AVX2 ones.
 LANES = 8
@@ -61,6 +65,39 @@ LANE_ACTIVE, LANE_DONE, LANE_ALONE = 0, 1, 2
 _DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _CLEARANCE, _CONSTANT, _MASS = range(15)
 _WORK_ROWS = 15
 
+#: A disc's pin window (:func:`pin_window`) holds the pins whose gap at the Newton
+#: start is above -WINDOW_MARGIN (m), in whole blocks of PIN_BLOCK pins (a SIMD
+#: vector's worth, so that the loop over the window runs on full vectors).
+WINDOW_MARGIN = 2e-7
+#: The window stands in for the whole disc while the disc has moved from the start by
+#: less than this (m, in the bound of :func:`_disc_drift`): every pin outside it is
+#: then still at least WINDOW_MARGIN - WINDOW_DRIFT from contact.
+WINDOW_DRIFT = 1e-7
+PIN_BLOCK = 4
+_BLOCKS = N_PINS // PIN_BLOCK
+
+
+def _block_windows() -> np.ndarray:
+    """For each set of blocks near contact (a bit mask over the disc's blocks), the
+    shortest run of blocks round the disc that holds them all: its first pin and its
+    number of pins (0, 0 for the empty set)."""
+    windows = np.zeros((1 << _BLOCKS, 2), np.int64)
+    for mask in range(1, 1 << _BLOCKS):
+        near = [(mask >> k) & 1 for k in range(_BLOCKS)]
+        # the longest run of free blocks round the disc is what the window leaves out
+        free_length, free_start = 0, 0
+        for k in range(_BLOCKS):
+            length = 0
+            while length < _BLOCKS and not near[(k + length) % _BLOCKS]:
+                length += 1
+            if length > free_length:
+                free_length, free_start = length, k
+        windows[mask] = ((free_start + free_length) % _BLOCKS) * PIN_BLOCK, (_BLOCKS - free_length) * PIN_BLOCK
+    return windows
+
+
+_WINDOWS = _block_windows()
+
 
 @kernel()
 def lanes_workspace(n):
@@ -69,11 +106,12 @@ def lanes_workspace(n):
     in use and a fresh tangent's), the elements' work (15, bearings x L), an element's
     tangent rows (2, 6, L), per-lane numbers (5, L) and flags (6, L), vectors (4, n): one
     lane's, for a lane solved alone, and the inverse length scales, and that lane's pin
-    rows and rates (2, 4, 80)."""
+    rows and rates (2, 4, 80); the discs' pin windows (N_DISCS, 2, L) and the bounds of
+    their gap rows (N_DISCS, 3)."""
     return (np.empty((11, n, LANES)), np.empty((2, n, n, LANES)), np.empty((2, 4, 3, _GROUP_COLUMNS, LANES)),
             np.empty((2, N_CRANK_DOFS, N_CRANK_DOFS, LANES)), np.empty((_WORK_ROWS, BEARINGS.shape[0] * LANES)),
             np.empty((2, 6, LANES)), np.empty((5, LANES)), np.empty((6, LANES), np.int64), np.empty((4, n)),
-            np.empty((2, 4, N_PIN_CONTACTS)))
+            np.empty((2, 4, N_PIN_CONTACTS)), np.empty((N_DISCS, 2, LANES), np.int64), np.empty((N_DISCS, 3)))
 
 
 @kernel(fastmath=FAST, inline="always")
@@ -222,15 +260,65 @@ def _meshes_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, wan
                         K[dm, dn, l] = kk[l] + a * gn[l]
 
 
+@kernel(fastmath=FAST, inline="always")
+def pin_window(j, q, pins, offsets):
+    """The window of disc j's pins at q: the first pin (0-39) and the number of pins of
+    the shortest run of blocks of PIN_BLOCK pins round the disc that holds every pin
+    whose gap at q is above -WINDOW_MARGIN (0, 0 when there is none; the runs are read
+    from a table made once, ``_WINDOWS``).  ``pins``, ``offsets`` as for
+    :func:`rvmodel.assembly._pin_contacts`."""
+    d0 = 11 + 3 * j
+    q0, q1, q2 = q[d0], q[d0 + 1], q[d0 + 2]
+    mask = 0  # bit k: block k holds a pin near contact
+    for k in range(N_PINS):
+        e = N_PINS * j + k
+        near = offsets[e] + pins[0, e] * q0 + pins[1, e] * q1 + pins[2, e] * q2 > -WINDOW_MARGIN
+        mask |= np.int64(near) << (k // PIN_BLOCK)
+    return _WINDOWS[mask, 0], _WINDOWS[mask, 1]
+
+
+@kernel(fastmath=FAST)
+def pin_windows(live, start, pins, windows, row_bounds):
+    """Each live lane's window of each disc at ``start`` (n, L) (:func:`pin_window`; all the
+    pins in the other lanes) into ``windows`` (N_DISCS, 2, L), and the largest |entry|
+    of each disc's gap rows, x, y, u, into ``row_bounds`` (N_DISCS, 3), for
+    :func:`_disc_drift`.  ``pins`` (L, 4, 80) as for :func:`residual_lanes`."""
+    for j in range(N_DISCS):
+        for r in range(3):
+            largest = 0.0
+            for e in range(N_PINS * j, N_PINS * (j + 1)):
+                largest = max(largest, abs(pins[0, r, e]))
+            row_bounds[j, r] = largest
+        for l in range(LANES):
+            first, count = pin_window(j, start[:, l], pins[0], pins[l, 3]) if live[l] else (0, N_PINS)
+            windows[j, 0, l] = first
+            windows[j, 1, l] = count
+
+
+@kernel(fastmath=FAST, inline="always")
+def _disc_drift(j, l, q, start, row_bounds):
+    """A bound on how far any of disc j's pin gaps has moved in lane l between start and
+    q: sum over the disc's x, y, u of |q - start| times the largest |gap row| entry."""
+    d0 = 11 + 3 * j
+    return (abs(q[d0, l] - start[d0, l]) * row_bounds[j, 0] + abs(q[d0 + 1, l] - start[d0 + 1, l]) * row_bounds[j, 1]
+            + abs(q[d0 + 2, l] - start[d0 + 2, l]) * row_bounds[j, 2])
+
+
 @kernel(fastmath=FAST)
 def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, clearance,
-                   m_eq, zeta, ramp_depth, regularisation, want_tangent, F, K, R, inverse_scale, work, G, norm):
+                   m_eq, zeta, ramp_depth, regularisation, want_tangent, F, K, R, inverse_scale, work, G, norm,
+                   start, windows, row_bounds):
     """The damped residual of :func:`rvmodel.assembly.residual` (R, and its tangent in K)
     in every lane, and each lane's scaled max-norm into ``norm`` (L).  The pins are
     evaluated only in the ``live`` lanes (L, nonzero: live): the others' R, K and norm are
     left incomplete, to be ignored.  They hold no error set (a batch's padding), or
     need no residual at this point (:func:`newton_solve_lanes`): the pins are a lane's
-    own work, where the other elements are computed on all lanes at once."""
+    own work, where the other elements are computed on all lanes at once.
+
+    A lane evaluates only the pins of each disc's window (``windows`` (N_DISCS, 2, L):
+    first pin and count, :func:`pin_window` at ``start``), as long as the disc has moved
+    from ``start`` by less than WINDOW_DRIFT (``row_bounds``: :func:`_disc_drift`); every
+    pin outside the window is then free, and adds nothing.  Else all 40."""
     kind, law, constant, _, compression_only, dofs, n_local = table
     n = q.shape[0]
     for i in range(n):
@@ -248,12 +336,15 @@ def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot,
             continue
         q_l, v_l, F_l, K_l = q[:, l], v[:, l], F[:, l], K[:, :, l]
         for j in range(N_DISCS):
+            first, count = 0, N_PINS
+            if _disc_drift(j, l, q, start, row_bounds) < WINDOW_DRIFT:
+                first, count = windows[j, 0, l], windows[j, 1, l]
             if want_tangent:
                 _pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                              True, True, F_l, K_l)
+                              True, True, F_l, K_l, first, count)
             else:
                 _pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                              True, False, F_l, K_l)
+                              True, False, F_l, K_l, first, count)
     _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
     _sun_support_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, want_tangent, F, K)
     _meshes_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
@@ -455,8 +546,8 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
     layout, for that.
     """
     n = q.shape[0]
-    vectors, matrices, factor_groups, factor_cranks, bearing_work, G, numbers, flags, lane_vectors, lane_pins = \
-        workspace
+    vectors, matrices, factor_groups, factor_cranks, bearing_work, G, numbers, flags, lane_vectors, lane_pins, \
+        windows, row_bounds = workspace
     v, F, R, dq, trial, F_t, R_t, rhs, start, F_k, R_k = (
         vectors[0], vectors[1], vectors[2], vectors[3], vectors[4], vectors[5], vectors[6], vectors[7], vectors[8],
         vectors[9], vectors[10])
@@ -481,8 +572,10 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
         for l in range(LANES):
             start[i, l] = x[l]
             v[i, l] = c1 * x[l] + w[l]
+    pin_windows(live, start, pins, windows, row_bounds)
     residual_lanes(needed, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, clearance,
-                   m_eq, zeta, ramp_depth, regularisation, True, F, K, R, inverse_scale, bearing_work, G, norm)
+                   m_eq, zeta, ramp_depth, regularisation, True, F, K, R, inverse_scale, bearing_work, G, norm, start,
+                   windows, row_bounds)
     factor_tangent_lanes(K, groups, crank_system, ok, inv)
     for l in range(LANES):
         if state[l] == LANE_ACTIVE and not (math.isfinite(norm[l]) and ok[l] != 0):
@@ -543,7 +636,7 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
                 v[i, l] = c1 * y + w[l]
         residual_lanes(needed, trial, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
                        clearance, m_eq, zeta, ramp_depth, regularisation, False, F_t, K_t, R_t, inverse_scale,
-                       bearing_work, G, norm_t)
+                       bearing_work, G, norm_t, start, windows, row_bounds)
         for l in range(LANES):
             take[l] = 0
             if state[l] != LANE_ACTIVE:
@@ -563,7 +656,7 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
         if any_refresh:
             residual_lanes(refresh, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
                            clearance, m_eq, zeta, ramp_depth, regularisation, True, F_k, K_t, R_k, inverse_scale,
-                           bearing_work, G, norm_t)
+                           bearing_work, G, norm_t, start, windows, row_bounds)
             factor_tangent_lanes(K_t, fresh_groups, fresh_cranks, ok, inv)
             _take_lanes(refresh, groups.reshape((-1, LANES)), fresh_groups.reshape((-1, LANES)), 0.0)
             _take_lanes(refresh, crank_system.reshape((-1, LANES)), fresh_cranks.reshape((-1, LANES)), 0.0)

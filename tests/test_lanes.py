@@ -124,3 +124,80 @@ def test_lockstep_newton_takes_the_steps_newton_solve_takes_in_each_lane(max_ite
     assert alone.tolist() == [False, False, False, max_iter < 9, False, False, False, False]
     assert status[3] == (0 if max_iter >= 9 else 1)  # NEWTON_MAX_ITER
     assert np.array_equal(q[:, 7], s["q0"][:, 7])  # an idle lane is left as it is
+
+
+def test_the_block_window_is_the_shortest_run_round_the_disc_that_holds_every_near_block():
+    from rvmodel.lanes import _BLOCKS, _WINDOWS, PIN_BLOCK
+    rng = np.random.default_rng(7)
+    for mask in [1, 2 ** _BLOCKS - 1, 0b1000000001, 0b0110000110] + list(rng.integers(1, 2 ** _BLOCKS, 60)):
+        near = {k for k in range(_BLOCKS) if (mask >> k) & 1}
+        first, count = _WINDOWS[mask]
+        assert first % PIN_BLOCK == 0 and count % PIN_BLOCK == 0
+        held = {(first // PIN_BLOCK + k) % _BLOCKS for k in range(count // PIN_BLOCK)}
+        assert near <= held, mask
+        shortest = min(length for length in range(1, _BLOCKS + 1) for start in range(_BLOCKS)
+                       if near <= {(start + k) % _BLOCKS for k in range(length)})
+        assert count == shortest * PIN_BLOCK, mask
+    assert tuple(_WINDOWS[0]) == (0, 0)
+
+
+def _lane_residual(model, s, q, start, windows=None):
+    """residual_lanes at q in every lane (F, K), with the pin windows of start (or the
+    windows given); the lanes' offsets are those of s (_newmark_step_inputs)."""
+    from rvmodel.lanes import pin_windows, residual_lanes
+    live = np.ones(LANES, np.bool_)
+    row_bounds = np.empty((2, 3))
+    computed = np.empty((2, 2, LANES), np.int64)
+    pin_windows(live, start, s["pins"], computed, row_bounds)
+    windows = computed if windows is None else windows
+    t, p = model.table, model.parameters
+    workspace = lanes_workspace(N_DOF)
+    F, K, R, norm = np.empty((N_DOF, LANES)), np.empty((N_DOF, N_DOF, LANES)), np.empty((N_DOF, LANES)), np.empty(LANES)
+    v = np.ascontiguousarray(s["c1"] * (q - s["q_static"][:, None]))
+    acc_const = np.ascontiguousarray(np.repeat((-s["c0"] * s["q_static"])[:, None], LANES, 1))
+    residual_lanes(live, q, v, model.mass, s["c0"], acc_const, s["c1"], model.load, s["A"],
+                   np.ascontiguousarray(s["lane_b"].transpose(1, 2, 0)), s["Adot"],
+                   np.ascontiguousarray(s["lane_bdot"].transpose(1, 2, 0)), s["pins"], s["pin_rates"], t.arrays(),
+                   np.ascontiguousarray(np.stack([t.clearance] * LANES).T), s["m_eq"], p.damping_ratio,
+                   p.damping_ramp_depth, model.regularisation, True, F, K, R, 1.0 / model.length_scale,
+                   workspace[4], workspace[5], norm, start, windows, row_bounds)
+    return F, K, computed
+
+
+def test_a_residual_on_the_pin_windows_is_the_residual_on_every_pin():
+    """Near the start the windows leave pins out and change nothing but the rounding; a
+    point farther than WINDOW_DRIFT from the start, where the start's windows miss pins in
+    contact, takes every pin."""
+    from rvmodel.elements import N_PINS, PIN0
+    from rvmodel.lanes import WINDOW_DRIFT
+    model = _cam(5.0)
+    s = _newmark_step_inputs(model, 0.3, [0.0, 1e-9, -1e-9, 2e-9, 0.0, 3e-9, -2e-9, 0.0])
+    every_pin = np.zeros((2, 2, LANES), np.int64)
+    every_pin[:, 1] = N_PINS
+    scale = model.length_scale[:, None]
+
+    def agree(q, start):
+        F, K, windows = _lane_residual(model, s, q, start)
+        F_all, K_all, _ = _lane_residual(model, s, q, start, every_pin)
+        assert np.max(np.abs(F - F_all)) <= 1e-12 * np.max(np.abs(F_all))
+        assert np.max(np.abs(K - K_all)) <= 1e-12 * np.max(np.abs(K_all))
+        return windows
+
+    q = s["q0"]
+    near = q + 0.2 * WINDOW_DRIFT / scale
+    windows = agree(near, q)
+    assert 0 < windows[:, 1].max() < N_PINS  # pins were left out
+    # a start with the discs turned by 5 um at the pins: one way round, their gaps open
+    in_contact = model.gaps(q[:, 0], 0.3)[PIN0:PIN0 + 2 * N_PINS] > 0.0
+    turned = []
+    for sign in (1.0, -1.0):
+        far = q.copy()
+        far[[13, 16]] += sign * 5e-6 / model.length_scale[[13, 16], None]
+        turned.append((_lane_residual(model, s, q, far)[2], far))
+    far_windows, far = min(turned, key=lambda x: x[0][:, 1].sum())
+    held = np.zeros(2 * N_PINS, bool)
+    for j in range(2):
+        first, count = far_windows[j, :, 0]
+        held[[N_PINS * j + (first + k) % N_PINS for k in range(count)]] = True
+    assert (in_contact & ~held).any()  # the start's windows miss pins in contact at q
+    agree(q, far)
