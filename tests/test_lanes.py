@@ -187,7 +187,8 @@ def test_a_residual_on_the_pin_windows_is_the_residual_on_every_pin():
     near = q + 0.2 * WINDOW_DRIFT / scale
     windows = agree(near, q)
     assert 0 < windows[:, 1].max() < N_PINS  # pins were left out
-    # a start with the discs turned by 5 um at the pins: one way round, their gaps open
+    # a start with the discs turned by 1e-4 rad (5 um at the 0.05 m reference length):
+    # one way round, their gaps open
     in_contact = model.gaps(q[:, 0], 0.3)[PIN0:PIN0 + 2 * N_PINS] > 0.0
     turned = []
     for sign in (1.0, -1.0):
