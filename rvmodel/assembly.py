@@ -27,7 +27,8 @@ import numpy as np
 
 from ._jit import kernel, FAST, high_word, from_high_word
 
-from .elements import SCALAR, LINEAR, N_PINS, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT
+from .elements import (SCALAR, LINEAR, DISC_DOF0, N_PINS, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS,
+                       MESH0, SUN_SUPPORT)
 
 __all__ = ["force_law", "internal_force", "residual", "reduced_masses", "solve_dense", "newton_solve",
            "newton_workspace", "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
@@ -162,7 +163,7 @@ def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant,
     The loop is written branch-free (selects, no libm calls) so that LLVM runs
     it on SIMD lanes: the pins are most of the model's elements.
     """
-    d0 = 11 + 3 * j
+    d0 = DISC_DOF0 + 3 * j
     q0, q1, q2 = q[d0], q[d0 + 1], q[d0 + 2]
     v0, v1, v2 = v[d0], v[d0 + 1], v[d0 + 2]
     energy = 0.0

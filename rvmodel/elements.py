@@ -90,8 +90,12 @@ def crank_dofs(i):
     return 2 + 3 * i, 3 + 3 * i, 4 + 3 * i
 
 
+#: Disc j's x, y, u are the DOFs DISC_DOF0 + 3 j, + 1, + 2.
+DISC_DOF0 = 11
+
+
 def disc_dofs(j):
-    return 11 + 3 * j, 12 + 3 * j, 13 + 3 * j
+    return DISC_DOF0 + 3 * j, DISC_DOF0 + 1 + 3 * j, DISC_DOF0 + 2 + 3 * j
 
 
 CARRIER_DOFS = (17, 18, 19)

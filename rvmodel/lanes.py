@@ -48,7 +48,7 @@ from ._jit import kernel, FAST
 from .assembly import (BEARINGS, CHORD_CONTRACTION, CRANK_PIVOT_RATIO, GROUP_FIRST, GROUP_SIZE, N_CRANK_DOFS,
                        CRANK_DOF0, NEWTON_CONVERGED, _GROUP_COLUMNS, _INV, _MCG, _W, _pin_contacts, bearing_law,
                        mesh_law, newton_solve)
-from .elements import CARRIER_BEARING, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0, SUN_SUPPORT
+from .elements import CARRIER_BEARING, DISC_DOF0, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0, SUN_SUPPORT
 
 __all__ = ["LANES", "lanes_workspace", "residual_lanes", "factor_tangent_lanes", "solve_factored_tangent_lanes",
            "newton_solve_lanes", "pin_window", "pin_windows", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE", "WINDOW_MARGIN",
@@ -267,7 +267,7 @@ def pin_window(j, q, pins, offsets):
     whose gap at q is above -WINDOW_MARGIN (0, 0 when there is none; the runs are read
     from a table made once, ``_WINDOWS``).  ``pins``, ``offsets`` as for
     :func:`rvmodel.assembly._pin_contacts`."""
-    d0 = 11 + 3 * j
+    d0 = DISC_DOF0 + 3 * j
     q0, q1, q2 = q[d0], q[d0 + 1], q[d0 + 2]
     mask = 0  # bit k: block k holds a pin near contact
     for k in range(N_PINS):
@@ -299,7 +299,7 @@ def pin_windows(live, start, pins, windows, row_bounds):
 def _disc_drift(j, l, q, start, row_bounds):
     """A bound on how far any of disc j's pin gaps has moved in lane l between start and
     q: sum over the disc's x, y, u of |q - start| times the largest |gap row| entry."""
-    d0 = 11 + 3 * j
+    d0 = DISC_DOF0 + 3 * j
     return (abs(q[d0, l] - start[d0, l]) * row_bounds[j, 0] + abs(q[d0 + 1, l] - start[d0 + 1, l]) * row_bounds[j, 1]
             + abs(q[d0 + 2, l] - start[d0 + 2, l]) * row_bounds[j, 2])
 
