@@ -18,6 +18,13 @@ only they convert to and from float64 on SIMD lanes without AVX-512: with 64-bit
 words (a conversion of the whole bit pattern) the pin loop left its SIMD lanes for
 four scalar conversions each way per vector of pins on an AVX2 machine.
 
+``unsigned_index`` makes an array index unsigned.  numba tests a signed index
+for a negative value (to count it from the end); where the index is not the loop
+counter itself (the pins of disc j are columns 40 j + k), LLVM cannot see through
+that test, and a loop over the pins is either not vectorised at all (the
+geometry's loops were scalar code) or loads its arrays element by element (the pin
+contacts' loop over a window).  An unsigned index has no such test.
+
 SLP vectorisation.  The lockstep kernels (:mod:`rvmodel.lanes`) work on vectors
 of one value per error set, written as short loops that LLVM unrolls; only its
 SLP ("superword") vectoriser packs those into SIMD registers, and numba leaves
@@ -33,11 +40,12 @@ import contextlib
 import functools
 
 import numba
+import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["kernel", "FAST", "high_word", "from_high_word", "slp_vectorization"]
+__all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "slp_vectorization"]
 
 kernel = functools.partial(njit, cache=True, error_model="numpy")
 FAST = {"reassoc", "contract", "arcp", "nsz"}
@@ -59,6 +67,12 @@ def from_high_word(typingctx, word):
         bits = builder.shl(builder.zext(args[0], ir.IntType(64)), ir.Constant(ir.IntType(64), 32))
         return builder.bitcast(bits, ir.DoubleType())
     return types.float64(types.int32), codegen
+
+
+@kernel(inline="always")
+def unsigned_index(k):
+    """k (>= 0) as an unsigned array index, which numba does not test for a negative value."""
+    return np.uint64(k)
 
 
 @contextlib.contextmanager

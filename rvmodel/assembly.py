@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel, FAST, high_word, from_high_word
+from ._jit import kernel, FAST, high_word, from_high_word, unsigned_index
 
 from .elements import (SCALAR, LINEAR, DISC_DOF0, N_PINS, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS,
                        MESH0, SUN_SUPPORT)
@@ -133,8 +133,9 @@ def reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, out):
         d = dofs[PIN0 + 40 * j, 0]
         mx, my, mu = inverse_mass[d], inverse_mass[d + 1], inverse_mass[d + 2]
         for k in range(40 * j, 40 * j + 40):
-            total = pins[0, k] * pins[0, k] * mx + pins[1, k] * pins[1, k] * my + pins[2, k] * pins[2, k] * mu
-            out[PIN0 + k] = 1.0 / total if total > 0.0 else 0.0
+            e = unsigned_index(k)
+            total = pins[0, e] * pins[0, e] * mx + pins[1, e] * pins[1, e] * my + pins[2, e] * pins[2, e] * mu
+            out[unsigned_index(PIN0 + k)] = 1.0 / total if total > 0.0 else 0.0
     for e in range(A.shape[0]):
         if PIN0 <= e < CARRIER_BEARING:
             continue
@@ -175,10 +176,9 @@ def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant,
         start = N_PINS * j + (first if run == 0 else 0)
         stop = start + (count - wrapped if run == 0 else wrapped)
         for k in range(start, stop):
-            # an unsigned index, which numba does not test for negative values: with a
-            # window's bounds unknown at compile time, that test made LLVM load the pin
-            # arrays element by element instead of as vectors
-            e = np.uint64(k)
+            # unsigned: with a signed index and the window's bounds unknown at compile
+            # time, LLVM loaded the pin arrays element by element (rvmodel/_jit.py)
+            e = unsigned_index(k)
             a0, a1, a2 = pins[0, e], pins[1, e], pins[2, e]
             g = offsets[e] + a0 * q0 + a1 * q1 + a2 * q2
             touching = g > 0.0

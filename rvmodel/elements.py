@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import kernel, unsigned_index
 
 __all__ = [
     "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry", "element_geometry_and_rates", "element_geometry_lanes",
@@ -163,13 +163,15 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
 
     geo = [R_dc, R_e, r_bs, r_bp, alpha_op, R_z, r_pin, z_b, z_c, ratio, eccentric_ratio,
     equidistant modification, radial-shift modification].
-    planet_directions (3, 2), disc_directions (2, 2), pin_directions (40, 2): (cos, sin) of
-    the crank positions phi_i, the disc phases psi_j and the pin angles.
+    planet_directions (3, 2), disc_directions (2, 2): (cos, sin) of the crank positions
+    phi_i and the disc phases psi_j; pin_directions (2, 40): the rows cos, sin of the pin
+    angles (rows over the pins, as err_pins, so that the loops over the pins read them
+    as vectors).
     err_vectors (21, 2): E (cos beta, sin beta) of every eccentricity-like error, in the
     frame it is measured in; rows 0 sun ecc., 1 sun assembly, 2-4 planet ecc. i,
     5-10 cam ecc. (j, i), 11-16 disc bore (j, i), 17-19 carrier hole i, 20 carrier assembly.
-    err_pins (40, 3): radial, tangential, radius errors.  profile (2 discs, 4, orders):
-    radial cos, radial sin, pitch cos, pitch sin.
+    err_pins (3, 40): the rows radial, tangential, radius error of the pins.
+    profile (2 discs, 4, orders): radial cos, radial sin, pitch cos, pitch sin.
 
     Only the sun, crank and carrier angles call sin and cos; every other direction is
     one of them turned by a constant (angle addition).
@@ -335,40 +337,40 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         px, py = r_e * z_b * cc, r_e * z_b * sc
         px_, py_ = r_e * z_b * cc_, r_e * z_b * sc_
         rows, row_rates = pins[0], pin_rates[0]
-        for k in range(pin_directions.shape[0]):
-            cp, sp = pin_directions[k, 0], pin_directions[k, 1]
+        for k in range(pin_directions.shape[1]):
+            cp, sp = pin_directions[0, k], pin_directions[1, k]
             nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
-            e = 40 * j + k
+            e = unsigned_index(40 * j + k)
             rows[0, e] = nx
             rows[1, e] = ny
             rows[2, e] = r_e * z_c * (cc * ny - sc * nx)  # the lever on the disc rotation
             # the first error set's offsets in the same pass (the only one, in the one-set solvers)
-            rows[3, e] = _pin_offset(nx, ny, cp, sp, err_pins[0, k, 0], err_pins[0, k, 1], err_pins[0, k, 2],
+            rows[3, e] = _pin_offset(nx, ny, cp, sp, err_pins[0, 0, k], err_pins[0, 1, k], err_pins[0, 2, k],
                                      equidistant, radial_shift)
             if rates:
                 row_rates[0, e] = w * nx_
                 row_rates[1, e] = w * ny_
                 row_rates[2, e] = w * r_e * z_c * (cc_ * ny + cc * ny_ - sc_ * nx - sc * nx_)
-                row_rates[3, e] = _pin_offset_rate(w * nx_, w * ny_, cp, sp, err_pins[0, k, 0], err_pins[0, k, 1],
+                row_rates[3, e] = _pin_offset_rate(w * nx_, w * ny_, cp, sp, err_pins[0, 0, k], err_pins[0, 1, k],
                                                    radial_shift)
         for l in range(1, lanes):
             # another set's offsets: a loop over the disc's pins reading the shared rows
             offsets, offset_rates, errors = pins[l, 3], pin_rates[l, 3], err_pins[l]
-            for k in range(pin_directions.shape[0]):
-                cp, sp = pin_directions[k, 0], pin_directions[k, 1]
-                e = 40 * j + k
-                offsets[e] = _pin_offset(rows[0, e], rows[1, e], cp, sp, errors[k, 0], errors[k, 1],
-                                         errors[k, 2], equidistant, radial_shift)
+            for k in range(pin_directions.shape[1]):
+                cp, sp = pin_directions[0, k], pin_directions[1, k]
+                e = unsigned_index(40 * j + k)
+                offsets[e] = _pin_offset(rows[0, e], rows[1, e], cp, sp, errors[0, k], errors[1, k],
+                                         errors[2, k], equidistant, radial_shift)
                 if rates:
-                    offset_rates[e] = _pin_offset_rate(row_rates[0, e], row_rates[1, e], cp, sp, errors[k, 0],
-                                                       errors[k, 1], radial_shift)
+                    offset_rates[e] = _pin_offset_rate(row_rates[0, e], row_rates[1, e], cp, sp, errors[0, k],
+                                                       errors[1, k], radial_shift)
         n_orders = 0
         for l in range(lanes):
             n_orders = max(n_orders, profile_orders[l, j])
         if n_orders > 0:
-            basis = np.empty((8 if rates else 4, n_orders, pin_directions.shape[0]))
+            basis = np.empty((8 if rates else 4, n_orders, pin_directions.shape[1]))
             _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions, rows,
-                           row_rates, basis, np.empty((_SIN_B + 1, pin_directions.shape[0])))
+                           row_rates, basis, np.empty((_SIN_B + 1, pin_directions.shape[1])))
             for l in range(lanes):
                 _add_profile_offsets(j, rates, profile[l, j], profile_orders[l, j], basis, pins[l, 3],
                                      pin_rates[l, 3])
@@ -406,11 +408,11 @@ def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c,
     can take them (the first one's roots and divisions are its cost)."""
     ox, oy = r_e * cc, r_e * sc
     wox_, woy_ = w * r_e * cc_, w * r_e * sc_
-    for k in range(pin_directions.shape[0]):
-        e = 40 * j + k
+    for k in range(pin_directions.shape[1]):
+        e = unsigned_index(40 * j + k)
         nx, ny = rows[0, e], rows[1, e]
         # the contact point Q = C_k - r_pin n, seen from the disc centre, fixed frame
-        qx, qy = r_z * pin_directions[k, 0] - r_pin * nx - ox, r_z * pin_directions[k, 1] - r_pin * ny - oy
+        qx, qy = r_z * pin_directions[0, k] - r_pin * nx - ox, r_z * pin_directions[1, k] - r_pin * ny - oy
         inverse = 1.0 / math.sqrt(qx * qx + qy * qy)
         ca, sa = qx * inverse, qy * inverse
         rg, pg = nx * ca + ny * sa, ny * ca - nx * sa  # gap per unit r, t
@@ -428,7 +430,7 @@ def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c,
             contact[_PITCH_RATE, k] = wny_ * ca - wnx_ * sa - wturn * rg
             contact[_BODY_RATE, k] = wturn - w
     for n in range(basis.shape[1]):
-        for k in range(pin_directions.shape[0]):
+        for k in range(pin_directions.shape[1]):
             cn, sn = contact[_COS_N, k], contact[_SIN_N, k]
             if n > 0:  # by angle addition
                 cb, sb = contact[_COS_B, k], contact[_SIN_B, k]
@@ -458,12 +460,16 @@ def _add_profile_offsets(j, rates, coefficients, n_orders, basis, offsets, offse
     first = 40 * j
     for n in range(n_orders):
         c0, c1, c2, c3 = coefficients[0, n], coefficients[1, n], coefficients[2, n], coefficients[3, n]
+        if c0 == 0.0 and c1 == 0.0 and c2 == 0.0 and c3 == 0.0:
+            continue  # an order below the set's highest that it does not have adds nothing
         for k in range(basis.shape[2]):
-            offsets[first + k] += c0 * basis[0, n, k] + c1 * basis[1, n, k] + c2 * basis[2, n, k] + c3 * basis[3, n, k]
+            e = unsigned_index(first + k)
+            offsets[e] += c0 * basis[0, n, k] + c1 * basis[1, n, k] + c2 * basis[2, n, k] + c3 * basis[3, n, k]
         if rates:
             for k in range(basis.shape[2]):
-                offset_rates[first + k] += (c0 * basis[4, n, k] + c1 * basis[5, n, k] + c2 * basis[6, n, k]
-                                            + c3 * basis[7, n, k])
+                e = unsigned_index(first + k)
+                offset_rates[e] += (c0 * basis[4, n, k] + c1 * basis[5, n, k] + c2 * basis[6, n, k]
+                                    + c3 * basis[7, n, k])
 
 
 @kernel(inline="always")

@@ -34,11 +34,11 @@ class ReducerModel:
     errors: ErrorSet
     operating: OperatingPoint
     geo: np.ndarray
-    pin_directions: np.ndarray
+    pin_directions: np.ndarray  # (2, 40): rows cos, sin of the pin angles
     planet_directions: np.ndarray
     disc_directions: np.ndarray
     err_vectors: np.ndarray
-    err_pins: np.ndarray
+    err_pins: np.ndarray  # (3, 40): rows radial, tangential, radius error of the pins
     profile: np.ndarray
     profile_orders: np.ndarray
     table: ElementTable
@@ -161,7 +161,8 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
     err_polar[17:20, 0] = errors.carrier_hole
     err_polar[17:20, 1] = errors.carrier_hole_phase
     err_polar[20] = errors.carrier_assembly, errors.carrier_assembly_phase
-    err_pins = np.column_stack([errors.pin_radial, errors.pin_pitch, errors.pin_radius])
+    # rows over the pins (3, 40) for the geometry's loops over the pins, as pin_directions
+    err_pins = np.ascontiguousarray(np.vstack([errors.pin_radial, errors.pin_pitch, errors.pin_radius]))
     profile = np.stack([np.stack([errors.disc_profile_radial_cos[j], errors.disc_profile_radial_sin[j],
                                   errors.disc_pitch_cos[j], errors.disc_pitch_sin[j]]) for j in range(2)])
     nonzero = np.any(profile != 0.0, axis=1)  # (disc, order)
@@ -192,8 +193,8 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
 
     return ReducerModel(
         parameters=parameters, errors=errors, operating=operating, geo=geo,
-        pin_directions=_directions(g.pin_angles), planet_directions=_directions(g.planet_angles),
-        disc_directions=_directions(g.disc_phases),
+        pin_directions=np.ascontiguousarray(_directions(g.pin_angles).T),
+        planet_directions=_directions(g.planet_angles), disc_directions=_directions(g.disc_phases),
         err_vectors=err_polar[:, :1] * _directions(err_polar[:, 1]), err_pins=err_pins,
         profile=np.ascontiguousarray(profile), profile_orders=profile_orders,
         table=element_table(parameters.stiffness.si(), errors), mass=mass, regularisation=regularisation,
