@@ -248,7 +248,7 @@ def _add_element_tangent(K, dofs, e, A, G, nl):
         _add_outer(K, dofs, e, A, G, 2)
 
 
-@kernel(fastmath=FAST, inline="always")
+@kernel(fastmath=FAST)
 def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth, regularisation,
                    damping, want_tangent, F, K, work):
     """F = sum over elements of the generalised element force (+ regularisation);
@@ -685,10 +685,11 @@ def residual(q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_r
     alone, F and K exactly as :func:`internal_force` gives them, and the potential is
     the elastic energy (:meth:`rvmodel.model.ReducerModel.internal` uses it so).
 
-    This is the one compiled copy of the assembly: :func:`internal_force` is inlined
-    here, and the Newton loop calls this function.  (Called through, the assembly cost
-    8 % more of a dynamic step; inlined into the Newton loop's two call sites, it
-    doubled the compile time.)"""
+    The assembly, :func:`internal_force`, is a kernel of its own that this one calls:
+    numba's inlining of it here took 91-101 s of each big variant's compile, and the
+    quasi-static kernels compile in 96 s instead of 307-317 (2026-12-18), for a
+    quasi-static step 1-4 % slower and results that differ by rounding at most
+    (docs/model.md)."""
     n = q.shape[0]
     potential = internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zeta, ramp_depth,
                                regularisation, damping, want_tangent, F, K, work)
