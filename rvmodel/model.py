@@ -102,7 +102,8 @@ class ReducerModel:
         """Fill F (and K) with the internal force and its tangent; returns the elastic energy.
 
         The compiled residual with no mass and no load: its R is F, its potential the energy
-        (:func:`rvmodel.assembly.residual`, the one compiled copy of the assembly)."""
+        (:func:`rvmodel.assembly.residual`, the solvers' own entry to the assembly, so that
+        no other variant of it is compiled)."""
         t = self.table
         p = self.parameters
         none = np.zeros(N_DOF)
