@@ -27,7 +27,7 @@ import numpy as np
 
 from ._jit import kernel, FAST, high_word, from_high_word, unsigned_index
 
-from .elements import (SCALAR, LINEAR, DISC_DOF0, N_PINS, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS,
+from .elements import (SCALAR, LINEAR, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS,
                        MESH0, SUN_SUPPORT)
 
 __all__ = ["force_law", "internal_force", "residual", "reduced_masses", "solve_dense", "newton_solve",
@@ -103,8 +103,14 @@ def palmgren_contact(constant, p, m_eq, zeta, ramp_depth, damping):
     With x = C p and y = x^(-1/18): sqrt(fp m_eq) = S x y^17 and
     (dfp/dp) m_eq / (2 sqrt(fp m_eq)) = (C S / 18) y^17, where S = sqrt((10/9) C m_eq).
     """
+    return palmgren_from_root(constant, p, inverse_root18(constant * p), m_eq, zeta, ramp_depth, damping)
+
+
+@kernel(fastmath=FAST, inline="always")
+def palmgren_from_root(constant, p, y, m_eq, zeta, ramp_depth, damping):
+    """:func:`palmgren_contact` given its inverse root y = (C p)^(-1/18), for a loop that
+    computes the roots of all its contacts first (:func:`_pin_contacts`)."""
     x = constant * p
-    y = inverse_root18(x)
     y16 = _power16(y)
     ninth = x * y16  # x^(1/9)
     f = x * ninth
@@ -149,7 +155,7 @@ def reduced_masses(A, pins, kind, dofs, n_local, inverse_mass, out):
 
 @kernel(fastmath=FAST, inline="always")
 def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant, m_eq, zeta, ramp_depth, damping,
-                  want_tangent, F, K, first, count):
+                  want_tangent, F, K, first, count, scratch):
     """Add the 40 Palmgren contacts of disc j to F (and K); returns their elastic energy
     (0 with damping, where it is not needed).
 
@@ -161,8 +167,13 @@ def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant,
     (counted round the disc, from 0 to 39) are evaluated, the window of
     :func:`rvmodel.lanes.pin_window`; the others must be free (a gap below 0), where
     they add nothing.  0, N_PINS: every pin.
-    The loop is written branch-free (selects, no libm calls) so that LLVM runs
-    it on SIMD lanes: the pins are most of the model's elements.
+    The loops are written branch-free (selects, no libm calls) so that LLVM runs
+    them on SIMD lanes: the pins are most of the model's elements.  They are two:
+    the gaps and the Palmgren roots first, into ``scratch`` (2, 80: rows gap and
+    root, by pin contact), then the forces.  The root is a chain of some thirty
+    dependent operations, and a loop that carries it with the rest of a contact's
+    work holds few pins in flight at a time; split, the same work took 0.98x the
+    time of a dynamic batch (A/B, docs/model.md).
     """
     d0 = DISC_DOF0 + 3 * j
     q0, q1, q2 = q[d0], q[d0 + 1], q[d0 + 2]
@@ -179,11 +190,17 @@ def _pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant,
             # unsigned: with a signed index and the window's bounds unknown at compile
             # time, LLVM loaded the pin arrays element by element (rvmodel/_jit.py)
             e = unsigned_index(k)
+            g = offsets[e] + pins[0, e] * q0 + pins[1, e] * q1 + pins[2, e] * q2
+            scratch[0, e] = g
+            # 1.0: a harmless stand-in where the pin is free
+            scratch[1, e] = inverse_root18(constant[e] * (g if g > 0.0 else 1.0))
+        for k in range(start, stop):
+            e = unsigned_index(k)
             a0, a1, a2 = pins[0, e], pins[1, e], pins[2, e]
-            g = offsets[e] + a0 * q0 + a1 * q1 + a2 * q2
+            g = scratch[0, e]
             touching = g > 0.0
-            p = g if touching else 1.0  # a harmless stand-in where the pin is free
-            phi, fp, c, dc = palmgren_contact(constant[e], p, m_eq[e], zeta, ramp_depth, damping)
+            p = g if touching else 1.0
+            phi, fp, c, dc = palmgren_from_root(constant[e], p, scratch[1, e], m_eq[e], zeta, ramp_depth, damping)
             if damping:
                 e0, e1, e2 = pin_rates[0, e], pin_rates[1, e], pin_rates[2, e]
                 gdot = offset_rates[e] + a0 * v0 + a1 * v1 + a2 * v2 + e0 * q0 + e1 * q1 + e2 * q2
@@ -261,10 +278,11 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
     :meth:`rvmodel.elements.ElementTable.arrays`; the kernels take the element groups
     in the order elements.py lays them out (sun support and meshes, bearings, pins).
     ``work`` is the assembly's scratch (:func:`element_workspace`), passed in so that a
-    residual allocates nothing: a heap array per call cost 6 % of a dynamic step.
-    Inlined where it is called (into :func:`residual`); from Python, call
-    :meth:`rvmodel.model.ReducerModel.internal`, which goes through :func:`residual`,
-    rather than this, which would compile a second copy of the assembly.
+    residual allocates nothing: a heap array per call cost 6 % of a dynamic step.  The
+    pins use its first two rows before the bearings do.
+    A kernel of its own, which :func:`residual` calls (inlined, it made numba's inlining
+    pass take most of a residual's compile time); from Python, call
+    :meth:`rvmodel.model.ReducerModel.internal`, the solvers' way in through :func:`residual`.
     """
     kind, law, constant, clearance, compression_only, dofs, n_local = table
     n = q.shape[0]
@@ -280,15 +298,15 @@ def internal_force(q, v, c1, A, b, Adot, bdot, pins, pin_rates, table, m_eq, zet
     for j in range(N_DISCS):
         # the loop compiled for each case, with the flags constant: it drops what it does not need
         if damping and want_tangent:
-            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, True, F, K, 0, N_PINS)
+            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, True, F, K, 0, N_PINS, work)
         elif damping:
-            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, False, F, K, 0, N_PINS)
+            _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, False, F, K, 0, N_PINS, work)
         elif want_tangent:
             energy += _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                                    False, True, F, K, 0, N_PINS)
+                                    False, True, F, K, 0, N_PINS, work)
         else:
             energy += _pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                                    False, False, F, K, 0, N_PINS)
+                                    False, False, F, K, 0, N_PINS, work)
     energy += _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K,
                         work)
     energy += _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_tangent, F, K, work)
@@ -443,9 +461,10 @@ def _meshes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, 
 # the Palmgren bearings: crank-carrier, cam-disc-bore, carrier-housing (elements.py)
 BEARINGS = np.array(list(range(CRANK_BEARING0, PIN0)) + [CARRIER_BEARING])
 # rows of the assembly's work array: the bearings' quantities (_bearings), one per
-# bearing, then an element's two tangent rows G (up to 6 local DOFs)
+# bearing, then an element's two tangent rows G (up to 6 local DOFs); the pins' gaps and
+# roots use the first two rows first (_pin_contacts)
 _DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _G0 = range(13)
-_WORK_ROWS, _WORK_COLUMNS = _G0 + 2, max(BEARINGS.shape[0], 6)
+_WORK_ROWS, _WORK_COLUMNS = _G0 + 2, max(BEARINGS.shape[0], 6, N_PIN_CONTACTS)
 
 
 @kernel()

@@ -103,13 +103,15 @@ _WINDOWS = _block_windows()
 def lanes_workspace(n):
     """Work arrays of :func:`newton_solve_lanes` for ``n`` DOFs: lane vectors (11, n, L),
     lane matrices (2, n, n, L), two sets of factors (4, 3, 24, L) and (9, 9, L) (the ones
-    in use and a fresh tangent's), the elements' work (15, bearings x L), an element's
+    in use and a fresh tangent's), the elements' work (15, bearings x L; the pins'
+    gaps and roots take its first two rows first), an element's
     tangent rows (2, 6, L), per-lane numbers (5, L) and flags (6, L), vectors (4, n): one
     lane's, for a lane solved alone, and the inverse length scales, and that lane's pin
     rows and rates (2, 4, 80); the discs' pin windows (N_DISCS, 2, L) and the bounds of
     their gap rows (N_DISCS, 3)."""
     return (np.empty((11, n, LANES)), np.empty((2, n, n, LANES)), np.empty((2, 4, 3, _GROUP_COLUMNS, LANES)),
-            np.empty((2, N_CRANK_DOFS, N_CRANK_DOFS, LANES)), np.empty((_WORK_ROWS, BEARINGS.shape[0] * LANES)),
+            np.empty((2, N_CRANK_DOFS, N_CRANK_DOFS, LANES)),
+            np.empty((_WORK_ROWS, max(BEARINGS.shape[0] * LANES, N_PIN_CONTACTS))),
             np.empty((2, 6, LANES)), np.empty((5, LANES)), np.empty((6, LANES), np.int64), np.empty((4, n)),
             np.empty((2, 4, N_PIN_CONTACTS)), np.empty((N_DISCS, 2, LANES), np.int64), np.empty((N_DISCS, 3)))
 
@@ -158,11 +160,12 @@ def _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ra
         work[_PHI, c] = phi
         work[_NX, c] = nx
         work[_NY, c] = ny
-        work[_J00, c] = j00
-        work[_J01, c] = j01
-        work[_J10, c] = j10
-        work[_J11, c] = j11
-        work[_C, c] = damper
+        if want_tangent:  # the law's tangent is dropped with its stores
+            work[_J00, c] = j00
+            work[_J01, c] = j01
+            work[_J10, c] = j10
+            work[_J11, c] = j11
+            work[_C, c] = damper
     for i in range(nb):
         e = BEARINGS[i]
         nl = n_local[e]
@@ -341,10 +344,10 @@ def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot,
                 first, count = windows[j, 0, l], windows[j, 1, l]
             if want_tangent:
                 _pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                              True, True, F_l, K_l, first, count)
+                              True, True, F_l, K_l, first, count, work)
             else:
                 _pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                              True, False, F_l, K_l, first, count)
+                              True, False, F_l, K_l, first, count, work)
     _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
     _sun_support_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, want_tangent, F, K)
     _meshes_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
