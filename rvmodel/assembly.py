@@ -30,16 +30,23 @@ from ._jit import kernel, FAST, high_word, from_high_word, unsigned_index
 from .elements import (SCALAR, LINEAR, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS,
                        MESH0, SUN_SUPPORT)
 
-__all__ = ["force_law", "internal_force", "residual", "reduced_masses", "solve_dense", "newton_solve",
-           "newton_workspace", "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
+__all__ = ["inverse_root18", "root18_guess", "ROOT18_GUESS_ERROR", "force_law", "internal_force", "residual",
+           "reduced_masses", "solve_dense", "newton_solve", "newton_workspace", "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
 
 NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
 
 
-# x^(-1/18) from the IEEE bits: bits(x) / -18 + (19/18) 1023 2^52, less 0.05 2^52 (which
-# minimises the error left after the first Newton step), is within 3.6 % of it for every normal x > 0.
-# It is taken on the upper 32-bit words (2^52 -> 2^20): the lower word shifts the guess by < 2^-20.
+# x^(-1/18) from the IEEE bits: bits(x) / -18 + (19/18) 1023 2^52, less 0.05 2^52, is within 3.4 %
+# of it for every normal x > 0.  It is taken on the upper 32-bit words (2^52 -> 2^20): the lower
+# word shifts the guess by < 2^-20.  Most of that error comes from reading the guess's own mantissa
+# as linear in the root's logarithm; a quadratic in the top 20 bits of that mantissa, t in [0, 1),
+# takes it to 0.49 % (fitted by reweighted least squares to its largest error over a period of the
+# pattern, 18 binades of x; a test checks the bound).
 _ROOT18_MAGIC = (19.0 / 18.0) * 1023.0 * 1048576.0 - 0.05 * 1048576.0
+_MANTISSA_BITS = np.int32(0xFFFFF)
+_T = 1.0 / 1048576.0  # t = (mantissa bits) 2^-20
+_GUESS_C0, _GUESS_C1, _GUESS_C2 = 1.0297369442108197, -0.2343402523462252 * _T, 0.24229621871622942 * _T * _T
+ROOT18_GUESS_ERROR = 4.92e-3
 _A = 1.0 / 18.0
 _Q1, _Q2 = _A, _A * (_A + 1.0) / 2.0
 _Q3 = _Q2 * (_A + 2.0) / 3.0
@@ -55,24 +62,34 @@ def _root18_residual(y, x):
 
 
 @kernel(fastmath=FAST, inline="always")
+def root18_guess(x):
+    """x^(-1/18) to ROOT18_GUESS_ERROR (relative) for a normal float x > 0: the bit-level
+    guess (:data:`_ROOT18_MAGIC`) times a quadratic in its own mantissa.  Only int32 and
+    float64 operations, which run on SIMD lanes without AVX-512 (rvmodel/_jit.py)."""
+    word = np.int32(_ROOT18_MAGIC - float(high_word(x)) * (1.0 / 18.0))
+    t = float(word & _MANTISSA_BITS)
+    return from_high_word(word) * (_GUESS_C0 + t * (_GUESS_C1 + t * _GUESS_C2))
+
+
+@kernel(fastmath=FAST, inline="always")
 def inverse_root18(x):
     """x^(-1/18) for a normal float x > 0, to 2 ulp, with no division and no libm call
     (so that the loop over the pins runs on SIMD lanes and is not held up by the divider).
 
     The Palmgren law's powers are all powers of it: with y = x^(-1/18),
     x^(1/9) = x y^16, x^(-8/9) = y^16, x^(1/18) = x y^17, x^(-17/18) = y^17.
-    From the bit-level guess (:data:`_ROOT18_MAGIC`, 3.6 %, on the upper 32-bit word,
-    whose int32 converts to and from float64 on SIMD lanes without AVX-512), one Newton step for
-    x y^18 = 1 leaves 0.92 %, and each of two steps of the fourth-order series
-    y (1 - r)^(-1/18), r = 1 - x y^18, takes the relative error e to about
-    0.012 (18 e)^5: 1.2e-6, then rounding (a test checks every binade).
+    From the guess of :func:`root18_guess` (0.49 %), a step of the series
+    y (1 - r)^(-1/18), r = 1 - x y^18 (about -18 times the relative error e), to
+    fourth order leaves about Q5 r^5 = 1e-7, and one to second order then leaves
+    Q3 r^3, far below rounding (a test checks every binade).  The bare bit-level guess
+    (3.4 %) needed a Newton step before two fourth-order steps: eight more operations
+    per root, and a loop over contacts of the pins' kind took 1.14x the time.
     """
-    y = from_high_word(np.int32(_ROOT18_MAGIC - float(high_word(x)) * (1.0 / 18.0)))
-    y = y + y * (_root18_residual(y, x) * (1.0 / 18.0))
+    y = root18_guess(x)
     r = _root18_residual(y, x)
     y = y + y * (r * (_Q1 + r * (_Q2 + r * (_Q3 + r * _Q4))))
     r = _root18_residual(y, x)
-    return y + y * (r * (_Q1 + r * (_Q2 + r * (_Q3 + r * _Q4))))
+    return y + y * (r * (_Q1 + r * _Q2))
 
 
 @kernel()

@@ -6,7 +6,8 @@ import pytest
 
 from rvmodel import ErrorSet, build_model, solve_quasistatic
 from rvmodel.assembly import (factor_tangent, solve_factored_tangent, solve_dense, newton_workspace,
-                              inverse_root18, force_law, palmgren_contact, _power16)
+                              inverse_root18, root18_guess, ROOT18_GUESS_ERROR, force_law,
+                              palmgren_contact, _power16)
 from rvmodel.elements import N_DOF, N_ELEMENTS, PALMGREN
 from rvmodel._jit import kernel
 
@@ -40,6 +41,23 @@ def test_inverse_root18_is_correct_to_a_few_ulp():
     # and around every power of two, where the bit-level guess changes slope
     edges = np.ldexp(1.0, np.arange(-60, 61))
     _check_roots(np.concatenate([edges * (1 - 1e-15), edges, edges * (1 + 1e-15)]))
+
+
+@kernel()
+def _guesses(x):
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        out[i] = root18_guess(x[i])
+    return out
+
+
+def test_root18_guess_is_within_its_bound():
+    """The guess that the two series steps of inverse_root18 start from: its error bound
+    is what makes two steps enough.  Its pattern repeats every 18 binades; these are 1,000."""
+    x = np.ldexp(1.0, -500) * 2.0 ** np.linspace(0.0, 1000.0, 2_000_001)
+    error = np.abs(_guesses(x) * x ** (1.0 / 18.0) - 1.0)
+    assert error.max() < ROOT18_GUESS_ERROR
+    assert error.max() > 0.9 * ROOT18_GUESS_ERROR  # the bound is the guess's, not a loose one
 
 
 def test_palmgren_force_law_and_its_derivatives():
