@@ -27,11 +27,12 @@ import numpy as np
 
 from ._jit import kernel, FAST, high_word, from_high_word, unsigned_index
 
-from .elements import (SCALAR, LINEAR, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING, CRANK_BEARING0, N_DISCS, N_CRANKS,
-                       MESH0, SUN_SUPPORT)
+from .elements import (SCALAR, LINEAR, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING, CRANK_BEARING0,
+                       N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT)
 
 __all__ = ["inverse_root18", "root18_guess", "ROOT18_GUESS_ERROR", "force_law", "internal_force", "residual",
-           "reduced_masses", "solve_dense", "newton_solve", "newton_workspace", "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
+           "reduced_masses", "solve_dense", "newton_solve", "newton_workspace", "NEWTON_CONVERGED", "NEWTON_MAX_ITER",
+           "NEWTON_LINE_SEARCH_FAILED", "NEWTON_NOT_FINITE"]
 
 NEWTON_CONVERGED, NEWTON_MAX_ITER, NEWTON_LINE_SEARCH_FAILED, NEWTON_NOT_FINITE = 0, 1, 2, 3
 
