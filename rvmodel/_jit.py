@@ -32,6 +32,21 @@ it off.  :func:`slp_vectorization` turns it on for what is compiled inside it:
 the dynamic solver's lockstep sweep (2x faster with it).  The one-set kernels
 are compiled without it (it made the quasi-static solver 8-11 % slower): the
 warm-up (:mod:`rvmodel._warmup`) compiles them first, outside.
+
+Loop interleaving.  LLVM's loop vectoriser runs two vectors of a loop per
+iteration (two independent chains in flight) only in loops whose cost is below
+``-small-loop-cost`` (20).  The pins' loops are far above it: their Palmgren
+root is a chain of some thirty dependent operations, one vector of 4 pins at a
+time.  Inside :func:`slp_vectorization` the limit is raised to 500, and a
+window's last 4 pins, when its length is not a multiple of 8, get a vector loop
+of their own (``-epilogue-vectorization-force-VF=4``)
+instead of four scalar iterations.  A stand-alone pin window (24 or 28 pins):
+0.89-0.91x the time without the tangent, 0.96-0.97x with it; the dynamic batch
+0.95-0.96x on the tight Monte Carlo sets and 0.97x on the cam case, with
+bit-identical results (A/B, docs/model.md).  Forcing two vectors in every
+loop (``-force-vector-interleave=2``) made the tangent's loop spill its sums
+and windows of 28 pins slower: 0.99-1.00x.  These are process-wide LLVM
+options: set on entry, LLVM's defaults restored on exit.
 """
 
 from __future__ import annotations
@@ -41,6 +56,7 @@ import functools
 
 import numba
 import numpy as np
+import llvmlite.binding as llvm
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
@@ -75,13 +91,24 @@ def unsigned_index(k):
     return np.uint64(k)
 
 
+# the loop vectoriser's options inside slp_vectorization (see the module docstring), and
+# LLVM's defaults, restored after
+_LOOP_OPTIONS = ("-small-loop-cost=500", "-epilogue-vectorization-force-VF=4")
+_LOOP_DEFAULTS = ("-small-loop-cost=20", "-epilogue-vectorization-force-VF=1")
+
+
 @contextlib.contextmanager
 def slp_vectorization():
-    """Kernels compiled inside this context get LLVM's SLP vectoriser (a kernel compiled
-    before, or loaded from the cache, is as it was)."""
+    """Kernels compiled inside this context get LLVM's SLP vectoriser, and its loop
+    vectoriser interleaves the pins' loops (a kernel compiled before, or loaded from the
+    cache, is as it was)."""
     before = numba.config.SLP_VECTORIZE
     numba.config.SLP_VECTORIZE = 1
+    for option in _LOOP_OPTIONS:
+        llvm.set_option("", option)
     try:
         yield
     finally:
         numba.config.SLP_VECTORIZE = before
+        for option in _LOOP_DEFAULTS:
+            llvm.set_option("", option)
