@@ -33,20 +33,20 @@ the dynamic solver's lockstep sweep (2x faster with it).  The one-set kernels
 are compiled without it (it made the quasi-static solver 8-11 % slower): the
 warm-up (:mod:`rvmodel._warmup`) compiles them first, outside.
 
-Loop interleaving.  LLVM's loop vectoriser runs two vectors of a loop per
-iteration (two independent chains in flight) only in loops whose cost is below
-``-small-loop-cost`` (20).  The pins' loops are far above it: their Palmgren
-root is a chain of some thirty dependent operations, one vector of 4 pins at a
-time.  Inside :func:`slp_vectorization` the limit is raised to 500, and a
-window's last 4 pins, when its length is not a multiple of 8, get a vector loop
-of their own (``-epilogue-vectorization-force-VF=4``)
-instead of four scalar iterations.  A stand-alone pin window (24 or 28 pins):
-0.89-0.91x the time without the tangent, 0.96-0.97x with it; the dynamic batch
-0.95-0.96x on the tight Monte Carlo sets and 0.97x on the cam case, with
-bit-identical results (A/B, docs/model.md).  Forcing two vectors in every
-loop (``-force-vector-interleave=2``) made the tangent's loop spill its sums
-and windows of 28 pins slower: 0.99-1.00x.  These are process-wide LLVM
-options: set on entry, LLVM's defaults restored on exit.
+Loop interleaving.  LLVM's loop vectoriser runs several vectors of a loop per
+iteration (independent chains in flight) only in loops whose cost is below
+``-small-loop-cost`` (20).  The pins' loops are far above it, and ran one vector
+of 4 pins at a time: the roots' loop one chain of some thirty dependent
+operations.  Inside :func:`slp_vectorization` the limit is 500: LLVM then runs
+the roots' loop four vectors at a time and leaves the force loops at one.  What
+a window leaves over, up to 12 pins, gets a vector loop of its own
+(``-epilogue-vectorization-force-VF=4``), not scalar iterations.  A stand-alone
+pin window (24 or 28 pins): 0.89-0.91x the time without the tangent,
+0.96-0.97x with it; the dynamic batch 0.95-0.96x on the tight Monte Carlo sets
+and 0.97x on the cam case, with bit-identical results (A/B, docs/model.md).
+Forcing two vectors in every loop (``-force-vector-interleave=2``) slowed the
+tangent's loop and windows of 28 pins: 0.97-0.99x.  These are process-wide
+LLVM options: set on entry, LLVM's defaults restored on exit.
 """
 
 from __future__ import annotations
