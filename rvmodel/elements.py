@@ -206,6 +206,13 @@ def element_geometry_lanes(theta_c, omega, geo, planet_directions, disc_directio
 
 
 @kernel(inline="always")
+def _pin_column(j, k):
+    """The column of disc j's pin k in the arrays over the 80 pin contacts, as an unsigned
+    index (:func:`rvmodel._jit.unsigned_index`: the loops over the pins then vectorise)."""
+    return unsigned_index(N_PINS * j + k)
+
+
+@kernel(inline="always")
 def _one(x):
     """x as the only error set of a batch (a leading axis of 1; a view)."""
     return x[np.newaxis]
@@ -298,6 +305,12 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
                 bdot[l, e, 0] = w * (sr * ex + cr * ey)
                 bdot[l, e, 1] = -w * (cr * ex - sr * ey)
 
+    # the disc-profile errors' scratch, for the most orders of any set on either disc
+    most_orders = 0
+    for l in range(lanes):
+        most_orders = max(most_orders, profile_orders[l, 0], profile_orders[l, 1])
+    basis = np.empty((8 if rates else 4, most_orders, N_PINS))
+    contact = np.empty((_SIN_B + 1, N_PINS))
     for j in range(2):
         # crank angle of disc j: chi = theta_crank + psi_j
         cc = cos_k * disc_directions[j, 0] - sin_k * disc_directions[j, 1]
@@ -337,10 +350,10 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         px, py = r_e * z_b * cc, r_e * z_b * sc
         px_, py_ = r_e * z_b * cc_, r_e * z_b * sc_
         rows, row_rates = pins[0], pin_rates[0]
-        for k in range(pin_directions.shape[1]):
+        for k in range(N_PINS):
             cp, sp = pin_directions[0, k], pin_directions[1, k]
             nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
-            e = unsigned_index(40 * j + k)
+            e = _pin_column(j, k)
             rows[0, e] = nx
             rows[1, e] = ny
             rows[2, e] = r_e * z_c * (cc * ny - sc * nx)  # the lever on the disc rotation
@@ -356,9 +369,9 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         for l in range(1, lanes):
             # another set's offsets: a loop over the disc's pins reading the shared rows
             offsets, offset_rates, errors = pins[l, 3], pin_rates[l, 3], err_pins[l]
-            for k in range(pin_directions.shape[1]):
+            for k in range(N_PINS):
                 cp, sp = pin_directions[0, k], pin_directions[1, k]
-                e = unsigned_index(40 * j + k)
+                e = _pin_column(j, k)
                 offsets[e] = _pin_offset(rows[0, e], rows[1, e], cp, sp, errors[0, k], errors[1, k],
                                          errors[2, k], equidistant, radial_shift)
                 if rates:
@@ -368,9 +381,8 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         for l in range(lanes):
             n_orders = max(n_orders, profile_orders[l, j])
         if n_orders > 0:
-            basis = np.empty((8 if rates else 4, n_orders, pin_directions.shape[1]))
             _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions, rows,
-                           row_rates, basis, np.empty((_SIN_B + 1, pin_directions.shape[1])))
+                           row_rates, n_orders, basis, contact)
             for l in range(lanes):
                 _add_profile_offsets(j, rates, profile[l, j], profile_orders[l, j], basis, pins[l, 3],
                                      pin_rates[l, 3])
@@ -392,10 +404,10 @@ _COS_N, _SIN_N, _RADIAL, _PITCH, _RADIAL_RATE, _PITCH_RATE, _BODY_RATE, _COS_B, 
 
 @kernel(inline="always")
 def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions, rows, row_rates,
-                   basis, contact):
+                   n_orders, basis, contact):
     """What a unit disc-profile coefficient adds to disc j's pin offsets: basis[r, n, k]
     for the coefficient r (radial cos, radial sin, pitch cos, pitch sin) of order n at
-    contact k, and in rows 4-7 its rate (``rates``).  The same for every error set (the
+    contact k (n < ``n_orders``), and in rows 4-7 its rate (``rates``).  The same for every error set (the
     contact points are the nominal ones), so computed once a step: an error set's
     offsets are then sums of these (:func:`_add_profile_offsets`).  The contacts'
     normals n and their rates omega n' are read from the gap rows (``rows``,
@@ -408,8 +420,8 @@ def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c,
     can take them (the first one's roots and divisions are its cost)."""
     ox, oy = r_e * cc, r_e * sc
     wox_, woy_ = w * r_e * cc_, w * r_e * sc_
-    for k in range(pin_directions.shape[1]):
-        e = unsigned_index(40 * j + k)
+    for k in range(N_PINS):
+        e = _pin_column(j, k)
         nx, ny = rows[0, e], rows[1, e]
         # the contact point Q = C_k - r_pin n, seen from the disc centre, fixed frame
         qx, qy = r_z * pin_directions[0, k] - r_pin * nx - ox, r_z * pin_directions[1, k] - r_pin * ny - oy
@@ -429,8 +441,8 @@ def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c,
             contact[_RADIAL_RATE, k] = wnx_ * ca + wny_ * sa + wturn * pg
             contact[_PITCH_RATE, k] = wny_ * ca - wnx_ * sa - wturn * rg
             contact[_BODY_RATE, k] = wturn - w
-    for n in range(basis.shape[1]):
-        for k in range(pin_directions.shape[1]):
+    for n in range(n_orders):
+        for k in range(N_PINS):
             cn, sn = contact[_COS_N, k], contact[_SIN_N, k]
             if n > 0:  # by angle addition
                 cb, sb = contact[_COS_B, k], contact[_SIN_B, k]
@@ -457,17 +469,16 @@ def _add_profile_offsets(j, rates, coefficients, n_orders, basis, offsets, offse
     """Add an error set's disc-profile errors (``coefficients`` (4, orders), the first
     ``n_orders`` used) to disc j's pin offsets and their rates, from the
     :func:`_profile_basis` of this step: a loop over the pins, on SIMD lanes."""
-    first = 40 * j
     for n in range(n_orders):
         c0, c1, c2, c3 = coefficients[0, n], coefficients[1, n], coefficients[2, n], coefficients[3, n]
         if c0 == 0.0 and c1 == 0.0 and c2 == 0.0 and c3 == 0.0:
             continue  # an order below the set's highest that it does not have adds nothing
-        for k in range(basis.shape[2]):
-            e = unsigned_index(first + k)
+        for k in range(N_PINS):
+            e = _pin_column(j, k)
             offsets[e] += c0 * basis[0, n, k] + c1 * basis[1, n, k] + c2 * basis[2, n, k] + c3 * basis[3, n, k]
         if rates:
-            for k in range(basis.shape[2]):
-                e = unsigned_index(first + k)
+            for k in range(N_PINS):
+                e = _pin_column(j, k)
                 offset_rates[e] += (c0 * basis[4, n, k] + c1 * basis[5, n, k] + c2 * basis[6, n, k]
                                     + c3 * basis[7, n, k])
 

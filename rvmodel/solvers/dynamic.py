@@ -145,10 +145,11 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
 
     q0, v0, a0 (n, L): the start of every lane; err_vectors, err_pins, profile,
     profile_orders, lane_clearance: the lanes' errors, one per lane on the first axis.
-    Records into q_out (L, records, n), iterations, residuals (L, records) and
-    te_steps (L, time steps); ``failed`` (4, L) gets a failed lane's time step
-    (-1: none), Newton status and residual, and how many of its time steps it was
-    solved alone (outside the lockstep).  A lane that fails stops (its state is frozen,
+    Records into q_out (a tuple of L arrays (records, n), one per lane, so that each
+    lane's result owns its own), iterations, residuals (L, records) and te_steps (L,
+    time steps); ``failed`` (4, L) gets a failed lane's time step (-1: none), Newton
+    status and residual, and how many of its time steps it was solved alone (outside
+    the lockstep).  A lane that fails stops (its state is frozen,
     its pins no longer evaluated); the others go on."""
     kind, _, _, _, _, dofs, n_local = table
     n_el = kind.shape[0]
@@ -244,7 +245,7 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
             if step >= record_offset and (step - record_offset) % record_every == 0:
                 k = (step - record_offset) // record_every
                 for i in range(n):
-                    q_out[l, k, i] = q[i, l]
+                    q_out[l][k, i] = q[i, l]
                 iterations[l, k] = most_iterations[l]  # the most over the substeps since the last record
                 residuals[l, k] = worst_residual[l]
                 most_iterations[l] = 0
@@ -578,10 +579,11 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
     lane_models = [models[k] if live[k] else lead for k in range(LANES)]
     starts = [outcomes[k] if live[k] else outcomes[int(np.argmax(live))] for k in range(LANES)]
     q0, v0, a0 = (np.ascontiguousarray(np.stack([start[i] for start in starts], axis=1)) for i in range(3))
-    q_out = np.empty((LANES, n, N_DOF))
+    q_out = tuple(np.empty((n, N_DOF)) for _ in range(LANES))
     iterations = np.zeros((LANES, n), np.int64)
     residuals = np.zeros((LANES, n))
-    q_out[:, 0] = q0.T  # overwritten by the run-in's last step when there is a run-in
+    for k in range(LANES):
+        q_out[k][0] = q0[:, k]  # overwritten by the run-in's last step when there is a run-in
     te_steps = np.empty((LANES, (n - 1) * substeps + 1))
     te_steps[:, 0] = q0[OUTPUT_ROTATION]  # overwritten by the run-in's last step when there is a run-in
     failed = np.empty((4, LANES))
@@ -605,7 +607,7 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
             outcomes[k] = ConvergenceError("dynamic", step, float(theta0 + step * dtheta), int(failed[1, k]),
                                            float(failed[2, k]))
         else:
-            # copies: a view would keep the whole batch's arrays alive with each result
-            outcomes[k] = (q_out[k].copy(), iterations[k].copy(), residuals[k].copy(), te_steps[k].copy(),
+            # copies of the small records: a view would keep the whole batch's arrays alive with each result
+            outcomes[k] = (q_out[k], iterations[k].copy(), residuals[k].copy(), te_steps[k].copy(),
                            int(failed[3, k]))
     return outcomes
