@@ -406,11 +406,11 @@ _COS_N, _SIN_N, _RADIAL, _PITCH, _RADIAL_RATE, _PITCH_RATE, _BODY_RATE, _COS_B, 
 def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c, pin_directions, rows, row_rates,
                    n_orders, basis, contact):
     """What a unit disc-profile coefficient adds to disc j's pin offsets: basis[r, n, k]
-    for the coefficient r (radial cos, radial sin, pitch cos, pitch sin) of order n at
-    contact k (n < ``n_orders``), and in rows 4-7 its rate (``rates``).  The same for every error set (the
-    contact points are the nominal ones), so computed once a step: an error set's
-    offsets are then sums of these (:func:`_add_profile_offsets`).  The contacts'
-    normals n and their rates omega n' are read from the gap rows (``rows``,
+    for the coefficient r (radial cos, radial sin, pitch cos, pitch sin) of order
+    n < ``n_orders`` at contact k, and in rows 4-7 its rate (``rates``).  The same for
+    every error set (the contact points are the nominal ones), so computed once a step:
+    an error set's offsets are then sums of these (:func:`_add_profile_offsets`).  The
+    contacts' normals n and their rates omega n' are read from the gap rows (``rows``,
     ``row_rates``); ``contact`` (9, pins) is scratch (rows ``_COS_N`` .. ``_SIN_B``).
 
     The deviation is radial r(b) and pitch t(b) at the contact's body angle b, the

@@ -149,8 +149,8 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
     lane's result owns its own), iterations, residuals (L, records) and te_steps (L,
     time steps); ``failed`` (4, L) gets a failed lane's time step (-1: none), Newton
     status and residual, and how many of its time steps it was solved alone (outside
-    the lockstep).  A lane that fails stops (its state is frozen,
-    its pins no longer evaluated); the others go on."""
+    the lockstep).  A lane that fails stops (its state is frozen, its pins no longer
+    evaluated); the others go on."""
     kind, _, _, _, _, dofs, n_local = table
     n_el = kind.shape[0]
     n = q0.shape[0]
