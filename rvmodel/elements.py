@@ -45,7 +45,7 @@ from ._jit import kernel, unsigned_index
 __all__ = [
     "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry", "element_geometry_and_rates", "element_geometry_lanes",
     "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "DOF_NAMES", "ELEMENT_GROUPS",
-    "rigid_mechanism_motion", "nominal_acceleration", "scatter_pin_rows", "gather_pin_rows", "N_PIN_CONTACTS",
+    "rigid_mechanism_motion", "nominal_acceleration", "scatter_pin_rows", "gather_pin_rows", "N_PIN_CONTACTS", "pin_column",
 ]
 
 N_DOF = 20
@@ -206,7 +206,7 @@ def element_geometry_lanes(theta_c, omega, geo, planet_directions, disc_directio
 
 
 @kernel(inline="always")
-def _pin_column(j, k):
+def pin_column(j, k):
     """The column of disc j's pin k in the arrays over the 80 pin contacts, as an unsigned
     index (:func:`rvmodel._jit.unsigned_index`: the loops over the pins then vectorise)."""
     return unsigned_index(N_PINS * j + k)
@@ -353,7 +353,7 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         for k in range(N_PINS):
             cp, sp = pin_directions[0, k], pin_directions[1, k]
             nx, ny, nx_, ny_ = _pin_normal(cp, sp, r_z, px, py, px_, py_)
-            e = _pin_column(j, k)
+            e = pin_column(j, k)
             rows[0, e] = nx
             rows[1, e] = ny
             rows[2, e] = r_e * z_c * (cc * ny - sc * nx)  # the lever on the disc rotation
@@ -371,7 +371,7 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
             offsets, offset_rates, errors = pins[l, 3], pin_rates[l, 3], err_pins[l]
             for k in range(N_PINS):
                 cp, sp = pin_directions[0, k], pin_directions[1, k]
-                e = _pin_column(j, k)
+                e = pin_column(j, k)
                 offsets[e] = _pin_offset(rows[0, e], rows[1, e], cp, sp, errors[0, k], errors[1, k],
                                          errors[2, k], equidistant, radial_shift)
                 if rates:
@@ -421,7 +421,7 @@ def _profile_basis(j, rates, w, r_e, r_z, r_pin, cc, sc, cc_, sc_, cos_c, sin_c,
     ox, oy = r_e * cc, r_e * sc
     wox_, woy_ = w * r_e * cc_, w * r_e * sc_
     for k in range(N_PINS):
-        e = _pin_column(j, k)
+        e = pin_column(j, k)
         nx, ny = rows[0, e], rows[1, e]
         # the contact point Q = C_k - r_pin n, seen from the disc centre, fixed frame
         qx, qy = r_z * pin_directions[0, k] - r_pin * nx - ox, r_z * pin_directions[1, k] - r_pin * ny - oy
@@ -474,11 +474,11 @@ def _add_profile_offsets(j, rates, coefficients, n_orders, basis, offsets, offse
         if c0 == 0.0 and c1 == 0.0 and c2 == 0.0 and c3 == 0.0:
             continue  # an order below the set's highest that it does not have adds nothing
         for k in range(N_PINS):
-            e = _pin_column(j, k)
+            e = pin_column(j, k)
             offsets[e] += c0 * basis[0, n, k] + c1 * basis[1, n, k] + c2 * basis[2, n, k] + c3 * basis[3, n, k]
         if rates:
             for k in range(N_PINS):
-                e = _pin_column(j, k)
+                e = pin_column(j, k)
                 offset_rates[e] += (c0 * basis[4, n, k] + c1 * basis[5, n, k] + c2 * basis[6, n, k]
                                     + c3 * basis[7, n, k])
 

@@ -44,11 +44,12 @@ import numpy as np
 
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from ._jit import kernel, FAST, unsigned_index
+from ._jit import kernel, FAST
 from .assembly import (BEARINGS, CHORD_CONTRACTION, CRANK_PIVOT_RATIO, GROUP_FIRST, GROUP_SIZE, N_CRANK_DOFS,
                        CRANK_DOF0, NEWTON_CONVERGED, _GROUP_COLUMNS, _INV, _MCG, _W, _pin_contacts, bearing_law,
                        mesh_law, newton_solve)
-from .elements import CARRIER_BEARING, DISC_DOF0, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0, SUN_SUPPORT
+from .elements import (CARRIER_BEARING, DISC_DOF0, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0,
+                       SUN_SUPPORT, pin_column)
 
 __all__ = ["LANES", "lanes_workspace", "residual_lanes", "factor_tangent_lanes", "solve_factored_tangent_lanes",
            "newton_solve_lanes", "pin_window", "pin_windows", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE", "WINDOW_MARGIN",
@@ -274,7 +275,7 @@ def pin_window(j, q, pins, offsets):
     q0, q1, q2 = q[d0], q[d0 + 1], q[d0 + 2]
     mask = 0  # bit k: block k holds a pin near contact
     for k in range(N_PINS):
-        e = unsigned_index(N_PINS * j + k)
+        e = pin_column(j, k)
         near = offsets[e] + pins[0, e] * q0 + pins[1, e] * q1 + pins[2, e] * q2 > -WINDOW_MARGIN
         mask |= np.int64(near) << (k // PIN_BLOCK)
     return _WINDOWS[mask, 0], _WINDOWS[mask, 1]
