@@ -43,8 +43,8 @@ is the mirrored shape.  For eccentricity-like (polar) errors a negative
 continuation of the pattern through zero.  Clearances cannot be negative:
 a negative ``e`` is a ValueError.
 
-Reference: the source study's sensitivity section (restated in
-``shared/model-spec.md`` sections 5, 6 and 8).
+Reference: the source study's sensitivity section (restated in docs/model.md,
+"Error sources" and "The sensitivity study").
 
 Example
 -------
