@@ -41,10 +41,26 @@ def _simulation_config(args):
     return SimulationConfig.from_dict(data), data
 
 
+def _measured_unit(args, config, data):
+    """The config with the errors of a measured unit (``--measured DIR --unit ID``)."""
+    from .measured import read_measurements, unit_errors
+    from .errors import ErrorSet
+    if (args.measured is None) != (args.unit is None):
+        raise ValueError("--measured and --unit go together: a directory of measured parts and a unit of its "
+                         "assembly table")
+    if args.measured is None:
+        return config, data
+    if data.get("errors"):
+        raise ValueError("--config: an errors section and --measured both give the errors; use one")
+    errors = unit_errors(read_measurements(args.measured), args.unit)
+    config.errors = ErrorSet.from_dict(errors)
+    return config, {**data, "errors": errors, "measured": {"dir": str(args.measured), "unit": args.unit}}
+
+
 def _simulate(args) -> int:
     from .outputs import write_simulation
     from .metrics import te_metrics
-    config, data = _simulation_config(args)
+    config, data = _measured_unit(args, *_simulation_config(args))
     result = config.run()
     paths = write_simulation(result, args.out, data)
     metrics = te_metrics(result.te)
@@ -81,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
                                       "the RV-80E at rated load, no errors)")
     sim.add_argument("--solver", choices=["quasistatic", "dynamic"], help="overrides the config's solver")
     sim.add_argument("--steps", type=int, help="steps per crank revolution (overrides the config)")
+    sim.add_argument("--measured", help="directory of measured part tables (docs/measured.md); with --unit")
+    sim.add_argument("--unit", help="unit id of the measured assembly table whose errors to run")
     sim.add_argument("--out", required=True, help="output directory")
     sim.set_defaults(func=_simulate)
     stiff = sub.add_parser("stiffness", help="wind-up and torsional stiffness from a load sweep, no errors")
