@@ -27,7 +27,7 @@ import numpy as np
 
 from ._jit import kernel, FAST, high_word, from_high_word, unsigned_index
 
-from .elements import (SCALAR, LINEAR, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING, CRANK_BEARING0,
+from .elements import (SCALAR, LINEAR, PALMGREN_PER_AXIS, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING, CRANK_BEARING0,
                        N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT)
 
 __all__ = ["inverse_root18", "root18_guess", "ROOT18_GUESS_ERROR", "force_law", "internal_force", "residual",
@@ -376,16 +376,34 @@ def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_ta
 
 
 @kernel(fastmath=FAST, inline="always")
-def bearing_law(dx, dy, wx, wy, clearance, constant, m_eq, zeta, ramp_depth, damping):
-    """The force of a Palmgren bearing with a circular dead zone, from its gap vector d
-    (rate w): (phi, nx, ny, j00, j01, j10, j11, c, energy).
+def bearing_law(dx, dy, wx, wy, clearance, constant, m_eq, zeta, ramp_depth, damping, per_axis):
+    """The force of a Palmgren bearing with a dead zone of half-width the clearance, from
+    its gap vector d (rate w): (phi, nx, ny, j00, j01, j10, j11, c, energy).
 
-    phi is the force along the normal n = d / |d| (0 where the bearing is free or its
-    damper would pull), J = dF_vec/dd its 2 x 2 tangent, c the damper (dF_vec/dw = c n n^T),
-    energy the elastic energy (0 with damping).  Written branch-free (selects) so that
-    several bearings, or several error sets, run side by side on SIMD lanes; J and c
-    are 0 where phi is.
+    The dead zone is circular (the physics: the bearing is free while |d| <= delta), or,
+    with ``per_axis``, the square +-delta on each fixed axis of the source's literal reading
+    (docs/model.md, "The source study's open readings"): the gap that loads the bearing is
+    then e = (s(dx), s(dy)) with s(x) = sign(x) max(|x| - delta, 0), the same as the
+    circular one along an axis and up to sqrt(2) delta later along a diagonal.
+
+    phi is the force along the normal n = e / |e| (e = d less the circular dead zone's
+    radius, or the per-axis e above; 0 where the bearing is free or its damper would pull),
+    J = dF_vec/dd its 2 x 2 tangent, c the damper (dF_vec/dw = c n n^T), energy the elastic
+    energy (0 with damping).  Written branch-free (selects) so that several bearings, or
+    several error sets, run side by side on SIMD lanes; J and c are 0 where phi is.
     """
+    # per axis, e = D (d - delta sign(d)) with D = diag(sx, sy) the axes outside their dead
+    # band: the circular law of e, with the rate D w, and its tangent times D.  Where an
+    # axis is inside its band, e's component and n's are 0 there, so c n n^T D = c n n^T.
+    sx = abs(dx) > clearance
+    sy = abs(dy) > clearance
+    ex = math.copysign(abs(dx) - clearance, dx) if sx else 0.0
+    ey = math.copysign(abs(dy) - clearance, dy) if sy else 0.0
+    if per_axis:
+        dx, dy = ex, ey
+        wx = wx if sx else 0.0
+        wy = wy if sy else 0.0
+        clearance = 0.0
     radius = math.sqrt(dx * dx + dy * dy)
     touching = radius > clearance
     p = radius - clearance if touching else 1.0  # a harmless stand-in where the bearing is free
@@ -410,6 +428,11 @@ def bearing_law(dx, dy, wx, wy, clearance, constant, m_eq, zeta, ramp_depth, dam
     j01 = nx * (a_n * ny + c * wt * ty) + phi * tx * ty / reach
     j10 = ny * (a_n * nx + c * wt * tx) + phi * ty * tx / reach
     j11 = ny * (a_n * ny + c * wt * ty) + phi * ty * ty / reach
+    if per_axis:
+        if not sx:
+            j00 = j10 = 0.0
+        if not sy:
+            j01 = j11 = 0.0
     if not touching:
         phi = j00 = j01 = j10 = j11 = c = 0.0
     return phi, nx, ny, j00, j01, j10, j11, c, energy
@@ -515,7 +538,7 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
         e = BEARINGS[i]
         phi, nx, ny, j00, j01, j10, j11, c, elastic = bearing_law(
             work[_DX, i], work[_DY, i], work[_WX, i], work[_WY, i], clearance[e], constant[e], m_eq[e], zeta,
-            ramp_depth, damping)
+            ramp_depth, damping, law[e] == PALMGREN_PER_AXIS)
         energy += elastic
         work[_PHI, i] = phi
         work[_NX, i] = nx

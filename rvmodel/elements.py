@@ -44,7 +44,7 @@ from ._jit import kernel, unsigned_index
 
 __all__ = [
     "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry", "element_geometry_and_rates", "element_geometry_lanes",
-    "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "DOF_NAMES", "ELEMENT_GROUPS",
+    "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "PALMGREN_PER_AXIS", "CLEARANCE_SHAPES", "DOF_NAMES", "ELEMENT_GROUPS",
     "rigid_mechanism_motion", "nominal_acceleration", "scatter_pin_rows", "gather_pin_rows", "N_PIN_CONTACTS", "pin_column",
 ]
 
@@ -61,7 +61,11 @@ N_PIN_CONTACTS = N_DISCS * N_PINS
 MAX_LOCAL_DOF = 6
 
 SCALAR, VECTOR = 0, 1
-LINEAR, PALMGREN = 0, 1
+#: Force laws: linear; Palmgren (a vector element's dead zone circular); Palmgren with the
+#: per-axis (square) dead zone of the source's literal reading (:func:`rvmodel.assembly.bearing_law`).
+LINEAR, PALMGREN, PALMGREN_PER_AXIS = 0, 1, 2
+#: Shapes of a bearing's clearance dead zone (``ReducerParameters.clearance_shape``).
+CLEARANCE_SHAPES = ("circular", "per_axis")
 
 ELEMENT_GROUPS = {
     "sun_support": slice(SUN_SUPPORT, SUN_SUPPORT + 1),
@@ -120,9 +124,15 @@ class ElementTable:
         return (self.kind, self.law, self.constant, self.clearance, self.compression_only, self.dofs, self.n_local)
 
 
-def element_table(stiffness_si: dict, errors) -> ElementTable:
+def element_table(stiffness_si: dict, errors, clearance_shape: str = "circular") -> ElementTable:
     """Build the element table from SI stiffnesses (:meth:`ContactStiffness.si`)
-    and the clearances of an :class:`~rvmodel.errors.ErrorSet`."""
+    and the clearances of an :class:`~rvmodel.errors.ErrorSet`; ``clearance_shape``
+    ('circular' or 'per_axis', :data:`CLEARANCE_SHAPES`) is the dead zone of every
+    bearing with a clearance."""
+    if clearance_shape not in CLEARANCE_SHAPES:
+        raise ValueError(f"parameters.clearance_shape: expected one of {list(CLEARANCE_SHAPES)}, "
+                         f"got {clearance_shape!r}")
+    bearing = PALMGREN if clearance_shape == "circular" else PALMGREN_PER_AXIS
     kind = np.zeros(N_ELEMENTS, np.int64)
     law = np.zeros(N_ELEMENTS, np.int64)
     constant = np.zeros(N_ELEMENTS)
@@ -139,16 +149,16 @@ def element_table(stiffness_si: dict, errors) -> ElementTable:
     put(SUN_SUPPORT, VECTOR, LINEAR, stiffness_si["sun_support"], [0, 1])
     for i in range(N_CRANKS):
         put(MESH0 + i, SCALAR, LINEAR, stiffness_si["sun_planet_mesh"], [0, 1, *crank_dofs(i)], compression=True)
-        put(CRANK_BEARING0 + i, VECTOR, PALMGREN, stiffness_si["crank_bearing"],
+        put(CRANK_BEARING0 + i, VECTOR, bearing, stiffness_si["crank_bearing"],
             [*crank_dofs(i)[:2], *CARRIER_DOFS], gap=errors.crank_hole_clearance[i])
     for j in range(N_DISCS):
         for i in range(N_CRANKS):
-            put(CAM_BEARING0 + 3 * j + i, VECTOR, PALMGREN, stiffness_si["cam_bearing"],
+            put(CAM_BEARING0 + 3 * j + i, VECTOR, bearing, stiffness_si["cam_bearing"],
                 [*crank_dofs(i), *disc_dofs(j)], gap=errors.cam_bore_clearance[j, i])
         for k in range(N_PINS):
             put(PIN0 + N_PINS * j + k, SCALAR, PALMGREN, stiffness_si["pin_contact"], list(disc_dofs(j)),
                 compression=True)
-    put(CARRIER_BEARING, VECTOR, PALMGREN, stiffness_si["carrier_bearing"], list(CARRIER_DOFS[:2]),
+    put(CARRIER_BEARING, VECTOR, bearing, stiffness_si["carrier_bearing"], list(CARRIER_DOFS[:2]),
         gap=errors.carrier_clearance)
     return ElementTable(kind, law, constant, clearance, compression_only, dofs, n_local)
 

@@ -48,7 +48,7 @@ from ._jit import kernel, FAST
 from .assembly import (BEARINGS, CHORD_CONTRACTION, CRANK_PIVOT_RATIO, GROUP_FIRST, GROUP_SIZE, N_CRANK_DOFS,
                        CRANK_DOF0, NEWTON_CONVERGED, _GROUP_COLUMNS, _INV, _MCG, _W, _pin_contacts, bearing_law,
                        mesh_law, newton_solve)
-from .elements import (CARRIER_BEARING, DISC_DOF0, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0,
+from .elements import (PALMGREN_PER_AXIS, CARRIER_BEARING, DISC_DOF0, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0,
                        SUN_SUPPORT, pin_column)
 
 __all__ = ["LANES", "lanes_workspace", "residual_lanes", "factor_tangent_lanes", "solve_factored_tangent_lanes",
@@ -63,8 +63,8 @@ LANES = 8
 LANE_ACTIVE, LANE_DONE, LANE_ALONE = 0, 1, 2
 
 # rows of the elements' work array (rows, element x lane): gap, rate, law inputs and results
-_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _CLEARANCE, _CONSTANT, _MASS = range(15)
-_WORK_ROWS = 15
+_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _CLEARANCE, _CONSTANT, _MASS, _PER_AXIS = range(16)
+_WORK_ROWS = 16
 
 #: A disc's pin window (:func:`pin_window`) holds the pins whose gap at the Newton
 #: start is above -WINDOW_MARGIN (m), in whole blocks of PIN_BLOCK pins (a SIMD
@@ -150,14 +150,16 @@ def _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ra
         e = BEARINGS[i]
         _gather_gap(work, i * LANES, e, n_local[e], q, v, A, b, Adot, bdot, dofs, 2)
         gap = lanes_of(clearance[e])
+        per_axis = 1.0 if law[e] == PALMGREN_PER_AXIS else 0.0
         for l in range(LANES):
             work[_CLEARANCE, i * LANES + l] = gap[l]
             work[_CONSTANT, i * LANES + l] = constant[e]
             work[_MASS, i * LANES + l] = m_eq[e]
+            work[_PER_AXIS, i * LANES + l] = per_axis
     for c in range(nb * LANES):
         phi, nx, ny, j00, j01, j10, j11, damper, _ = bearing_law(
             work[_DX, c], work[_DY, c], work[_WX, c], work[_WY, c], work[_CLEARANCE, c], work[_CONSTANT, c],
-            work[_MASS, c], zeta, ramp_depth, True)
+            work[_MASS, c], zeta, ramp_depth, True, work[_PER_AXIS, c] > 0.0)
         work[_PHI, c] = phi
         work[_NX, c] = nx
         work[_NY, c] = ny

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .elements import (N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
+from .elements import (PALMGREN_PER_AXIS, N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
                        crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration,
                        N_PIN_CONTACTS, scatter_pin_rows, gather_pin_rows)
 from .assembly import residual, reduced_masses, force_law, element_workspace
@@ -66,14 +66,22 @@ class ReducerModel:
         scatter_pin_rows(pins, A, b)
 
     def gaps(self, q: np.ndarray, theta_c: float) -> np.ndarray:
-        """Gap of every element at q: scalar gap g, or |d| - clearance for vector elements."""
+        """Gap of every element at q: scalar gap g, or |d| - clearance for vector elements (with
+        the per-axis dead zone: the length of d less the clearance on each axis, or where d is
+        inside the square, its largest component less the clearance)."""
         A, b = self.geometry_at(theta_c)
         t = self.table
         out = np.empty(N_ELEMENTS)
         for e in range(N_ELEMENTS):
             local = q[t.dofs[e, :t.n_local[e]]]
             d = A[e, :, :t.n_local[e]] @ local + b[e]
-            out[e] = d[0] if t.kind[e] == 0 else math.hypot(d[0], d[1]) - t.clearance[e]
+            if t.kind[e] == 0:
+                out[e] = d[0]
+            elif t.law[e] == PALMGREN_PER_AXIS:  # the square dead zone: each axis less its clearance
+                beyond = np.abs(d) - t.clearance[e]
+                out[e] = math.hypot(*np.maximum(beyond, 0.0)) if beyond.max() > 0 else beyond.max()
+            else:
+                out[e] = math.hypot(d[0], d[1]) - t.clearance[e]
         return out
 
     def element_forces(self, q: np.ndarray, theta_c: float) -> np.ndarray:
@@ -198,5 +206,6 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
         planet_directions=_directions(g.planet_angles), disc_directions=_directions(g.disc_phases),
         err_vectors=err_polar[:, :1] * _directions(err_polar[:, 1]), err_pins=err_pins,
         profile=np.ascontiguousarray(profile), profile_orders=profile_orders,
-        table=element_table(parameters.stiffness.si(), errors), mass=mass, regularisation=regularisation,
+        table=element_table(parameters.stiffness.si(parameters.palmgren_reading), errors,
+                            parameters.clearance_shape), mass=mass, regularisation=regularisation,
         load=load, length_scale=length_scale, sun_rotation_coefficient=sun_rotation_coefficient)

@@ -20,10 +20,14 @@ from .geometry import RVGeometry
 
 __all__ = [
     "ContactStiffness", "BodyInertia", "MassEstimateAssumptions", "estimate_inertia",
-    "ReducerParameters", "OperatingPoint", "STEEL_DENSITY",
+    "ReducerParameters", "OperatingPoint", "STEEL_DENSITY", "PALMGREN_READINGS",
 ]
 
 STEEL_DENSITY = 7850.0  # kg/m^3
+
+#: Readings of the source's Palmgren stiffness k = C P^0.1, as the factor they put on C in
+#: P = (C delta)^(10/9): the secant (P = k delta, the default) or the slope (dP/ddelta = k).
+PALMGREN_READINGS = {"secant": 1.0, "slope": 0.9}
 
 
 @dataclass(frozen=True)
@@ -47,16 +51,28 @@ class ContactStiffness:
             if not getattr(self, f.name) > 0:
                 raise ValueError(f"stiffness.{f.name}: expected a positive number, got {getattr(self, f.name)!r}")
 
-    def si(self) -> dict[str, float]:
+    def si(self, reading: str = "secant") -> dict[str, float]:
         """Linear stiffnesses in N/m; Palmgren constants in N^0.9/m, so that
-        P[N] = (C_si delta[m])^(10/9)."""
+        P[N] = (C_si delta[m])^(10/9).
+
+        ``reading`` is how the source's k = C P^0.1 is read (:data:`PALMGREN_READINGS`):
+        ``secant``, P = k delta, gives P = (C delta)^(10/9); ``slope``, dP/ddelta = k,
+        integrates to P^0.9 / 0.9 = C delta, i.e. the same closed form with 0.9 C.
+
+        >>> ContactStiffness().si("slope")["pin_contact"] / ContactStiffness().si()["pin_contact"]
+        0.9
+        """
+        if reading not in PALMGREN_READINGS:
+            raise ValueError(f"parameters.palmgren_reading: expected one of {list(PALMGREN_READINGS)}, "
+                             f"got {reading!r}")
+        palmgren = PALMGREN_READINGS[reading] * 1e3
         return {
             "sun_support": self.sun_support_n_per_mm * 1e3,
             "sun_planet_mesh": self.sun_planet_mesh_n_per_mm * 1e3,
-            "crank_bearing": self.crank_bearing_palmgren * 1e3,
-            "cam_bearing": self.cam_bearing_palmgren * 1e3,
-            "pin_contact": self.pin_contact_palmgren * 1e3,
-            "carrier_bearing": self.carrier_bearing_palmgren * 1e3,
+            "crank_bearing": self.crank_bearing_palmgren * palmgren,
+            "cam_bearing": self.cam_bearing_palmgren * palmgren,
+            "pin_contact": self.pin_contact_palmgren * palmgren,
+            "carrier_bearing": self.carrier_bearing_palmgren * palmgren,
         }
 
 
@@ -190,6 +206,13 @@ class ReducerParameters:
         ground.  They only keep the Newton matrix regular where every contact
         is at zero penetration; they are orders of magnitude below the contact
         stiffnesses and their effect on TE is checked in the tests.
+    clearance_shape
+        the dead zone of every bearing with a clearance: ``circular`` (default,
+        the physics) or ``per_axis`` (+-delta on each fixed axis, the source's
+        literal form).
+    palmgren_reading
+        how the source's k = C P^0.1 is read: ``secant`` (default) or ``slope``
+        (:meth:`ContactStiffness.si`).
     """
 
     geometry: RVGeometry = field(default_factory=RVGeometry)
@@ -199,8 +222,17 @@ class ReducerParameters:
     damping_ramp_depth: float = 0.1e-6
     regularisation_translation: float = 0.1
     regularisation_rotation: float = 1e-4
+    clearance_shape: str = "circular"
+    palmgren_reading: str = "secant"
 
     def __post_init__(self):
+        from .elements import CLEARANCE_SHAPES
+        if self.clearance_shape not in CLEARANCE_SHAPES:
+            raise ValueError(f"parameters.clearance_shape: expected one of {list(CLEARANCE_SHAPES)}, "
+                             f"got {self.clearance_shape!r}")
+        if self.palmgren_reading not in PALMGREN_READINGS:
+            raise ValueError(f"parameters.palmgren_reading: expected one of {list(PALMGREN_READINGS)}, "
+                             f"got {self.palmgren_reading!r}")
         if self.inertia is None:
             object.__setattr__(self, "inertia", estimate_inertia(self.geometry))
         if not self.damping_ratio >= 0:

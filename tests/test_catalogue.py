@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rvmodel.analysis import catalogue
-from rvmodel.analysis.catalogue import (ERROR_TYPES, SECTION_6_TYPES, pattern_error_set, unit_error_set,
+from rvmodel.analysis.catalogue import (cam_phase_table, ERROR_TYPES, SECTION_6_TYPES, pattern_error_set, unit_error_set,
                                         unit_inputs)
 from rvmodel.errors import ERROR_FIELDS
 
@@ -72,7 +72,7 @@ def test_polar_patterns_have_the_spec_phases(type_id, phases):
 
 def test_missing_cam_phase_is_configurable_and_touches_only_that_cam():
     default = pattern_error_set("cam_eccentricity", E)
-    other = pattern_error_set("cam_eccentricity", E, cam_missing_phase_deg=135.0)
+    other = pattern_error_set("cam_eccentricity", E, cam_phase_table(missing_phase_deg=135.0))
     diff = ~np.isclose(default.cam_eccentricity_phase, other.cam_eccentricity_phase)
     assert diff.tolist() == [[False, False, True], [False, False, False]]
     assert np.isclose(np.degrees(other.cam_eccentricity_phase[0, 2]), 135.0)

@@ -24,9 +24,10 @@ documents: rotating errors from the element's own nominal direction)
 ``disc_profile_radial`` e sin(2 theta) on both discs, theta the body-frame angle
 ``disc_pitch``         e sin(2 theta) on both discs
 ``disc_bore``          E_hji = e, phases disc 1: 60, 210, 180; disc 2: 60, 210, 180
-``cam_eccentricity``   E_cji = e, phases disc 1: 90, 270, *missing*; disc 2: 270,
-                       180, 90; the source omits disc 1 cam 3, default 0 deg
-                       (``cam_missing_phase_deg``)
+``cam_eccentricity``   E_cji = e, phases of :func:`cam_phase_table`: by default disc 1:
+                       90, 270, *missing*; disc 2: 270, 180, 90 (the source gives
+                       disc 1 two phases; the missing one, cam 3 in this reading,
+                       defaults to 0 deg, ``cam_missing_phase_deg``)
 ``carrier_hole``       E_cai = e, phases 60, 300, 180
 ``carrier_assembly``   (A_c, gamma_c) = (e, 0)
 ``carrier_clearance``  delta_ca = e
@@ -44,7 +45,7 @@ continuation of the pattern through zero.  Clearances cannot be negative:
 a negative ``e`` is a ValueError.
 
 Reference: the source study's sensitivity section (restated in docs/model.md,
-"Error sources" and "The sensitivity study").
+"Error sources", "The sensitivity study" and "The source study's open readings").
 
 Example
 -------
@@ -65,7 +66,8 @@ import numpy as np
 
 from ..errors import ERROR_FIELDS, ErrorSet
 
-__all__ = ["ErrorType", "ERROR_TYPES", "SECTION_6_TYPES", "CLEARANCE_TYPES", "pattern_error_set",
+__all__ = ["ErrorType", "ERROR_TYPES", "SECTION_6_TYPES", "CLEARANCE_TYPES", "CAM_PHASE_READINGS",
+           "DEFAULT_CAM_PHASE_READING", "cam_phase_table", "pattern_error_set",
            "pattern_errors", "unit_inputs", "unit_error_set", "unit_errors", "combine_errors"]
 
 N_CRANKS, N_DISCS, N_PINS, N_DISC_TEETH = 3, 2, 40, 39
@@ -116,9 +118,20 @@ SECTION_6_TYPES = ("pin_radial", "pin_pitch", "disc_profile_radial", "disc_pitch
 #: Types whose values are clearances, which cannot be negative.
 CLEARANCE_TYPES = tuple(t for t in ERROR_TYPES if ERROR_TYPES[t].kind == "clearance")
 
-# Spec section 6 phase tables (deg), axes [disc j, crank i]; None is the source's gap.
+# The source's phase tables (deg), axes [disc j, crank i].
 _DISC_BORE_PHASES = [[60.0, 210.0, 180.0], [60.0, 210.0, 180.0]]
-_CAM_PHASES = [[90.0, 270.0, None], [270.0, 180.0, 90.0]]
+
+#: Readings of the source's cam phase table, which gives disc 1 only two phases (90 and
+#: 270 deg) and disc 2 three (270, 180, 90); None is the phase the reading leaves missing,
+#: filled by ``cam_missing_phase_deg``.  ``disc1_cams_1_and_2`` (the default) gives disc 1's
+#: two phases to cams 1 and 2; ``disc2_is_disc1_plus_180`` reads disc 1 as (90, 0, 270),
+#: cam 2 missing instead, which makes every cam of disc 2 its crank's disc-1 cam plus
+#: 180 deg, as the two cams of one crank shaft are built.
+CAM_PHASE_READINGS = {
+    "disc1_cams_1_and_2": ((90.0, 270.0, None), (270.0, 180.0, 90.0)),
+    "disc2_is_disc1_plus_180": ((90.0, 0.0, 270.0), (270.0, 180.0, 90.0)),
+}
+DEFAULT_CAM_PHASE_READING = "disc1_cams_1_and_2"
 _CARRIER_HOLE_PHASES = [60.0, 300.0, 180.0]
 _CAM_BORE_CLEARANCE_FACTORS = [[1.0, 1.0, 0.0], [1.0, 0.0, 1.0]]
 
@@ -138,9 +151,39 @@ def _polar(magnitude_um, phase_deg) -> dict:
     return {"magnitude_um": np.abs(magnitude).tolist(), "phase_deg": np.mod(phase, 360.0).tolist()}
 
 
-def pattern_errors(type_id: str, magnitude_um: float, cam_missing_phase_deg: float = 0.0) -> dict:
+def cam_phase_table(reading=DEFAULT_CAM_PHASE_READING, missing_phase_deg: float = 0.0,
+                    where: str = "cam_phases") -> tuple[tuple[float, ...], ...]:
+    """The cam eccentricity pattern's phases (deg), [disc j][crank i]: a named reading of
+    :data:`CAM_PHASE_READINGS`, its missing phase filled with ``missing_phase_deg``, or an
+    explicit 2 x 3 table of numbers (``where`` names the field in errors).
+
+    >>> cam_phase_table("disc2_is_disc1_plus_180")
+    ((90.0, 0.0, 270.0), (270.0, 180.0, 90.0))
+    >>> cam_phase_table(missing_phase_deg=45.0)[0]
+    (90.0, 270.0, 45.0)
+    """
+    if isinstance(reading, str):
+        if reading not in CAM_PHASE_READINGS:
+            raise ValueError(f"{where}: expected one of {list(CAM_PHASE_READINGS)} or a 2 x 3 table of phases "
+                             f"(deg), got {reading!r}")
+        missing = float(missing_phase_deg)
+        return tuple(tuple(missing if p is None else p for p in row) for row in CAM_PHASE_READINGS[reading])
+    rows = reading
+    if not (isinstance(rows, (list, tuple)) and len(rows) == N_DISCS
+            and all(isinstance(row, (list, tuple)) and len(row) == N_CRANKS for row in rows)):
+        raise ValueError(f"{where}: expected a reading name or a 2 x 3 table [disc][crank] of phases (deg), "
+                         f"got {reading!r}")
+    for j, row in enumerate(rows):
+        for i, p in enumerate(row):
+            if isinstance(p, bool) or not isinstance(p, (int, float)) or not math.isfinite(p):
+                raise ValueError(f"{where}[{j}][{i}]: expected a finite phase (deg), got {p!r}")
+    return tuple(tuple(float(p) for p in row) for row in rows)
+
+
+def pattern_errors(type_id: str, magnitude_um: float, cam_phases_deg=None) -> dict:
     """The pattern of ``type_id`` at magnitude ``e``, in the mapping form of
-    :meth:`ErrorSet.from_dict` (so that several types can be merged)."""
+    :meth:`ErrorSet.from_dict` (so that several types can be merged).  ``cam_phases_deg``
+    is the cam pattern's phase table (:func:`cam_phase_table`; default its default reading)."""
     _check_type(type_id)
     e = float(magnitude_um)
     if not math.isfinite(e):
@@ -155,7 +198,7 @@ def pattern_errors(type_id: str, magnitude_um: float, cam_missing_phase_deg: flo
     if type_id == "disc_bore":
         return {type_id: _polar(np.full((N_DISCS, N_CRANKS), e), _DISC_BORE_PHASES)}
     if type_id == "cam_eccentricity":
-        phases = [[float(cam_missing_phase_deg) if p is None else p for p in row] for row in _CAM_PHASES]
+        phases = cam_phase_table() if cam_phases_deg is None else cam_phases_deg
         return {type_id: _polar(np.full((N_DISCS, N_CRANKS), e), phases)}
     if type_id == "carrier_hole":
         return {type_id: _polar(np.full(N_CRANKS, e), _CARRIER_HOLE_PHASES)}
@@ -172,17 +215,17 @@ def pattern_errors(type_id: str, magnitude_um: float, cam_missing_phase_deg: flo
     raise AssertionError(f"no pattern for {type_id}")  # every catalogue entry is handled above
 
 
-def pattern_error_set(type_id: str, magnitude_um: float, cam_missing_phase_deg: float = 0.0) -> ErrorSet:
+def pattern_error_set(type_id: str, magnitude_um: float, cam_phases_deg=None) -> ErrorSet:
     """The error set of one error type at magnitude ``e`` (um), all others zero.
 
-    ``cam_missing_phase_deg`` is the phase of disc 1's third cam, which the
-    source does not give (spec section 6); it only affects ``cam_eccentricity``.
+    ``cam_phases_deg`` is the cam pattern's phase table (:func:`cam_phase_table`); it only
+    affects ``cam_eccentricity``.
 
-    >>> errors = pattern_error_set("cam_eccentricity", 2.0, cam_missing_phase_deg=45.0)
+    >>> errors = pattern_error_set("cam_eccentricity", 2.0, cam_phase_table(missing_phase_deg=45.0))
     >>> np.degrees(errors.cam_eccentricity_phase).round(6).tolist()
     [[90.0, 270.0, 45.0], [270.0, 180.0, 90.0]]
     """
-    return ErrorSet.from_dict(pattern_errors(type_id, magnitude_um, cam_missing_phase_deg))
+    return ErrorSet.from_dict(pattern_errors(type_id, magnitude_um, cam_phases_deg))
 
 
 # -- unit mode -------------------------------------------------------------------------

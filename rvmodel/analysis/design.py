@@ -119,7 +119,7 @@ def row_error_set(scenario, row: Mapping[str, float]) -> ErrorSet:
             key = f"{type_id}_um"
             if key not in row:
                 raise ValueError(f"row: missing input {key!r}")
-            parts.append(pattern_errors(type_id, float(row[key]), scenario.cam_missing_phase_deg))
+            parts.append(pattern_errors(type_id, float(row[key]), scenario.cam_phases_deg))
         else:
             parts.append(unit_errors(type_id, row))
     return combine_errors(*parts)

@@ -93,27 +93,27 @@ class _Point:
 
 
 def _single_points(scenario) -> list[_Point]:
-    phase = scenario.cam_missing_phase_deg
+    cam_phases = scenario.cam_phases_deg
     points = []
     for type_id in scenario.error_types:
         for e in scenario.local.magnitudes_um:
             points.append(_Point(type_id, ERROR_TYPES[type_id].label, e, e,
-                                 lambda a, t=type_id: combine_errors(pattern_errors(t, a, phase))))
+                                 lambda a, t=type_id: combine_errors(pattern_errors(t, a, cam_phases))))
     return points
 
 
 def _nominal_points(scenario) -> list[_Point]:
-    phase = scenario.cam_missing_phase_deg
+    cam_phases = scenario.cam_phases_deg
     nominal = {t: v.distribution.nominal_um for t, v in scenario.error_types.items()}
     points = []
     for type_id, variation in scenario.error_types.items():
         x0 = nominal[type_id]
         # the stencil variable a runs around `centre`; the magnitude is x0 + (a - centre)
         centre = abs(x0) if x0 != 0 else variation.distribution.half_width_um
-        others = [pattern_errors(t, x, phase) for t, x in nominal.items() if t != type_id]
+        others = [pattern_errors(t, x, cam_phases) for t, x in nominal.items() if t != type_id]
 
         def errors_at(a, t=type_id, x0=x0, centre=centre, others=others):
-            return combine_errors(*others, pattern_errors(t, x0 + (a - centre), phase))
+            return combine_errors(*others, pattern_errors(t, x0 + (a - centre), cam_phases))
 
         points.append(_Point(NOMINAL_PREFIX + type_id, ERROR_TYPES[type_id].label + " (nominal set)",
                              x0, centre, errors_at))
