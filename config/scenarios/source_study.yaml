@@ -26,6 +26,10 @@ seeds: {sobol: 20240601, montecarlo: 7}
 spec_metric: te_p2p
 spec_limit_arcsec: 60.0
 cam_missing_phase_deg: 0.0        # disc 1 cam 3: phase missing in the source
+# The source's open readings (docs/model.md): the defaults, and the local study
+# at 5 um under every combination of them (results/source_study/readings.md).
+readings: {cam_phases: disc1_cams_1_and_2, clearance_shape: circular, palmgren_reading: secant}
+compare_readings: {magnitude_um: 5.0}
 local: {magnitudes_um: {start: 0.5, stop: 15.0, num: 30}, rel_step: 0.05, nominal: true}
 sobol: {n_base: 1024, second_order: false, n_resamples: 1000, conf_level: 0.95}
 montecarlo: {n_samples: 2000}

@@ -28,6 +28,11 @@ Format (every section but ``error_types`` and ``spec_limit_arcsec`` has defaults
     spec_limit_arcsec: 150             # upper limit of te_max_abs (spec_metric)
     spec_metric: te_max_abs            # or te_p2p
     cam_missing_phase_deg: 0           # the source's missing cam phase
+    readings:                          # the source's open readings (docs/model.md)
+      cam_phases: disc1_cams_1_and_2   # or disc2_is_disc1_plus_180, or a 2 x 3 table (deg)
+      clearance_shape: circular        # or per_axis (+-delta on each axis)
+      palmgren_reading: secant         # or slope (C becomes 0.9 C)
+    compare_readings: {magnitude_um: 5}   # optional: the local study under every reading
     local: {magnitudes_um: {start: 0.5, stop: 15, num: 30}, rel_step: 0.05, nominal: true}
     sobol: {n_base: 256, second_order: false, n_resamples: 1000, conf_level: 0.95, convergence_min_k: 4}
     montecarlo: {n_samples: 2000}
@@ -74,7 +79,7 @@ from scipy import stats
 from ..simulation import SOLVERS
 from ..solvers.dynamic import check_dynamic_options
 from ..tables import scenario_hash
-from .catalogue import CLEARANCE_TYPES, ERROR_TYPES
+from .catalogue import CLEARANCE_TYPES, DEFAULT_CAM_PHASE_READING, ERROR_TYPES, cam_phase_table
 
 #: Options of the dynamic solver a scenario may set (``solver:``), besides its name
 #: and steps_per_crank_rev.
@@ -82,13 +87,20 @@ SCENARIO_DYNAMIC_OPTIONS = ("numerical_damping", "run_in_revolutions", "max_refi
                             "resolution_tolerance_arcsec")
 
 __all__ = ["Distribution", "ErrorVariation", "LocalSettings", "SobolSettings", "Scenario", "EXAMPLE_SCENARIO",
-           "MODES", "METRICS"]
+           "MODES", "METRICS", "DEFAULT_READINGS"]
 
 MODES = ("pattern", "unit")
 METRICS = ("te_max_abs", "te_p2p")
 _DISTRIBUTION_FIELDS = {"uniform": ("low", "high"), "normal": ("mean", "sd"),
                         "truncnorm": ("low", "high", "mean", "sd")}
 _SALIB_NAMES = {"uniform": "unif", "normal": "norm", "truncnorm": "truncnorm"}
+
+#: The source study's open readings a scenario may choose (docs/model.md, "The source
+#: study's open readings"), and the defaults: the cam phase table
+#: (:data:`~rvmodel.analysis.catalogue.CAM_PHASE_READINGS`, or a 2 x 3 table), the
+#: bearings' dead zone and the Palmgren stiffness (:class:`~rvmodel.parameters.ReducerParameters`).
+DEFAULT_READINGS = {"cam_phases": DEFAULT_CAM_PHASE_READING, "clearance_shape": "circular",
+                    "palmgren_reading": "secant"}
 
 #: A documented example: four error types, two in each mode, at the rated
 #: load.  Tests shrink ``solver``, ``local``, ``sobol`` and ``montecarlo``.
@@ -295,6 +307,8 @@ class Scenario:
     spec_limit_arcsec: float = 120.0
     spec_metric: str = "te_max_abs"
     cam_missing_phase_deg: float = 0.0
+    readings: dict = field(default_factory=lambda: dict(DEFAULT_READINGS))  # the source's open readings, as given
+    compare_readings_um: float | None = None  # run the local study under every reading at this magnitude
     local: LocalSettings = field(default_factory=lambda: LocalSettings(tuple(np.linspace(0.5, 15.0, 30))))
     sobol: SobolSettings = field(default_factory=SobolSettings)
     n_montecarlo: int = 1000
@@ -306,7 +320,7 @@ class Scenario:
 
         ``name`` overrides ``data['name']`` (e.g. the file stem)."""
         top = {"name", "error_types", "operating", "solver", "seeds", "spec_limit_arcsec", "spec_metric",
-               "cam_missing_phase_deg", "local", "sobol", "montecarlo"}
+               "cam_missing_phase_deg", "readings", "compare_readings", "local", "sobol", "montecarlo"}
         data = _mapping(data, "scenario", top, {"error_types", "spec_limit_arcsec"})
         name = name if name is not None else data.get("name", "scenario")
         if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-." for c in name):
@@ -362,6 +376,13 @@ class Scenario:
         if spec_metric not in METRICS:
             raise ValueError(f"scenario.spec_metric: expected one of {list(METRICS)}, got {spec_metric!r}")
         cam_phase = _number(data.get("cam_missing_phase_deg", 0.0), "scenario.cam_missing_phase_deg")
+        readings = cls._readings(data.get("readings", {}), cam_phase)
+        compare = data.get("compare_readings")
+        if compare is not None:
+            compare = _mapping(compare, "scenario.compare_readings", {"magnitude_um"}, {"magnitude_um"})
+            compare = _number(compare["magnitude_um"], "scenario.compare_readings.magnitude_um")
+            if not compare > 0:
+                raise ValueError(f"scenario.compare_readings.magnitude_um: expected > 0 um, got {compare}")
 
         local = cls._local(data.get("local", {}))
         sobol = cls._sobol(data.get("sobol", {}))
@@ -372,7 +393,33 @@ class Scenario:
                    solver=solver_name, steps_per_crank_rev=steps, solver_options=solver_options,
                    seed_sobol=seed_sobol,
                    seed_montecarlo=seed_montecarlo, spec_limit_arcsec=limit, spec_metric=spec_metric,
-                   cam_missing_phase_deg=cam_phase, local=local, sobol=sobol, n_montecarlo=n_montecarlo)
+                   cam_missing_phase_deg=cam_phase, readings=readings, compare_readings_um=compare,
+                   local=local, sobol=sobol,
+                   n_montecarlo=n_montecarlo)
+
+    @staticmethod
+    def _readings(data, cam_missing_phase_deg: float) -> dict:
+        """The source's open readings (:data:`DEFAULT_READINGS`), validated and defaults filled in."""
+        where = "scenario.readings"
+        data = {**DEFAULT_READINGS, **_mapping(data, where, set(DEFAULT_READINGS))}
+        cams = data["cam_phases"]
+        cam_phase_table(cams, cam_missing_phase_deg, f"{where}.cam_phases")  # validates
+        if cam_missing_phase_deg != 0.0 and cams != DEFAULT_CAM_PHASE_READING:
+            raise ValueError(f"scenario.cam_missing_phase_deg: fills the phase the reading "
+                             f"{DEFAULT_CAM_PHASE_READING!r} leaves missing, but {where}.cam_phases is {cams!r}")
+        from ..elements import CLEARANCE_SHAPES
+        from ..parameters import PALMGREN_READINGS
+        for key, allowed in (("clearance_shape", CLEARANCE_SHAPES), ("palmgren_reading", PALMGREN_READINGS)):
+            if data[key] not in allowed:
+                raise ValueError(f"{where}.{key}: expected one of {list(allowed)}, got {data[key]!r}")
+        if not isinstance(cams, str):
+            cams = [[float(p) for p in row] for row in cams]
+        return {**data, "cam_phases": cams}
+
+    @property
+    def cam_phases_deg(self) -> tuple[tuple[float, ...], ...]:
+        """The cam eccentricity pattern's phase table, [disc j][crank i] (deg)."""
+        return cam_phase_table(self.readings["cam_phases"], self.cam_missing_phase_deg)
 
     @staticmethod
     def _local(data) -> LocalSettings:
@@ -454,6 +501,9 @@ class Scenario:
             "spec_limit_arcsec": self.spec_limit_arcsec,
             "spec_metric": self.spec_metric,
             "cam_missing_phase_deg": self.cam_missing_phase_deg,
+            "readings": copy.deepcopy(self.readings),
+            **({} if self.compare_readings_um is None else
+               {"compare_readings": {"magnitude_um": self.compare_readings_um}}),
             "local": self.local.to_dict(),
             "sobol": self.sobol.to_dict(),
             "montecarlo": {"n_samples": self.n_montecarlo},
@@ -465,8 +515,10 @@ class Scenario:
 
     def simulation_kwargs(self) -> dict:
         """Keyword arguments of :func:`rvmodel.run_metrics` (all but ``errors``)."""
-        from ..parameters import OperatingPoint  # the model's own validation applies
+        from ..parameters import OperatingPoint, ReducerParameters  # the model's own validation applies
         return {"operating": OperatingPoint(load_torque=self.load_torque_n_m, output_speed_rpm=self.output_speed_rpm),
+                "parameters": ReducerParameters(clearance_shape=self.readings["clearance_shape"],
+                                                palmgren_reading=self.readings["palmgren_reading"]),
                 "solver": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev, **self.solver_options}
 
     def local_simulation_kwargs(self) -> dict:

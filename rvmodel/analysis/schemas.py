@@ -24,10 +24,12 @@ from .design import design_inputs
 from .globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, SECOND_ORDER_COLUMNS
 from .local import LOCAL_COLUMNS
 from .montecarlo import MONTE_CARLO_COLUMNS
+from .readings import CLOSEST_COLUMNS, READINGS_COLUMNS
 from .runner import RESULT_METRICS, RUN_RECORD
 
 __all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "SOBOL_SECOND_ORDER_SCHEMA",
-           "CONVERGENCE_SCHEMA", "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "UNITLESS", "table_metadata",
+           "CONVERGENCE_SCHEMA", "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "READINGS_SCHEMA",
+           "CLOSEST_READINGS_SCHEMA", "UNITLESS", "table_metadata",
            "write_analysis_table"]
 
 _F, _I, _S, _B = pa.float64(), pa.int64(), pa.string(), pa.bool_()
@@ -68,10 +70,22 @@ LINEAR_VS_SOBOL_SCHEMA = _schema(LINEAR_VS_SOBOL_COLUMNS,
 MONTE_CARLO_SCHEMA = _schema(MONTE_CARLO_COLUMNS, {"metric": _S, "spec_metric": _B, "n_samples": _I}
                              | {c: _F for c in MONTE_CARLO_COLUMNS[3:]})
 
+# the source study under each of its open readings (rvmodel.analysis.readings); the source
+# states a sensitivity for some error types only: null elsewhere
+READINGS_SCHEMA = pa.schema(
+    [pa.field(c, {"error_type": _S, "cam_phases": _S, "clearance_shape": _S, "palmgren_reading": _S,
+                  "default_reading": _B, "reliable_te_max_abs": _B, "reliable_te_p2p": _B}.get(c, _F),
+              nullable=c != "source_stated_per_um") for c in READINGS_COLUMNS])
+
+CLOSEST_READINGS_SCHEMA = _schema(CLOSEST_COLUMNS, {c: _S for c in CLOSEST_COLUMNS[:6] if c != "source_stated_per_um"}
+                                  | {c: _F for c in ("source_stated_per_um", "value_per_um", "relative_difference",
+                                                     "default_reading_value_per_um")})
+
 #: Float columns that are dimensionless by design, per table (for rvmodel.tables.check_unit_suffixes).
 UNITLESS = {"design": [], "results": [], "local": [], "sobol": ["s1", "s1_conf", "st", "st_conf"],
             "convergence": ["s1", "s1_conf", "st", "st_conf"], "sobol_second_order": ["s2", "s2_conf"],
-            "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"]}
+            "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"], "readings": [],
+            "closest_readings": ["relative_difference"]}
 
 
 def table_metadata(scenario, kind: str | None = None) -> dict:

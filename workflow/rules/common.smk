@@ -170,5 +170,12 @@ def scenario_outputs(name):
     )
 
 
+def readings_outputs():
+    """The tables of rule source_readings, for the scenarios that ask for them (compare_readings)."""
+    return [f"{RESULTS}/{name}/{stem}" for name, scenario in SCENARIOS.items()
+            if scenario.compare_readings_um is not None
+            for stem in ("readings.parquet", "readings_closest.parquet", "readings.md")]
+
+
 def all_outputs():
-    return [path for name in SCENARIOS for path in scenario_outputs(name)]
+    return [path for name in SCENARIOS for path in scenario_outputs(name)] + readings_outputs()

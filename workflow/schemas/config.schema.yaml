@@ -81,6 +81,8 @@ $defs:
       spec_limit_arcsec: {type: number, exclusiveMinimum: 0}
       spec_metric: {enum: [te_max_abs, te_p2p]}
       cam_missing_phase_deg: {type: number}
+      readings: {type: object}
+      compare_readings: {type: object}
       local: {type: object}
       sobol: {type: object}
       montecarlo: {type: object}

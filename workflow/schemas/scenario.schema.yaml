@@ -46,6 +46,27 @@ properties:
     exclusiveMinimum: 0
   spec_metric: {enum: [te_max_abs, te_p2p]}
   cam_missing_phase_deg: {type: number}
+  readings:
+    description: The source study's open readings (docs/model.md).
+    type: object
+    additionalProperties: false
+    properties:
+      cam_phases:
+        oneOf:
+          - enum: [disc1_cams_1_and_2, disc2_is_disc1_plus_180]
+          - type: array
+            minItems: 2
+            maxItems: 2
+            items: {type: array, minItems: 3, maxItems: 3, items: {type: number}}
+      clearance_shape: {enum: [circular, per_axis]}
+      palmgren_reading: {enum: [secant, slope]}
+  compare_readings:
+    description: Run the local study under every combination of the readings, at one magnitude (um).
+    type: object
+    additionalProperties: false
+    required: [magnitude_um]
+    properties:
+      magnitude_um: {type: number, exclusiveMinimum: 0}
   local:
     type: object
     additionalProperties: false
