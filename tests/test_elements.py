@@ -12,6 +12,8 @@ from rvmodel.elements import N_DOF, N_ELEMENTS, ELEMENT_GROUPS
 from rvmodel.metrics import harmonic_amplitudes, leading_orders, ARCSEC_PER_RAD
 from rvmodel.parameters import ContactStiffness
 
+from _tangent import assert_tangent_is_the_derivative
+
 
 def test_palmgren_law_matches_the_source_table_at_a_known_load():
     """k = C P^0.1 (N/mm, N) read as a secant law: P = (C delta)^(10/9)."""
@@ -59,32 +61,7 @@ def test_tangent_is_the_derivative_of_the_force(damping):
     sensitivities need) rest on an exact tangent, damping terms included."""
     errors = ErrorSet.from_dict({"cam_bore_clearance": {"clearance_um": 1.0},
                                  "carrier_hole": {"magnitude_um": 2.0, "phase_deg": [60, 300, 180]}})
-    model = build_model(errors=errors)
-    from rvmodel.solvers import static_equilibrium
-    theta = 0.21
-    q, _ = static_equilibrium(model, theta)
-    A, b = model.geometry_at(theta)
-    rng = np.random.default_rng(1)
-    Adot = rng.normal(size=A.shape) * 1e-3 * (A != 0)
-    bdot = rng.normal(size=b.shape) * 1e-6
-    m_eq = model.reduced_masses(A)
-    c1 = 3e3  # dq'/dq of a Newmark step
-    v0 = rng.normal(size=N_DOF) * 1e-5
-
-    def force(qq):
-        F = np.empty(N_DOF)
-        K = np.empty((N_DOF, N_DOF))
-        v = v0 + c1 * (qq - q)
-        model.internal(qq, v, c1, A, b, Adot, bdot, m_eq, damping, F, K)
-        return F, K
-
-    F0, K0 = force(q)
-    for k in range(N_DOF):
-        h = 1e-10 if model.length_scale[k] == 1.0 else 1e-10 / 0.05
-        dq = np.zeros(N_DOF)
-        dq[k] = h
-        numeric = (force(q + dq)[0] - force(q - dq)[0]) / (2 * h)
-        assert np.allclose(K0[:, k], numeric, rtol=1e-5, atol=1e-6 * np.abs(K0).max()), k
+    assert_tangent_is_the_derivative(build_model(errors=errors), 0.21, damping)
 
 
 def test_newton_failure_raises_instead_of_returning_nan():

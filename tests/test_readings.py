@@ -19,6 +19,8 @@ from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
 from rvmodel.elements import ELEMENT_GROUPS, N_DOF, PALMGREN, PALMGREN_PER_AXIS
 from rvmodel.parameters import ContactStiffness
 
+from _tangent import assert_tangent_is_the_derivative
+
 UM = 1e-6
 PER_AXIS = ReducerParameters(clearance_shape="per_axis")
 SLOPE = ReducerParameters(palmgren_reading="slope")
@@ -138,32 +140,11 @@ def test_the_per_axis_tangent_is_the_derivative_of_the_force(damping):
                                  "crank_hole_clearance": {"clearance_um": 1.0}, "carrier_clearance": {"clearance_um": 2.0},
                                  "carrier_hole": {"magnitude_um": 2.0, "phase_deg": [60, 300, 180]}})
     model = build_model(PER_AXIS, errors)
-    from rvmodel.solvers import static_equilibrium
     theta = 0.37
-    q, _ = static_equilibrium(model, theta)
-    A, b = model.geometry_at(theta)
-    rng = np.random.default_rng(5)
-    Adot = rng.normal(size=A.shape) * 1e-3 * (A != 0)
-    bdot = rng.normal(size=b.shape) * 1e-6
-    m_eq = model.reduced_masses(A)
-    c1 = 3e3
-    v0 = rng.normal(size=N_DOF) * 1e-5
+    q = assert_tangent_is_the_derivative(model, theta, damping, seed=5)
     loaded = [e for group in ("crank_bearing", "cam_bearing") for e in range(*ELEMENT_GROUPS[group].indices(94))
               if model.element_forces(q, theta)[e] > 0]
-    assert len(loaded) >= 3  # the check below sees the per-axis law under load
-
-    def force(qq):
-        F, K = np.empty(N_DOF), np.empty((N_DOF, N_DOF))
-        model.internal(qq, v0 + c1 * (qq - q), c1, A, b, Adot, bdot, m_eq, damping, F, K)
-        return F, K
-
-    _, K0 = force(q)
-    for k in range(N_DOF):
-        h = 1e-10 if model.length_scale[k] == 1.0 else 1e-10 / 0.05
-        dq = np.zeros(N_DOF)
-        dq[k] = h
-        numeric = (force(q + dq)[0] - force(q - dq)[0]) / (2 * h)
-        assert np.allclose(K0[:, k], numeric, rtol=1e-5, atol=1e-6 * np.abs(K0).max()), k
+    assert len(loaded) >= 3  # the check saw the per-axis law under load
 
 
 def test_without_clearances_the_per_axis_option_changes_nothing():
