@@ -9,10 +9,10 @@ are separate modules.
 
 from importlib.metadata import version as _version, PackageNotFoundError as _NotFound
 
-from ._jit_cache import configure_numba_cache as _configure_numba_cache
+from ._jit_cache import install_cache_locator as _install_cache_locator
 
-# before any kernel module is imported: its @njit(cache=True) reads the cache directory
-NUMBA_CACHE = _configure_numba_cache()
+# before any kernel module is imported: a kernel finds its cache when it is decorated
+NUMBA_CACHE = _install_cache_locator()
 
 from .geometry import RVGeometry
 from .parameters import ReducerParameters, OperatingPoint, ContactStiffness, BodyInertia, estimate_inertia

@@ -149,7 +149,7 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
     >>> model.load[19]
     -784.0
     """
-    ensure_kernels_cached()  # before any kernel runs in this process
+    ensure_kernels_cached(("quasistatic",))  # before any kernel runs in this process
     parameters = parameters or ReducerParameters()
     errors = errors or ErrorSet()
     operating = operating or OperatingPoint()

@@ -1,7 +1,6 @@
 """Element laws, the Newton tangent, error-set validation and metrics."""
 
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -182,53 +181,6 @@ def test_profile_modifications_are_the_clearances_they_imply():
     with_backlash = solve_quasistatic(model, steps_per_crank_rev=8).te
     # the backlash is taken up by the disc before it carries load: more wind-up
     assert np.all(with_backlash < ideal - 1e-6)
-
-
-def test_numba_cache_is_keyed_by_every_kernel_source():
-    """A cached time loop embeds the Newton code it calls from another file: the cache
-    directory must change whenever any kernel file changes."""
-    import numba
-    import rvmodel
-    from rvmodel._jit_cache import kernel_source_hash, KERNEL_FILES
-    from pathlib import Path
-    assert numba.config.CACHE_DIR == rvmodel.NUMBA_CACHE
-    assert Path(rvmodel.NUMBA_CACHE).name == kernel_source_hash()
-    root = Path(rvmodel.__file__).parent
-    assert all((root / name).is_file() for name in KERNEL_FILES)
-    kernels = {p.relative_to(root).as_posix() for p in root.rglob("*.py")
-               if re.search(r"^@njit", p.read_text(), re.MULTILINE)}
-    assert kernels <= set(KERNEL_FILES)  # no kernel file escapes the hash
-
-
-def test_a_fresh_cache_is_filled_by_a_warm_up_subprocess_once(tmp_path, monkeypatch):
-    """Kernels compiled in a process and kernels loaded from the cache can differ in the
-    last bit (docs/model.md, Reproducibility): a fresh cache is filled by a subprocess,
-    once per kernel version and source tree, so that every process loads the same code."""
-    import subprocess
-    import sys
-    from rvmodel import _jit_cache
-    calls = []
-
-    def run(command, env, cwd, **kwargs):
-        calls.append((command, env, cwd))
-        return subprocess.CompletedProcess(command, 1 if len(calls) == 1 else 0, "", "")  # fails, then succeeds
-
-    monkeypatch.setattr(_jit_cache.subprocess, "run", run)
-    monkeypatch.delenv("RVMODEL_NO_WARMUP", raising=False)
-    monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
-    path = tmp_path / "kernels"
-    path.mkdir()
-    _jit_cache.warm_up(str(path))  # the subprocess fails: no marker, the process compiles itself
-    assert len(calls) == 1 and not list(path.glob("warm-*"))
-    command, env, cwd = calls[0]
-    assert command == [sys.executable, "-m", "rvmodel._warmup"] and env["RVMODEL_NO_WARMUP"] == "1"
-    assert env["RVMODEL_CACHE_DIR"] == str(tmp_path) and (Path(cwd) / "rvmodel" / "_warmup.py").is_file()
-    _jit_cache.warm_up(str(path))  # tried again; succeeds and leaves its marker
-    _jit_cache.warm_up(str(path))  # the marker: no third run
-    assert len(calls) == 2 and len(list(path.glob("warm-*"))) == 1
-    monkeypatch.setenv("RVMODEL_NO_WARMUP", "1")
-    _jit_cache.warm_up(str(tmp_path / "other"))
-    assert len(calls) == 2
 
 
 def test_disc_profile_error_enters_the_pin_gap_at_the_contacts_body_angle():

@@ -73,8 +73,6 @@ from .montecarlo import MONTE_CARLO_COLUMNS
 
 __all__ = ["local_ranking", "sobol_ranking", "scenario_report", "write_report"]
 
-# Short metric tags of the rank columns.
-_TAGS = {"te_max_abs": "max_abs", "te_p2p": "p2p"}
 # Columns read from the local and Sobol' tables, and those of the linear-vs-Sobol' and
 # Monte Carlo tables shown as they are.
 _LOCAL_USED = ["error_type", "s_te_max_abs_arcsec_per_um", "s_te_p2p_arcsec_per_um", "s_te_p2p_urad_per_um",

@@ -21,16 +21,15 @@ import pyarrow as pa
 
 from ..tables import write_table
 from .design import design_inputs
-from .globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, SECOND_ORDER_COLUMNS
+from .globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS
 from .local import LOCAL_COLUMNS
 from .montecarlo import MONTE_CARLO_COLUMNS
 from .readings import CLOSEST_COLUMNS, READINGS_COLUMNS
 from .runner import RESULT_METRICS, RUN_RECORD
 
-__all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "SOBOL_SECOND_ORDER_SCHEMA",
-           "CONVERGENCE_SCHEMA", "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "READINGS_SCHEMA",
-           "CLOSEST_READINGS_SCHEMA", "UNITLESS", "table_metadata",
-           "write_analysis_table"]
+__all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "CONVERGENCE_SCHEMA",
+           "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "READINGS_SCHEMA", "CLOSEST_READINGS_SCHEMA", "UNITLESS",
+           "table_metadata", "write_analysis_table"]
 
 _F, _I, _S, _B = pa.float64(), pa.int64(), pa.string(), pa.bool_()
 
@@ -59,9 +58,6 @@ SOBOL_SCHEMA = _schema(INDEX_COLUMNS, {"error_type": _S, "label": _S, "metric": 
 CONVERGENCE_SCHEMA = _schema(CONVERGENCE_COLUMNS, {"n_base": _I, "error_type": _S, "label": _S, "metric": _S}
                              | {c: _F for c in ("s1", "s1_conf", "st", "st_conf")})
 
-SOBOL_SECOND_ORDER_SCHEMA = _schema(SECOND_ORDER_COLUMNS, {"error_type_1": _S, "error_type_2": _S, "metric": _S,
-                                                           "s2": _F, "s2_conf": _F})
-
 LINEAR_VS_SOBOL_SCHEMA = _schema(LINEAR_VS_SOBOL_COLUMNS,
                                  {"error_type": _S, "label": _S, "metric": _S, "mode": _S, "disagree": _B}
                                  | {c: _F for c in ("s_arcsec_per_um", "std_um", "linear_pct", "st",
@@ -83,9 +79,8 @@ CLOSEST_READINGS_SCHEMA = _schema(CLOSEST_COLUMNS, {c: _S for c in CLOSEST_COLUM
 
 #: Float columns that are dimensionless by design, per table (for rvmodel.tables.check_unit_suffixes).
 UNITLESS = {"design": [], "results": [], "local": [], "sobol": ["s1", "s1_conf", "st", "st_conf"],
-            "convergence": ["s1", "s1_conf", "st", "st_conf"], "sobol_second_order": ["s2", "s2_conf"],
-            "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"], "readings": [],
-            "closest_readings": ["relative_difference"]}
+            "convergence": ["s1", "s1_conf", "st", "st_conf"], "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"],
+            "readings": [], "closest_readings": ["relative_difference"]}
 
 
 def table_metadata(scenario, kind: str | None = None) -> dict:

@@ -58,9 +58,6 @@ DISTRIBUTIONS = {
     "triang": "[start, end, peak as fraction of end - start]",
 }
 
-_INDEX_COLUMNS = ["input", "S1", "S1_conf", "ST", "ST_conf"]
-
-
 def make_problem(names, bounds=None, dists=None, groups=None) -> dict:
     """Build and validate a SALib problem definition.
 

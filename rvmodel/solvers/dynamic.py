@@ -51,6 +51,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import kernel, slp_vectorization
+from .._jit_cache import ensure_kernels_cached
 
 from ..assembly import newton_workspace, reduced_masses
 from ..elements import (CARRIER_BEARING, CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0,
@@ -365,6 +366,7 @@ def solve_dynamic_batch(models: list[ReducerModel], *, steps_per_crank_rev: int 
     check_dynamic_options(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions,
                           max_refinements=max_refinements, min_refinements=min_refinements,
                           resolution_tolerance_arcsec=resolution_tolerance_arcsec, predictor=predictor)
+    ensure_kernels_cached(("dynamic",))  # before the time loop first runs in this process
     gamma, beta = newmark_coefficients(numerical_damping)
     options = dict(numerical_damping=numerical_damping, run_in_revolutions=run_in_revolutions, xtol=xtol,
                    ftol=ftol, max_iter=max_iter, max_refinements=max_refinements, min_refinements=min_refinements,
