@@ -105,6 +105,8 @@ def test_linear_vs_sobol(scenario, run):
     for metric, rows in table.groupby("metric"):
         assert rows["linear_pct"].sum() == pytest.approx(100.0)
         assert rows["sobol_share_pct"].sum() == pytest.approx(100.0)
-        expected = (rows["linear_pct"] - rows["sobol_share_pct"]).abs() > 10.0
+        lin, sob = rows["linear_pct"], rows["sobol_share_pct"]
+        expected = ((lin - sob).abs() > 10.0) | ((np.maximum(lin, sob) >= 2 * np.minimum(lin, sob))
+                                                 & ((lin - sob).abs() >= 3.0))
         assert rows["disagree"].tolist() == expected.tolist()
     np.testing.assert_allclose(table["std_um"], 10 / np.sqrt(12))

@@ -99,3 +99,25 @@ def test_tables_round_trip_through_the_schemas_byte_identically(tmp_path, scenar
         assert metadata["rvmodel.config"] == scenario.to_dict()
         assert metadata["rvmodel.seed"] == (scenario.seed_montecarlo if kind else None)
         assert "numpy" in metadata["rvmodel.versions"]
+
+
+def test_limit_yields_per_limit_and_jointly():
+    from rvmodel.analysis.montecarlo import LIMIT_YIELD_COLUMNS, limit_yields
+    scenario = small_scenario(limits={"te_p2p_arcsec": {"max": 26.0}, "te_rms_arcsec": {"min": 2.0}})
+    results = pd.DataFrame({"te_max_abs_arcsec": [140.0, 145.0, 155.0, 130.0, 120.0],
+                            "te_p2p_arcsec": [20.0, 25.0, 30.0, 15.0, 10.0],
+                            "te_rms_arcsec": [3.0, 3.0, 3.0, 1.0, 3.0]})
+    table = limit_yields(scenario, results).set_index("metric")
+    assert list(table.reset_index().columns) == LIMIT_YIELD_COLUMNS
+    # max |TE| <= 150 (the spec limit) fails on run 2, as p2p <= 26 does; rms >= 2 fails on run 3
+    assert table["n_out_of_spec"].to_dict() == {"te_max_abs_arcsec": 1, "te_p2p_arcsec": 1, "te_rms_arcsec": 1,
+                                                "all": 2}
+    for row in table.itertuples():
+        assert row.yield_low_pct <= row.yield_pct <= row.yield_high_pct
+        assert row.out_of_spec_low_ppm <= row.out_of_spec_ppm <= row.out_of_spec_high_ppm
+    # lower limit: Cpk from the lower side
+    rms = results["te_rms_arcsec"]
+    assert table.loc["te_rms_arcsec", "cpk"] == pytest.approx((rms.mean() - 2.0) / (3 * rms.std(ddof=1)))
+    assert np.isnan(table.loc["all", "cpk"])
+    with pytest.raises(ValueError, match="te_rms_arcsec"):
+        limit_yields(scenario, results.drop(columns="te_rms_arcsec"))

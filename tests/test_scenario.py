@@ -183,3 +183,50 @@ def test_row_error_set_builds_the_combined_errors():
     np.testing.assert_allclose(errors.pin_radial * 1e6, [row[n] for n in unit_inputs("pin_radial")])
     np.testing.assert_allclose(errors.carrier_hole_phase[1], np.radians(row["carrier_hole_crank2_phase_deg"]))
     assert errors.disc_bore.sum() == 0.0
+
+
+def test_limits_join_the_spec_limit_and_name_bad_fields():
+    data = {**EXAMPLE_SCENARIO, "limits": {"te_p2p_arcsec": {"max": 60.0}, "lost_motion_arcmin": {"max": 1.0},
+                                           "torsional_rigidity_n_m_per_arcmin": {"min": 117.0}}}
+    scenario = Scenario.from_dict(data)
+    assert list(scenario.limits) == ["te_max_abs_arcsec", "te_p2p_arcsec", "lost_motion_arcmin",
+                                     "torsional_rigidity_n_m_per_arcmin"]
+    assert scenario.limits["te_max_abs_arcsec"].upper == 150.0   # spec_metric + spec_limit_arcsec
+    assert scenario.limits["torsional_rigidity_n_m_per_arcmin"].lower == 117.0
+    assert Scenario.from_dict(scenario.to_dict()) == scenario
+    # the limits alone are enough
+    alone = {k: v for k, v in data.items() if k != "spec_limit_arcsec"}
+    assert list(Scenario.from_dict(alone).limits)[0] == "te_p2p_arcsec"
+    for bad, field in [({"te_p2p_deg": {"max": 1.0}}, "scenario.limits.te_p2p_deg:"),
+                       ({"te_p2p_arcsec": {"max": 1.0, "min": 2.0}}, "scenario.limits.te_p2p_arcsec.max:"),
+                       ({"te_p2p_arcsec": {"below": 1.0}}, "scenario.limits.te_p2p_arcsec:"),
+                       ({"te_max_abs_arcsec": {"max": 1.0}}, "scenario.limits.te_max_abs_arcsec:")]:
+        with pytest.raises(ValueError) as info:
+            Scenario.from_dict({**EXAMPLE_SCENARIO, "limits": bad})
+        assert str(info.value).startswith(field)
+
+
+@pytest.mark.parametrize("section, value, field", [
+    ("allocation", {"target_yield": 1.5}, "scenario.allocation.target_yield"),
+    ("allocation", {"target_yield": 0.99, "target_ppm": 10}, "scenario.allocation"),
+    ("allocation", {"target_ppm": 100, "cost_weights": {"pin_pitch": 1.0}}, "scenario.allocation.cost_weights"),
+    ("allocation", {"target_ppm": 100, "metrics": ["te_p2p_arcsec"]}, "scenario.allocation.metrics"),
+    ("allocation", {"target_ppm": 100, "min_scale": 1.5}, "scenario.allocation.min_scale"),
+    ("surrogate", {"max_degree": 0}, "scenario.surrogate.max_degree"),
+    ("rare_event", {"n_samples": 2}, "scenario.rare_event.n_samples"),
+])
+def test_decision_sections_name_the_bad_field(section, value, field):
+    with pytest.raises(ValueError) as info:
+        Scenario.from_dict({**EXAMPLE_SCENARIO, section: value})
+    assert str(info.value).startswith(field)
+
+
+def test_decision_sections_fill_defaults_and_stay_out_of_the_hash_when_absent():
+    scenario = Scenario.from_dict({**EXAMPLE_SCENARIO, "allocation": {"target_ppm": 100,
+                                                                     "cost_weights": {"pin_radial": 2.0}}})
+    assert scenario.allocation["target_failure_probability"] == pytest.approx(1e-4)
+    assert scenario.allocation["cost_weights"] == {"cam_eccentricity": 1.0, "cam_bore_clearance": 1.0,
+                                                   "carrier_hole": 1.0, "pin_radial": 2.0}
+    assert scenario.allocation["metrics"] == ["te_max_abs_arcsec"]
+    assert Scenario.from_dict(scenario.to_dict()) == scenario
+    assert "allocation" not in Scenario.from_dict(EXAMPLE_SCENARIO).to_dict()

@@ -290,10 +290,20 @@ def test_flag_disagreement_rule():
     # Sobol' shares of [0.45, 0.45, 0.1, -0.01] (negative clipped): 45, 45, 10, 0
     linear = [50.0, 30.0, 20.0, 0.0]
     sobol_total = [0.45, 0.45, 0.10, -0.01]
-    np.testing.assert_array_equal(flag_disagreement(linear, sobol_total), [False, True, False, False])
+    # 20 against 10: twice and 10 points apart (relative rule); 50 against 45: neither
+    np.testing.assert_array_equal(flag_disagreement(linear, sobol_total), [False, True, True, False])
+    np.testing.assert_array_equal(
+        flag_disagreement(linear, sobol_total, ratio=2.5), [False, True, False, False]
+    )
     np.testing.assert_array_equal(
         flag_disagreement(linear, sobol_total, threshold=4.0), [True, True, True, False]
     )
+    # the issue's case: cam_bore_clearance on te_p2p, linear 0.03 %, Sobol' 7.5 %
+    assert flag_disagreement([0.03, 99.97], [0.075, 0.925]).tolist() == [True, False]
+    # negligible inputs: three times the other but under 3 points apart
+    assert not flag_disagreement([0.1, 99.9], [0.003, 0.997]).any()
+    with pytest.raises(ValueError, match="ratio"):
+        flag_disagreement(linear, sobol_total, ratio=0.5)
     with pytest.raises(ValueError, match="sobol_total"):
         flag_disagreement(linear, [0.1, 0.2])
     with pytest.raises(ValueError, match="threshold"):

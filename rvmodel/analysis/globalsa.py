@@ -47,7 +47,9 @@ the percentage contribution to variance of the linearised model,
 ``100 (S_i sigma_i)**2 / sum_j (S_j sigma_j)**2`` with ``S_i`` the local
 (five-point) sensitivity of the pattern and ``sigma_i`` the standard
 deviation of the type's distribution, the RSS designer's view.  Types where
-the two shares differ by more than 10 percentage points are flagged: the
+the two shares differ by more than 10 percentage points, or where one share
+is at least twice the other and they are at least 3 points apart, are
+flagged (:func:`rvmodel.analysis.sobol.flag_disagreement`): the
 linearisation misses curvature, kinks (max over peaks) or interactions
 there.  For unit-mode types the pattern sensitivity is only a proxy of the
 type's per-element sensitivities, so a flag there is expected and says that
@@ -185,7 +187,8 @@ def linear_vs_sobol(scenario, local_table: pd.DataFrame, indices: pd.DataFrame,
     """Linearised (RSS) variance shares beside the Sobol' total-index shares, per type and metric.
 
     ``disagree`` is true where the two shares differ by more than
-    ``threshold_pct`` percentage points (:func:`rvmodel.analysis.sobol.flag_disagreement`).
+    ``threshold_pct`` percentage points, or where one is at least twice the other
+    and they differ by 3 points or more (:func:`rvmodel.analysis.sobol.flag_disagreement`).
     """
     rows = []
     types = list(scenario.error_types)

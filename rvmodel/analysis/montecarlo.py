@@ -7,10 +7,16 @@ never the Saltelli cross rows, which are not a random sample), per metric
 50 % and 99.865 % percentiles (the non-parametric mean -+ 3 sigma), and
 against the upper spec limit ``scenario.spec_limit_arcsec`` the yield, the
 empirical and normal-fit ppm out of spec and ``Cpk = (USL - mean) / (3 sd)``
-(:func:`rvmodel.analysis.tolerance.tolerance_summary`).  The limit applies to
-``scenario.spec_metric`` (column ``spec_metric``) only: the other metric's
-row has its spread but NaN limit, yield, ppm and Cpk, since a limit set for
-the peak-to-peak means nothing for max |TE|, which contains the wind-up.
+(:func:`rvmodel.analysis.tolerance.tolerance_summary`).  A metric's row is
+judged (column ``spec_metric``) when the scenario sets an upper limit on its
+column (:attr:`~rvmodel.analysis.scenario.Scenario.limits`); the other
+metric's row has its spread but NaN limit, yield, ppm and Cpk, since a limit
+set for the peak-to-peak means nothing for max |TE|, which contains the wind-up.
+
+:func:`limit_yields` gives, for every limit of the scenario (any metric
+column, lower and/or upper) and for all of them jointly (row ``all``), the
+yield with its exact binomial interval, the ppm out of spec with its
+interval, and Cpk with its interval (:func:`rvmodel.analysis.tolerance.limit_yield`).
 
 Beside it, the designer's linear stacks from the local sensitivities
 (when a local table with nominal-set rows is given): the metric at the
@@ -51,14 +57,21 @@ import numpy as np
 import pandas as pd
 
 from .local import NOMINAL_PREFIX
-from .tolerance import rss_stack, tolerance_summary, worst_case_stack
+from .tolerance import limit_yield, rss_stack, tolerance_summary, worst_case_stack
 
-__all__ = ["MONTE_CARLO_COLUMNS", "monte_carlo_summary"]
+__all__ = ["LIMIT_YIELD_COLUMNS", "MONTE_CARLO_COLUMNS", "JOINT", "conforming", "limit_yields", "monte_carlo_summary"]
 
 METRICS = ("te_max_abs", "te_p2p")
 MONTE_CARLO_COLUMNS = ["metric", "spec_metric", "n_samples", "mean_arcsec", "std_arcsec", "p0_135_arcsec",
                        "p50_arcsec", "p99_865_arcsec", "spec_limit_arcsec", "yield_pct", "out_of_spec_ppm",
                        "out_of_spec_normal_ppm", "cpk", "nominal_arcsec", "worst_case_arcsec", "rss_arcsec"]
+#: Columns of :func:`limit_yields`; ``lower_limit`` and ``upper_limit`` are in the unit
+#: that the ``metric`` column's name ends in (NaN: no such side).
+LIMIT_YIELD_COLUMNS = ["metric", "lower_limit", "upper_limit", "n_samples", "n_out_of_spec", "yield_pct",
+                       "yield_low_pct", "yield_high_pct", "out_of_spec_ppm", "out_of_spec_low_ppm", "out_of_spec_high_ppm", "cpk",
+                       "cpk_low", "cpk_high"]
+#: The ``metric`` of the joint row: every limit met at once.
+JOINT = "all"
 
 
 def _stacks(scenario, local_table: pd.DataFrame | None, metric: str) -> tuple[float, float, float]:
@@ -93,9 +106,10 @@ def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFra
         failed = int((~np.isfinite(samples)).sum())
         if failed:
             raise ValueError(f"results.{column}: {failed} failed runs (NaN); rerun or drop them explicitly")
-        summary = tolerance_summary(samples, usl=scenario.spec_limit_arcsec)
+        limit = scenario.limits.get(column)
+        judged = limit is not None and limit.upper is not None
+        summary = tolerance_summary(samples, usl=limit.upper if judged else float(np.max(samples)))
         nominal, worst, rss = _stacks(scenario, local_table, metric)
-        judged = metric == scenario.spec_metric
         rows.append({
             "metric": metric, "spec_metric": judged, "n_samples": summary.n,
             "mean_arcsec": summary.mean, "std_arcsec": summary.std, "p0_135_arcsec": summary.p0_135,
@@ -108,3 +122,50 @@ def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFra
             "nominal_arcsec": nominal, "worst_case_arcsec": worst, "rss_arcsec": rss,
         })
     return pd.DataFrame(rows, columns=MONTE_CARLO_COLUMNS).astype({"n_samples": "int64", "spec_metric": "bool"})
+
+
+def _finite_column(results: pd.DataFrame, column: str) -> np.ndarray:
+    if column not in results.columns:
+        raise ValueError(f"results: missing column {column!r} (a limit of the scenario is set on it)")
+    values = results[column].to_numpy(dtype=float)
+    failed = int((~np.isfinite(values)).sum())
+    if failed:
+        raise ValueError(f"results.{column}: {failed} failed runs (NaN); rerun or drop them explicitly")
+    return values
+
+
+def conforming(limits, results: pd.DataFrame) -> np.ndarray:
+    """Boolean matrix (runs x limits): does each run meet each limit (a dict of
+    :class:`~rvmodel.analysis.scenario.Limit`, in its order)."""
+    columns = []
+    for limit in limits.values():
+        values = _finite_column(results, limit.metric)
+        ok = np.ones(values.size, dtype=bool)
+        if limit.upper is not None:
+            ok &= values <= limit.upper
+        if limit.lower is not None:
+            ok &= values >= limit.lower
+        columns.append(ok)
+    return np.column_stack(columns)
+
+
+def limit_yields(scenario, results: pd.DataFrame, conf_level: float = 0.95) -> pd.DataFrame:
+    """Yield, ppm and Cpk with intervals for each limit of the scenario, and jointly (columns
+    :data:`LIMIT_YIELD_COLUMNS`; the last row, metric ``all``, is the joint yield)."""
+    limits = scenario.limits
+    rows = []
+    for limit in limits.values():
+        y = limit_yield(_finite_column(results, limit.metric), limit.lower, limit.upper, conf_level)
+        rows.append(_yield_row(limit.metric, limit.lower, limit.upper, y))
+    joint = limit_yield(None, conforming=conforming(limits, results).all(axis=1), conf_level=conf_level)
+    rows.append(_yield_row(JOINT, None, None, joint))
+    return pd.DataFrame(rows, columns=LIMIT_YIELD_COLUMNS).astype({"n_samples": "int64", "n_out_of_spec": "int64"})
+
+
+def _yield_row(metric, lower, upper, y) -> dict:
+    nan = math.nan
+    return {"metric": metric, "lower_limit": nan if lower is None else lower,
+            "upper_limit": nan if upper is None else upper, "n_samples": y.n, "n_out_of_spec": y.n_out,
+            "yield_pct": 100 * y.yield_fraction, "yield_low_pct": 100 * y.yield_low,
+            "yield_high_pct": 100 * y.yield_high, "out_of_spec_ppm": y.ppm, "out_of_spec_low_ppm": y.ppm_low,
+            "out_of_spec_high_ppm": y.ppm_high, "cpk": y.cpk, "cpk_low": y.cpk_low, "cpk_high": y.cpk_high}

@@ -136,13 +136,15 @@ def plot_te_distribution(results: pd.DataFrame, scenario, path) -> Path:
     values = values[np.isfinite(values)]
     if values.size == 0:
         raise ValueError(f"results.{column}: no finite values to plot")
-    limit = scenario.spec_limit_arcsec
+    limit = scenario.limits[column].upper if column in scenario.limits else None
     figure, axis = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
     axis.hist(values, bins=max(10, min(60, int(np.sqrt(values.size)) * 2)), color="tab:blue", alpha=0.8)
-    axis.axvline(limit, color="tab:red", lw=2, label=f"spec limit {limit:g} arcsec")
-    out = float(np.mean(values > limit)) * 100
+    out = 0.0
+    if limit is not None:
+        axis.axvline(limit, color="tab:red", lw=2, label=f"spec limit {limit:g} arcsec")
+        out = float(np.mean(values > limit)) * 100
+        axis.legend()
     axis.set_xlabel(f"{_METRIC_TITLES[scenario.spec_metric]} (arcsec)")
     axis.set_ylabel("reducers")
     axis.set_title(f"{scenario.name}: {values.size} Monte Carlo units, {out:.2f} % above the limit")
-    axis.legend()
     return _save(figure, path)

@@ -5,7 +5,7 @@ short Markdown text with these sections:
 
 * a header line: scenario name and hash, number of error types, operating
   point, solver and resolution, Sobol' base sample N, number of Monte Carlo
-  units and the specification (``spec_metric <= spec_limit_arcsec``);
+  units and the limits (:attr:`~rvmodel.analysis.scenario.Scenario.limits`);
 * **Local sensitivity ranking** (:func:`local_ranking`, from
   :func:`~rvmodel.analysis.local.local_sensitivity`): per error type, the
   mean ``|S|`` of ``max |TE|`` and of the peak-to-peak TE over the
@@ -21,11 +21,16 @@ short Markdown text with these sections:
 * **Linearised variance shares vs Sobol'** (from
   :func:`~rvmodel.analysis.globalsa.linear_vs_sobol`): the RSS designer's
   percentage of variance beside the Sobol' total-index share, in percent,
-  ``disagree`` where they differ by more than 10 points;
+  ``disagree`` where they differ by more than 10 points, or where one is at
+  least twice the other and they are 3 points or more apart (the report
+  says so under the table);
 * **Monte Carlo against the specification** (from
   :func:`~rvmodel.analysis.montecarlo.monte_carlo_summary`): mean, 99.865 %
   percentile, yield (percent), Cpk and the worst-case and RSS linear stacks,
-  in arcsec, per metric;
+  in arcsec, per metric; and, when given, the yield of each limit and of all
+  jointly with their intervals (:func:`~rvmodel.analysis.montecarlo.limit_yields`);
+* the sections of the decision analyses, when given (surrogate, rare-event
+  yield, tolerance allocation: :mod:`rvmodel.analysis.decide`);
 * **Plots**: links to the figures, when given.
 
 Every table is sorted by its peak-to-peak rank (ties by error type) and
@@ -69,9 +74,9 @@ import pandas as pd
 from ..tables import atomic_write
 from .globalsa import INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, METRICS
 from .local import LOCAL_COLUMNS, NOMINAL_PREFIX
-from .montecarlo import MONTE_CARLO_COLUMNS
+from .montecarlo import LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
 
-__all__ = ["local_ranking", "sobol_ranking", "scenario_report", "write_report"]
+__all__ = ["limits_text", "local_ranking", "sobol_ranking", "scenario_report", "write_report"]
 
 # Columns read from the local and Sobol' tables, and those of the linear-vs-Sobol' and
 # Monte Carlo tables shown as they are.
@@ -168,8 +173,22 @@ def sobol_ranking(indices: pd.DataFrame) -> pd.DataFrame:
     return table.sort_values(["rank p2p", "error_type"]).reset_index(drop=True)
 
 
+def limits_text(scenario) -> str:
+    """The scenario's limits in words, e.g. ``te_p2p_arcsec <= 60, torsional_rigidity_n_m_per_arcmin >= 117``."""
+    parts = []
+    for limit in scenario.limits.values():
+        if limit.lower is not None and limit.upper is not None:
+            parts.append(f"{limit.lower:g} <= {limit.metric} <= {limit.upper:g}")
+        elif limit.upper is not None:
+            parts.append(f"{limit.metric} <= {limit.upper:g}")
+        else:
+            parts.append(f"{limit.metric} >= {limit.lower:g}")
+    return ", ".join(parts)
+
+
 def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, linear_vs_sobol: pd.DataFrame,
-                    monte_carlo_summary: pd.DataFrame, plots: Iterable[str] = ()) -> str:
+                    monte_carlo_summary: pd.DataFrame, plots: Iterable[str] = (),
+                    limit_yields: pd.DataFrame | None = None, sections: Iterable[str] = ()) -> str:
     """The Markdown report of ``scenario`` (see the module docstring for its sections).
 
     Parameters
@@ -185,6 +204,12 @@ def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, 
         Figure paths as they are to appear in the Markdown (relative to the
         report's directory); each becomes an image link named after its file
         stem, under a "Plots" heading.  Without plots there is no such section.
+    limit_yields : DataFrame, optional
+        :func:`~rvmodel.analysis.montecarlo.limit_yields` (columns
+        :data:`~rvmodel.analysis.montecarlo.LIMIT_YIELD_COLUMNS`).
+    sections : iterable of str, optional
+        Further Markdown sections (each starting with its ``##`` heading), put
+        before the plots: those of :mod:`rvmodel.analysis.decide`.
 
     Returns
     -------
@@ -200,8 +225,7 @@ def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, 
         f"Scenario hash `{scenario.hash()}`; {len(scenario.error_types)} error types; load "
         f"{scenario.load_torque_n_m:g} N m at {scenario.output_speed_rpm:g} rpm; {scenario.solver} solver, "
         f"{scenario.steps_per_crank_rev} steps per crank revolution; Sobol' N = {scenario.sobol.n_base}; "
-        f"{scenario.n_montecarlo} Monte Carlo units; specification {scenario.spec_metric} <= "
-        f"{scenario.spec_limit_arcsec:g} arcsec.",
+        f"{scenario.n_montecarlo} Monte Carlo units; limits {limits_text(scenario)}.",
         "",
         "## Local sensitivity ranking (one error type at a time, source's patterns)",
         "",
@@ -220,11 +244,26 @@ def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, 
         "",
         _markdown_table(linear_vs_sobol[_LINEAR_SHOWN]),
         "",
+        "`disagree`: the linear share and the Sobol' share differ by more than 10 percentage points, or one "
+        "is at least twice the other and they are 3 points or more apart. The linearisation (one slope per "
+        "type, at the nominal set) then misses curvature, a kink of a max over peaks, or interactions, so the "
+        "RSS budget should not be trusted for that type; for unit-mode types the pattern's slope is only a "
+        "proxy and a flag is expected.",
+        "",
         "## Monte Carlo against the specification",
         "",
         _markdown_table(monte_carlo_summary[_MONTE_CARLO_SHOWN]),
         "",
     ]
+    if limit_yields is not None:
+        _require(limit_yields, LIMIT_YIELD_COLUMNS, "limit_yields")
+        text += ["Yield of each limit and of all jointly (`all`), exact binomial interval "
+                 f"({scenario.sobol.conf_level:g}); Cpk with its normal-theory interval:", "",
+                 _markdown_table(limit_yields[["metric", "lower_limit", "upper_limit", "n_out_of_spec", "yield_pct",
+                                               "yield_low_pct", "yield_high_pct", "cpk", "cpk_low", "cpk_high"]]),
+                 ""]
+    for section in sections:
+        text += [section.rstrip("\n"), ""]
     plots = [str(p) for p in plots]
     if plots:
         text += ["## Plots", "", *[f"![{os.path.splitext(os.path.basename(p))[0]}]({p})" for p in plots], ""]

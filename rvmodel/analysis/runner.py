@@ -48,11 +48,15 @@ import pandas as pd
 
 from ..errors import ErrorSet
 
-__all__ = ["RESULT_METRICS", "RUN_RECORD", "evaluate_design", "evaluate_error_sets"]
+__all__ = ["LIMIT_METRICS", "RESULT_METRICS", "RUN_RECORD", "evaluate_design", "evaluate_error_sets"]
 
 #: Metric columns of a results table, in order (RUN_RECORD follows).
 RESULT_METRICS = ("te_max_abs_arcsec", "te_p2p_arcsec", "te_mean_arcsec", "te_rms_arcsec",
                   "te_max_abs_urad", "te_p2p_urad", "te_mean_urad", "te_rms_urad")
+#: Metric columns a scenario's ``limits`` may name: the runs' metrics and the acceptance
+#: metrics (lost motion, torsional rigidity) that the acceptance runs add.  The one list
+#: the scenario checks a limit against.
+LIMIT_METRICS = RESULT_METRICS + ("lost_motion_arcmin", "torsional_rigidity_n_m_per_arcmin")
 #: How each run went (integers, -1 for a failed run): the most Newton iterations of a
 #: step, and the time steps per crank revolution the solver took (the dynamic solver
 #: refines where its resolution check asks).

@@ -5,7 +5,7 @@ before any model run, so that a typo fails in a second, not after an hour of
 Sobol runs.  Every error message names the dotted field, e.g.
 ``scenario.error_types.cam_eccentricity.distribution.high: expected > low``.
 
-Format (every section but ``error_types`` and ``spec_limit_arcsec`` has defaults):
+Format (every section but ``error_types`` and a limit has defaults):
 
 .. code-block:: yaml
 
@@ -27,6 +27,7 @@ Format (every section but ``error_types`` and ``spec_limit_arcsec`` has defaults
     seeds: {sobol: 20240601, montecarlo: 7}
     spec_limit_arcsec: 150             # upper limit of te_max_abs (spec_metric)
     spec_metric: te_max_abs            # or te_p2p
+    limits: {lost_motion_arcmin: {max: 1.0}}   # more limits: metric column -> min and/or max
     cam_missing_phase_deg: 0           # the source's missing cam phase
     readings:                          # the source's open readings (docs/model.md)
       cam_phases: disc1_cams_1_and_2   # or disc2_is_disc1_plus_180, or a 2 x 3 table (deg)
@@ -36,6 +37,15 @@ Format (every section but ``error_types`` and ``spec_limit_arcsec`` has defaults
     local: {magnitudes_um: {start: 0.5, stop: 15, num: 30}, rel_step: 0.05, nominal: true}
     sobol: {n_base: 256, second_order: false, n_resamples: 1000, conf_level: 0.95, convergence_min_k: 4}
     montecarlo: {n_samples: 2000}
+    # optional decision sections (rvmodel.analysis.decide; docs/analyses.md):
+    surrogate: {max_degree: 3, q_norm: 0.75, n_bootstrap: 100, conf_level: 0.95, seed: 0}
+    rare_event: {n_samples: 1000, conf_level: 0.95, seed: 0}
+    allocation: {target_yield: 0.9973, cost_weights: {cam_eccentricity: 2.0}}
+
+Limits.  ``spec_metric`` and ``spec_limit_arcsec`` are one upper limit, on the
+column ``<spec_metric>_arcsec``; ``limits`` adds others, each on a metric
+column the runs produce (:data:`~rvmodel.analysis.runner.LIMIT_METRICS`), in
+that column's unit.  :attr:`Scenario.limits` holds them all.
 
 Meaning of a distribution (um).  In ``pattern`` mode it is the distribution
 of the pattern's magnitude ``e`` (:func:`~rvmodel.analysis.catalogue.pattern_error_set`).
@@ -80,14 +90,15 @@ from ..simulation import SOLVERS
 from ..solvers.dynamic import check_dynamic_options
 from ..tables import scenario_hash
 from .catalogue import CLEARANCE_TYPES, DEFAULT_CAM_PHASE_READING, ERROR_TYPES, cam_phase_table
+from .runner import LIMIT_METRICS
 
 #: Options of the dynamic solver a scenario may set (``solver:``), besides its name
 #: and steps_per_crank_rev.
 SCENARIO_DYNAMIC_OPTIONS = ("numerical_damping", "run_in_revolutions", "max_refinements",
                             "resolution_tolerance_arcsec")
 
-__all__ = ["Distribution", "ErrorVariation", "LocalSettings", "SobolSettings", "Scenario", "EXAMPLE_SCENARIO",
-           "MODES", "METRICS", "DEFAULT_READINGS"]
+__all__ = ["Distribution", "ErrorVariation", "Limit", "LocalSettings", "SobolSettings", "Scenario", "EXAMPLE_SCENARIO",
+           "MODES", "METRICS", "DEFAULT_READINGS", "DECIDE_DEFAULTS"]
 
 MODES = ("pattern", "unit")
 METRICS = ("te_max_abs", "te_p2p")
@@ -292,6 +303,95 @@ class SobolSettings:
 
 
 @dataclass(frozen=True)
+class Limit:
+    """Acceptance limits of one metric column (e.g. ``te_p2p_arcsec``), in that column's unit:
+    a unit conforms when ``lower <= value <= upper``; None is no limit on that side."""
+
+    metric: str
+    lower: float | None = None
+    upper: float | None = None
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in (("min", self.lower), ("max", self.upper)) if v is not None}
+
+
+#: Fields and defaults of the optional decision sections (rvmodel.analysis.decide);
+#: ``allocation`` also takes target_yield or target_ppm, cost_weights and metrics.
+DECIDE_DEFAULTS = {
+    "surrogate": {"max_degree": 3, "q_norm": 0.75, "n_bootstrap": 100, "conf_level": 0.95, "seed": 0},
+    "rare_event": {"n_samples": 1000, "conf_level": 0.95, "seed": 0},
+    "allocation": {"min_scale": 0.25, "max_scale": 2.0, "n_train": 400, "n_test": 100, "n_samples": 20000,
+                   "n_verify": 1000, "seed": 0},
+}
+_DECIDE_INTEGERS = {"max_degree": 1, "n_bootstrap": 2, "seed": 0, "n_samples": 10, "n_train": 10, "n_test": 2,
+                    "n_verify": 10}
+
+
+def _limits(raw, where: str) -> dict[str, Limit]:
+    if not isinstance(raw, dict):
+        raise ValueError(f"{where}: expected a mapping of metric column to {{min, max}}, got {raw!r}")
+    limits = {}
+    for metric, bounds in raw.items():
+        at = f"{where}.{metric}"
+        if metric not in LIMIT_METRICS:
+            raise ValueError(f"{at}: not a metric the runs produce; expected one of {list(LIMIT_METRICS)}")
+        bounds = _mapping(bounds, at, {"min", "max"})
+        if not bounds:
+            raise ValueError(f"{at}: expected min and/or max")
+        lower = _number(bounds["min"], f"{at}.min") if "min" in bounds else None
+        upper = _number(bounds["max"], f"{at}.max") if "max" in bounds else None
+        if lower is not None and upper is not None and not upper > lower:
+            raise ValueError(f"{at}.max: expected > min ({lower}), got {upper}")
+        limits[metric] = Limit(metric, lower, upper)
+    return limits
+
+
+def _decide_section(raw, name: str, error_types, limits) -> dict | None:
+    """A decision section with its defaults filled in (None if absent)."""
+    if raw is None:
+        return None
+    where = f"scenario.{name}"
+    defaults = DECIDE_DEFAULTS[name]
+    extra = {"target_yield", "target_ppm", "cost_weights", "metrics"} if name == "allocation" else set()
+    raw = _mapping(raw, where, set(defaults) | extra)
+    out = {}
+    for key, default in defaults.items():
+        value = raw.get(key, default)
+        if key in _DECIDE_INTEGERS:
+            out[key] = _integer(value, f"{where}.{key}", _DECIDE_INTEGERS[key])
+        else:
+            out[key] = _number(value, f"{where}.{key}")
+            if key in ("q_norm", "conf_level") and not 0 < out[key] <= (1 if key == "q_norm" else 1 - 1e-12):
+                raise ValueError(f"{where}.{key}: expected in (0, 1{']' if key == 'q_norm' else ')'}, got {value!r}")
+    if name != "allocation":
+        return out
+    if not 0 < out["min_scale"] <= 1 <= out["max_scale"]:
+        raise ValueError(f"{where}.min_scale, max_scale: expected 0 < min_scale <= 1 <= max_scale, got "
+                         f"{out['min_scale']}, {out['max_scale']}")
+    targets = [k for k in ("target_yield", "target_ppm") if k in raw]
+    if len(targets) != 1:
+        raise ValueError(f"{where}: expected exactly one of target_yield, target_ppm, got {targets}")
+    target = _number(raw[targets[0]], f"{where}.{targets[0]}")
+    probability = 1.0 - target if targets[0] == "target_yield" else 1e-6 * target
+    if not 0 < probability < 1:
+        raise ValueError(f"{where}.{targets[0]}: expected a yield in (0, 1) or a ppm in (0, 1e6), got {target!r}")
+    out[targets[0]] = target
+    out["target_failure_probability"] = probability
+    weights = _mapping(raw.get("cost_weights", {}), f"{where}.cost_weights", set(error_types))
+    out["cost_weights"] = {t: 1.0 for t in error_types}
+    for type_id, weight in weights.items():
+        out["cost_weights"][type_id] = _number(weight, f"{where}.cost_weights.{type_id}")
+        if not out["cost_weights"][type_id] > 0:
+            raise ValueError(f"{where}.cost_weights.{type_id}: expected > 0, got {weight!r}")
+    metrics = raw.get("metrics", list(limits))
+    if not isinstance(metrics, list) or not metrics or any(m not in limits for m in metrics):
+        raise ValueError(f"{where}.metrics: expected a non-empty list of limited metric columns "
+                         f"{list(limits)}, got {metrics!r}")
+    out["metrics"] = list(metrics)
+    return out
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated tolerance scenario (see the module docstring for the format)."""
 
@@ -304,7 +404,7 @@ class Scenario:
     solver_options: dict = field(default_factory=dict)  # the dynamic solver's, as given
     seed_sobol: int = 0
     seed_montecarlo: int = 1
-    spec_limit_arcsec: float = 120.0
+    spec_limit_arcsec: float | None = 120.0
     spec_metric: str = "te_max_abs"
     cam_missing_phase_deg: float = 0.0
     readings: dict = field(default_factory=lambda: dict(DEFAULT_READINGS))  # the source's open readings, as given
@@ -312,6 +412,17 @@ class Scenario:
     local: LocalSettings = field(default_factory=lambda: LocalSettings(tuple(np.linspace(0.5, 15.0, 30))))
     sobol: SobolSettings = field(default_factory=SobolSettings)
     n_montecarlo: int = 1000
+    extra_limits: dict = field(default_factory=dict)  # the ``limits`` section, metric -> Limit
+    surrogate: dict | None = None
+    rare_event: dict | None = None
+    allocation: dict | None = None
+
+    @property
+    def limits(self) -> dict[str, Limit]:
+        """Every limit: the spec limit (``spec_metric <= spec_limit_arcsec``) first, then ``limits``."""
+        spec = {} if self.spec_limit_arcsec is None else {
+            f"{self.spec_metric}_arcsec": Limit(f"{self.spec_metric}_arcsec", upper=self.spec_limit_arcsec)}
+        return spec | self.extra_limits
 
     # -- reading ---------------------------------------------------------------------
     @classmethod
@@ -320,8 +431,11 @@ class Scenario:
 
         ``name`` overrides ``data['name']`` (e.g. the file stem)."""
         top = {"name", "error_types", "operating", "solver", "seeds", "spec_limit_arcsec", "spec_metric",
-               "cam_missing_phase_deg", "readings", "compare_readings", "local", "sobol", "montecarlo"}
-        data = _mapping(data, "scenario", top, {"error_types", "spec_limit_arcsec"})
+               "cam_missing_phase_deg", "readings", "compare_readings", "local", "sobol", "montecarlo", "limits",
+               *DECIDE_DEFAULTS}
+        # a limit is required: spec_limit_arcsec, or a limits section
+        has_limits = isinstance(data, dict) and bool(data.get("limits"))
+        data = _mapping(data, "scenario", top, {"error_types"} | (set() if has_limits else {"spec_limit_arcsec"}))
         name = name if name is not None else data.get("name", "scenario")
         if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-." for c in name):
             raise ValueError(f"scenario.name: expected a non-empty name of letters, digits, '_', '-', '.', got {name!r}")
@@ -369,12 +483,20 @@ class Scenario:
         seed_sobol = _integer(seeds.get("sobol", 0), "scenario.seeds.sobol", 0)
         seed_montecarlo = _integer(seeds.get("montecarlo", 1), "scenario.seeds.montecarlo", 0)
 
-        limit = _number(data["spec_limit_arcsec"], "scenario.spec_limit_arcsec")
-        if limit <= 0:
-            raise ValueError(f"scenario.spec_limit_arcsec: expected > 0, got {limit}")
+        limit = None
+        if "spec_limit_arcsec" in data:
+            limit = _number(data["spec_limit_arcsec"], "scenario.spec_limit_arcsec")
+            if limit <= 0:
+                raise ValueError(f"scenario.spec_limit_arcsec: expected > 0, got {limit}")
         spec_metric = data.get("spec_metric", "te_max_abs")
         if spec_metric not in METRICS:
             raise ValueError(f"scenario.spec_metric: expected one of {list(METRICS)}, got {spec_metric!r}")
+        extra_limits = _limits(data.get("limits", {}), "scenario.limits")
+        if limit is not None and f"{spec_metric}_arcsec" in extra_limits:
+            raise ValueError(f"scenario.limits.{spec_metric}_arcsec: also set by spec_metric and "
+                             "spec_limit_arcsec; give it once")
+        all_limits = ({f"{spec_metric}_arcsec": None} if limit is not None else {}) | extra_limits
+        decide = {name: _decide_section(data.get(name), name, error_types, all_limits) for name in DECIDE_DEFAULTS}
         cam_phase = _number(data.get("cam_missing_phase_deg", 0.0), "scenario.cam_missing_phase_deg")
         readings = cls._readings(data.get("readings", {}), cam_phase)
         compare = data.get("compare_readings")
@@ -394,8 +516,8 @@ class Scenario:
                    seed_sobol=seed_sobol,
                    seed_montecarlo=seed_montecarlo, spec_limit_arcsec=limit, spec_metric=spec_metric,
                    cam_missing_phase_deg=cam_phase, readings=readings, compare_readings_um=compare,
-                   local=local, sobol=sobol,
-                   n_montecarlo=n_montecarlo)
+                   local=local, sobol=sobol, n_montecarlo=n_montecarlo,
+                   extra_limits=extra_limits, **decide)
 
     @staticmethod
     def _readings(data, cam_missing_phase_deg: float) -> dict:
@@ -491,7 +613,7 @@ class Scenario:
     # -- writing and use -------------------------------------------------------------
     def to_dict(self) -> dict:
         """The complete scenario, defaults filled in; ``from_dict(to_dict())`` is the same scenario."""
-        return {
+        out = {
             "name": self.name,
             "error_types": {t: v.to_dict() for t, v in self.error_types.items()},
             "operating": {"load_torque_n_m": self.load_torque_n_m, "output_speed_rpm": self.output_speed_rpm},
@@ -508,6 +630,15 @@ class Scenario:
             "sobol": self.sobol.to_dict(),
             "montecarlo": {"n_samples": self.n_montecarlo},
         }
+        if self.spec_limit_arcsec is None:
+            del out["spec_limit_arcsec"]
+        if self.extra_limits:
+            out["limits"] = {m: limit.to_dict() for m, limit in self.extra_limits.items()}
+        for name in DECIDE_DEFAULTS:   # absent sections stay absent (and out of the hash)
+            section = getattr(self, name)
+            if section is not None:
+                out[name] = {k: v for k, v in section.items() if k != "target_failure_probability"}
+        return out
 
     def hash(self) -> str:
         """Stable identifier of the scenario (:func:`rvmodel.tables.scenario_hash` of :meth:`to_dict`)."""

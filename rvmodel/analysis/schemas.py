@@ -23,13 +23,13 @@ from ..tables import write_table
 from .design import design_inputs
 from .globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS
 from .local import LOCAL_COLUMNS
-from .montecarlo import MONTE_CARLO_COLUMNS
+from .montecarlo import LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
 from .readings import CLOSEST_COLUMNS, READINGS_COLUMNS
 from .runner import RESULT_METRICS, RUN_RECORD
 
 __all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "CONVERGENCE_SCHEMA",
-           "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "READINGS_SCHEMA", "CLOSEST_READINGS_SCHEMA", "UNITLESS",
-           "table_metadata", "write_analysis_table"]
+           "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "LIMIT_YIELD_SCHEMA", "READINGS_SCHEMA",
+           "CLOSEST_READINGS_SCHEMA", "UNITLESS", "table_metadata", "write_analysis_table"]
 
 _F, _I, _S, _B = pa.float64(), pa.int64(), pa.string(), pa.bool_()
 
@@ -66,6 +66,9 @@ LINEAR_VS_SOBOL_SCHEMA = _schema(LINEAR_VS_SOBOL_COLUMNS,
 MONTE_CARLO_SCHEMA = _schema(MONTE_CARLO_COLUMNS, {"metric": _S, "spec_metric": _B, "n_samples": _I}
                              | {c: _F for c in MONTE_CARLO_COLUMNS[3:]})
 
+LIMIT_YIELD_SCHEMA = _schema(LIMIT_YIELD_COLUMNS, {"metric": _S, "n_samples": _I, "n_out_of_spec": _I}
+                             | {c: _F for c in LIMIT_YIELD_COLUMNS if c not in ("metric", "n_samples", "n_out_of_spec")})
+
 # the source study under each of its open readings (rvmodel.analysis.readings); the source
 # states a sensitivity for some error types only: null elsewhere
 READINGS_SCHEMA = pa.schema(
@@ -80,7 +83,9 @@ CLOSEST_READINGS_SCHEMA = _schema(CLOSEST_COLUMNS, {c: _S for c in CLOSEST_COLUM
 #: Float columns that are dimensionless by design, per table (for rvmodel.tables.check_unit_suffixes).
 UNITLESS = {"design": [], "results": [], "local": [], "sobol": ["s1", "s1_conf", "st", "st_conf"],
             "convergence": ["s1", "s1_conf", "st", "st_conf"], "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"],
-            "readings": [], "closest_readings": ["relative_difference"]}
+            "readings": [], "closest_readings": ["relative_difference"],
+            # limits in the unit the metric column's name ends in
+            "limit_yield": ["lower_limit", "upper_limit", "cpk", "cpk_low", "cpk_high"]}
 
 
 def table_metadata(scenario, kind: str | None = None) -> dict:

@@ -390,20 +390,28 @@ def linear_variance_contribution(sensitivity, std) -> np.ndarray:
     return 100.0 * variance_terms / total
 
 
-def flag_disagreement(linear_pct, sobol_total, threshold: float = 10.0) -> np.ndarray:
+def flag_disagreement(linear_pct, sobol_total, threshold: float = 10.0, ratio: float = 2.0,
+                      min_points: float = 3.0) -> np.ndarray:
     """Flag inputs on which the linear (RSS) budget and the Sobol' indices disagree.
 
     Rule: the Sobol' total indices are turned into shares of 100 %,
     ``100 ST_i / sum_j ST_j`` (negative Monte Carlo estimates clipped to
     zero first), and input ``i`` is flagged when its linear share and its
-    Sobol' share differ by more than ``threshold`` percentage points.
+    Sobol' share
+
+    * differ by more than ``threshold`` percentage points (absolute), or
+    * one is at least ``ratio`` times the other and they differ by at least
+      ``min_points`` points (relative: 0.03 % against 7.5 % is flagged,
+      though 7.5 points is under the absolute threshold; 0.1 % against
+      0.3 % is not, being noise among negligible inputs).
 
     Shares rather than ranks are compared because ranks among the many
     negligible inputs are reshuffled by Monte Carlo noise, while a shift of
-    10 points in share always matters.  Disagreement means that the
-    linearisation misses interactions or curvature (e.g. a tolerance whose
-    local slope is zero at nominal but which acts quadratically), so the RSS
-    budget should not be trusted for that input.
+    10 points in share, or a share that is several points and doubles,
+    always matters.  Disagreement means that the linearisation misses
+    interactions or curvature (e.g. a tolerance whose local slope is zero at
+    nominal but which acts quadratically), so the RSS budget should not be
+    trusted for that input.
 
     Parameters
     ----------
@@ -412,7 +420,10 @@ def flag_disagreement(linear_pct, sobol_total, threshold: float = 10.0) -> np.nd
     sobol_total : array_like, shape (n,)
         Total-order Sobol' indices ``ST`` of the same inputs, same order.
     threshold : float
-        Allowed difference of shares, in percentage points.
+        Allowed absolute difference of shares, in percentage points.
+    ratio, min_points : float
+        The relative rule: a factor ``>= ratio`` between the shares and a
+        difference ``>= min_points`` percentage points.
 
     Returns
     -------
@@ -425,6 +436,8 @@ def flag_disagreement(linear_pct, sobol_total, threshold: float = 10.0) -> np.nd
     --------
     >>> flag_disagreement([70.0, 30.0, 0.0], [0.62, 0.25, 0.13]).tolist()
     [False, False, True]
+    >>> flag_disagreement([99.97, 0.03], [0.925, 0.075]).tolist()   # 0.03 % against 7.5 %
+    [False, True]
     """
     linear_pct = _finite_vector(linear_pct, "linear_pct")
     sobol_total = _finite_vector(sobol_total, "sobol_total")
@@ -434,11 +447,18 @@ def flag_disagreement(linear_pct, sobol_total, threshold: float = 10.0) -> np.nd
         )
     if not np.isfinite(threshold) or threshold < 0.0:
         raise ValueError(f"threshold must be a non-negative number of percentage points, got {threshold!r}")
+    if not np.isfinite(ratio) or ratio < 1.0:
+        raise ValueError(f"ratio must be a number >= 1, got {ratio!r}")
+    if not np.isfinite(min_points) or min_points < 0.0:
+        raise ValueError(f"min_points must be a non-negative number of percentage points, got {min_points!r}")
     clipped = np.clip(sobol_total, 0.0, None)
     if clipped.sum() == 0.0:
         raise ValueError("sobol_total must have a positive sum")
     sobol_pct = 100.0 * clipped / clipped.sum()
-    return np.abs(linear_pct - sobol_pct) > threshold
+    difference = np.abs(linear_pct - sobol_pct)
+    relative = (np.maximum(linear_pct, sobol_pct) >= ratio * np.minimum(linear_pct, sobol_pct)) \
+        & (difference >= min_points)
+    return (difference > threshold) | relative
 
 
 # --- validation helpers -------------------------------------------------

@@ -10,12 +10,22 @@ one-sided.  Two views are offered:
 * linear stacks: :func:`worst_case_stack` and :func:`rss_stack` from local
   sensitivities, the classical designer's estimates to compare against.
 
+:func:`limit_yield` generalises the Monte Carlo view to any metric with a
+lower and/or upper limit (a torsional rigidity has a lower one), with
+intervals: the exact (Clopper-Pearson) binomial interval of the yield
+(:func:`binomial_interval`) and the normal-theory interval of Cpk
+(:func:`cpk_interval`, Bissell 1990).
+
 References
 ----------
 Montgomery, D. C. (2013). Introduction to Statistical Quality Control,
 7th ed. Wiley, section 8.3 (process capability ratios, one-sided Cpu).
 Fortini, E. T. (1967). Dimensioning for Interchangeable Manufacture.
 Industrial Press (worst-case and root-sum-square stacking).
+Clopper, C. J., Pearson, E. S. (1934). The use of confidence or fiducial
+limits illustrated in the case of the binomial. Biometrika 26(4), 404-413.
+Bissell, A. F. (1990). How reliable is your capability index? Applied
+Statistics 39(3), 331-340.
 """
 
 from __future__ import annotations
@@ -23,9 +33,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.stats import norm
+from scipy.stats import beta, norm
 
-__all__ = ["ToleranceSummary", "rss_stack", "tolerance_summary", "worst_case_stack"]
+__all__ = ["LimitYield", "ToleranceSummary", "binomial_interval", "cpk_interval", "limit_yield", "rss_stack",
+           "tolerance_summary", "worst_case_stack"]
 
 # The 0.135 % and 99.865 % points are the mean -+ 3 sigma of a normal
 # distribution, i.e. the natural tolerance limits of the process.
@@ -254,3 +265,111 @@ def _stack_inputs(sensitivities, tolerances, nominal):
     if np.ndim(nominal) != 0 or not np.isfinite(nominal):
         raise ValueError(f"nominal must be a finite number, got {nominal!r}")
     return sensitivities, tolerances
+
+
+def binomial_interval(n_success: int, n: int, conf_level: float = 0.95) -> tuple[float, float]:
+    """Exact (Clopper-Pearson) two-sided interval of a binomial proportion ``n_success / n``.
+
+    Conservative: the coverage is at least ``conf_level`` for every true
+    proportion, which matters at 0 or ``n`` successes (a yield of 100 % in
+    200 units is still compatible with 1.8 % out of spec at 95 %).
+
+    Reference: Clopper & Pearson (1934), Biometrika 26, 404-413.
+
+    Examples
+    --------
+    >>> low, high = binomial_interval(0, 200)
+    >>> low, round(high, 4)
+    (0.0, 0.0183)
+    """
+    if not (0 <= n_success <= n and n >= 1):
+        raise ValueError(f"expected 0 <= n_success <= n and n >= 1, got {n_success}, {n}")
+    if not 0.0 < conf_level < 1.0:
+        raise ValueError(f"conf_level must lie strictly between 0 and 1, got {conf_level!r}")
+    alpha = 1.0 - conf_level
+    low = 0.0 if n_success == 0 else float(beta.ppf(alpha / 2, n_success, n - n_success + 1))
+    high = 1.0 if n_success == n else float(beta.ppf(1 - alpha / 2, n_success + 1, n - n_success))
+    return low, high
+
+
+def cpk_interval(cpk: float, n: int, conf_level: float = 0.95) -> tuple[float, float]:
+    """Approximate interval of an estimated Cpk from ``n`` normal samples:
+    ``Cpk -+ z sqrt(1 / (9 n) + Cpk**2 / (2 (n - 1)))`` (Bissell 1990).
+
+    Reference: Bissell (1990), Applied Statistics 39, 331-340.
+
+    Examples
+    --------
+    >>> [round(v, 3) for v in cpk_interval(1.0, 100)]
+    [0.846, 1.154]
+    """
+    if not np.isfinite(cpk):
+        return float(cpk), float(cpk)
+    z = float(norm.ppf(0.5 + conf_level / 2))
+    half = z * np.sqrt(1.0 / (9.0 * n) + cpk**2 / (2.0 * (n - 1)))
+    return float(cpk - half), float(cpk + half)
+
+
+@dataclass(frozen=True)
+class LimitYield:
+    """Result of :func:`limit_yield`: the fraction of conforming units with its interval, the
+    ppm out of spec with its interval, and Cpk (NaN without limits) with its interval."""
+
+    n: int
+    n_out: int
+    yield_fraction: float
+    yield_low: float
+    yield_high: float
+    ppm: float
+    ppm_low: float
+    ppm_high: float
+    cpk: float
+    cpk_low: float
+    cpk_high: float
+
+
+def limit_yield(samples, lower: float | None = None, upper: float | None = None,
+                conf_level: float = 0.95, conforming=None) -> LimitYield:
+    """Monte Carlo yield of a metric against ``lower <= metric <= upper`` (either may be None).
+
+    ``Cpk = min(USL - mean, mean - LSL) / (3 std)`` over the sides that are
+    set.  ``conforming`` (bool array), if given, replaces the limit test: the
+    joint yield of several limits is ``limit_yield(None, conforming=all_ok)``
+    (then Cpk is NaN).
+
+    Reference: Montgomery (2013), section 8.3; Clopper & Pearson (1934);
+    Bissell (1990).
+
+    Examples
+    --------
+    >>> y = limit_yield([1.0, 2.0, 3.0, 4.0, 5.0], lower=1.5, upper=4.5)
+    >>> y.n_out, y.yield_fraction, round(y.cpk, 4)
+    (2, 0.6, 0.3162)
+    """
+    if conforming is None:
+        samples = np.asarray(samples, dtype=float)
+        if samples.ndim != 1 or samples.size < 2 or not np.all(np.isfinite(samples)):
+            raise ValueError("samples must be a 1-D array of at least 2 finite values")
+        if lower is None and upper is None:
+            raise ValueError("limit_yield needs a lower or an upper limit")
+        conforming = np.ones(samples.size, dtype=bool)
+        sides = []
+        mean, std = float(samples.mean()), float(samples.std(ddof=1))
+        if upper is not None:
+            conforming &= samples <= upper
+            sides.append(upper - mean)
+        if lower is not None:
+            conforming &= samples >= lower
+            sides.append(mean - lower)
+        cpk = min(sides) / (3.0 * std) if std > 0 else (np.inf if min(sides) > 0 else -np.inf)
+    else:
+        conforming = np.asarray(conforming, dtype=bool)
+        cpk = np.nan
+    n = int(conforming.size)
+    n_in = int(conforming.sum())
+    low, high = binomial_interval(n_in, n, conf_level)
+    cpk_low, cpk_high = cpk_interval(cpk, n, conf_level) if np.isfinite(cpk) else (cpk, cpk)
+    fraction = n_in / n
+    return LimitYield(n=n, n_out=n - n_in, yield_fraction=fraction, yield_low=low, yield_high=high,
+                      ppm=1e6 * (1 - fraction), ppm_low=1e6 * (1 - high), ppm_high=1e6 * (1 - low),
+                      cpk=float(cpk), cpk_low=float(cpk_low), cpk_high=float(cpk_high))

@@ -77,6 +77,9 @@ def deep_merge(base, override):
     return merged
 
 
+OPTIONAL_SECTIONS = ("surrogate", "rare_event", "allocation")
+
+
 def _load_scenarios():
     from rvmodel.analysis.scenario import Scenario
 
@@ -96,7 +99,14 @@ def _load_scenarios():
                 raise WorkflowError(f"{where}: not valid YAML: {error}")
         if not isinstance(data, dict):
             raise WorkflowError(f"{where}: expected a mapping at the top level, got {type(data).__name__}")
-        data = deep_merge(data, config["scenario_overrides"])
+        # the decision sections run only where a scenario file has them: the overrides
+        # (their sizes) do not create them elsewhere
+        overrides = {
+            key: value
+            for key, value in config["scenario_overrides"].items()
+            if key not in OPTIONAL_SECTIONS or key in data
+        }
+        data = deep_merge(data, overrides)
         try:
             validate(data, "../schemas/scenario.schema.yaml", set_default=False)
         except WorkflowError as error:
@@ -159,6 +169,7 @@ TABLES = (
     "sobol_convergence",
     "linear_vs_sobol",
     "montecarlo_summary",
+    "montecarlo_yield",
 )
 
 

@@ -1,6 +1,6 @@
 # Monte Carlo distribution of the metrics against the specification limit
 # (yield, ppm, Cpk), next to the worst-case and RSS stacks of the local
-# sensitivities.
+# sensitivities; and the yield of every limit and of all jointly, with intervals.
 
 
 rule montecarlo:
@@ -10,6 +10,7 @@ rule montecarlo:
         local=rules.local.output[0],
     output:
         f"{RESULTS}/{{scenario}}/montecarlo_summary.parquet",
+        yields=f"{RESULTS}/{{scenario}}/montecarlo_yield.parquet",
     log:
         f"{LOGS}/{{scenario}}/montecarlo.log",
     conda:

@@ -8,6 +8,7 @@ rule report:
         indices=rules.sobol.output.indices,
         linear_vs_sobol=rules.linear_vs_sobol.output[0],
         montecarlo=rules.montecarlo.output[0],
+        yields=rules.montecarlo.output.yields,
         plots=[f"{RESULTS}/{{scenario}}/plots/{plot}.png" for plot in PLOTS],
     output:
         f"{RESULTS}/{{scenario}}/report.md",

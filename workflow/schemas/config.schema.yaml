@@ -80,6 +80,10 @@ $defs:
       seeds: {type: object}
       spec_limit_arcsec: {type: number, exclusiveMinimum: 0}
       spec_metric: {enum: [te_max_abs, te_p2p]}
+      limits: {type: object}
+      surrogate: {type: object}
+      rare_event: {type: object}
+      allocation: {type: object}
       cam_missing_phase_deg: {type: number}
       readings: {type: object}
       compare_readings: {type: object}

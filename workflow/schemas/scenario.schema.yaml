@@ -6,7 +6,8 @@ description: >
   n_base, distribution bounds, ...) is rvmodel.analysis.scenario.Scenario's.
 type: object
 additionalProperties: false
-required: [error_types, spec_limit_arcsec]
+required: [error_types]
+anyOf: [{required: [spec_limit_arcsec]}, {required: [limits]}]
 properties:
   name: {type: string}
   error_types:
@@ -45,6 +46,22 @@ properties:
     type: number
     exclusiveMinimum: 0
   spec_metric: {enum: [te_max_abs, te_p2p]}
+  limits:
+    description: >
+      Metric column (unit in its name) -> {min, max}, in that unit; with
+      spec_metric/spec_limit_arcsec, the scenario's limits.  The column names
+      are checked by rvmodel (rvmodel.analysis.runner.LIMIT_METRICS).
+    type: object
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      minProperties: 1
+      properties:
+        min: {type: number}
+        max: {type: number}
+  surrogate: {type: object}     # fields: rvmodel.analysis.scenario.DECIDE_DEFAULTS
+  rare_event: {type: object}
+  allocation: {type: object}
   cam_missing_phase_deg: {type: number}
   readings:
     description: The source study's open readings (docs/model.md).

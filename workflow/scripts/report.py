@@ -22,6 +22,7 @@ text = scenario_report(
     read_table(snakemake.input.linear_vs_sobol)[0],  # noqa: F821
     read_table(snakemake.input.montecarlo)[0],  # noqa: F821
     plots=[os.path.relpath(p, os.path.dirname(out)) for p in snakemake.input.plots],  # noqa: F821
+    limit_yields=read_table(snakemake.input.yields)[0],  # noqa: F821
 )
 write_report(out, text)
 log.info("report written to %s", out)
