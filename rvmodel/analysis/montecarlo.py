@@ -100,12 +100,7 @@ def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFra
     rows = []
     for metric in METRICS:
         column = f"{metric}_arcsec"
-        if column not in results.columns:
-            raise ValueError(f"results: missing column {column!r}")
-        samples = results[column].to_numpy(dtype=float)
-        failed = int((~np.isfinite(samples)).sum())
-        if failed:
-            raise ValueError(f"results.{column}: {failed} failed runs (NaN); rerun or drop them explicitly")
+        samples = _finite_column(results, column)
         limit = scenario.limits.get(column)
         judged = limit is not None and limit.upper is not None
         summary = tolerance_summary(samples, usl=limit.upper if judged else float(np.max(samples)))
@@ -126,7 +121,7 @@ def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFra
 
 def _finite_column(results: pd.DataFrame, column: str) -> np.ndarray:
     if column not in results.columns:
-        raise ValueError(f"results: missing column {column!r} (a limit of the scenario is set on it)")
+        raise ValueError(f"results: missing column {column!r}")
     values = results[column].to_numpy(dtype=float)
     failed = int((~np.isfinite(values)).sum())
     if failed:
