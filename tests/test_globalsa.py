@@ -53,11 +53,13 @@ def test_ranking_follows_the_physics(scenario, run):
 
 def test_same_seed_same_numbers(scenario, run):
     design, results = run
-    again = sample_design(scenario, "sobol")
+    again = sample_design(scenario, "sobol")  # sampled again, and every run made again
     pd.testing.assert_frame_equal(again, design)
-    pd.testing.assert_frame_equal(evaluate_design(scenario, again), results)
+    rerun = evaluate_design(scenario, again)
+    assert rerun is not results
+    pd.testing.assert_frame_equal(rerun, results)
     first, _ = sobol_indices(scenario, design, results)
-    second, _ = sobol_indices(scenario, again, results)
+    second, _ = sobol_indices(scenario, again, rerun)
     pd.testing.assert_frame_equal(first, second)
     other = scenario.replaced(seeds={"sobol": scenario.seed_sobol + 1, "montecarlo": 1})
     assert not np.allclose(sample_design(other, "sobol")["cam_eccentricity_um"], design["cam_eccentricity_um"])

@@ -2,6 +2,7 @@
 
 import copy
 import doctest
+import re
 
 import numpy as np
 import pandas as pd
@@ -90,13 +91,16 @@ def test_dynamic_solver_options_reach_the_runs_and_the_hash():
 def test_the_workflow_schema_takes_the_dynamic_options():
     from pathlib import Path
     import yaml
+    from snakemake.exceptions import WorkflowError
     from snakemake.utils import validate
     schema = str(Path(__file__).parents[1] / "workflow" / "schemas" / "scenario.schema.yaml")
     data = _with("solver", {"name": "dynamic", "steps_per_crank_rev": 400, "resolution_tolerance_arcsec": None,
                             "max_refinements": 3, "numerical_damping": 0.05, "run_in_revolutions": 0.125})
     validate(copy.deepcopy(data), schema)
-    with pytest.raises(Exception, match="resolution_tolerance_arcsec|0.0"):
+    with pytest.raises(WorkflowError, match=re.escape("ValidationError: 0.0 is not valid under any of the given "
+                                                      "schemas")) as refused:
         validate(_with("solver", {"name": "dynamic", "resolution_tolerance_arcsec": 0.0}), schema)
+    assert "['solver']['properties']['resolution_tolerance_arcsec']" in str(refused.value)
     assert yaml.safe_load(open(schema))["properties"]["solver"]["additionalProperties"] is False
 
 

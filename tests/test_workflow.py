@@ -29,7 +29,6 @@ REPO = Path(__file__).resolve().parents[1]
 SNAKEFILE = REPO / "Snakefile"
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 
-pytestmark = pytest.mark.skipif(importlib.util.find_spec("snakemake") is None, reason="snakemake is not installed")
 
 TABLES = ("design_sobol", "design_montecarlo", "results_sobol", "results_montecarlo", "local",
           "sobol_indices", "sobol_convergence", "linear_vs_sobol", "montecarlo_summary")
@@ -54,6 +53,13 @@ TINY_SCENARIO = {
 # Sobol' design: 8 x (3 + 2) = 40 rows -> chunks of 16: 3 chunks; Monte Carlo: 16 rows -> 1 chunk.
 CHUNK_SIZE = 16
 N_SOBOL_CHUNKS = 3
+
+
+@pytest.mark.parametrize("module", ["snakemake", "snakemake_executor_plugin_slurm"])
+def test_the_workflow_dependencies_are_installed(module):
+    """snakemake is a dependency of the package and the SLURM plugin one of its test extra:
+    a broken install fails here (and in every workflow test), it is never skipped."""
+    assert importlib.util.find_spec(module) is not None, f"{module} is not installed: pip install -e '.[test]'"
 
 
 def tiny_config(root: Path, **changes) -> Path:
@@ -244,8 +250,6 @@ def test_dry_run_of_the_default_and_full_configs(tmp_path):
             assert f"results/{name}/report.md" in text
 
 
-@pytest.mark.skipif(importlib.util.find_spec("snakemake_executor_plugin_slurm") is None,
-                    reason="snakemake-executor-plugin-slurm is not installed")
 def test_dry_run_with_the_slurm_profile(tmp_path):
     done = snakemake(tmp_path, "-n", "--profile", str(REPO / "workflow" / "profiles" / "slurm"),
                      configfile=REPO / "config" / "config.yaml", timeout=120)
