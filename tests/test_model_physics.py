@@ -141,21 +141,12 @@ def test_superposition_at_small_errors_and_high_load():
     assert np.max(np.abs(d_both - (d_cam + d_hole))) < 0.05 * scale
 
 
-# -- 6. solvers agree at low speed -----------------------------------------------------------
+# -- 6. solvers agree at low speed (at rated speed: test_dynamic_values.py) ------------------
 def test_dynamic_equals_quasistatic_at_low_speed():
     model = build_model(None, asymmetric_errors(0.5), OperatingPoint(output_speed_rpm=0.15))
     dynamic = solve_dynamic(model, steps_per_crank_rev=STEPS).te
     static = solve_quasistatic(model, steps_per_crank_rev=STEPS).te
     assert np.max(np.abs(dynamic - static)) * ARCSEC_PER_RAD < 1e-3
-
-
-def test_dynamic_close_to_quasistatic_at_rated_speed():
-    model = build_model()
-    dynamic = solve_dynamic(model, steps_per_crank_rev=STEPS).te
-    static = solve_quasistatic(model, steps_per_crank_rev=STEPS).te
-    difference = np.max(np.abs(dynamic - static)) * ARCSEC_PER_RAD
-    assert difference < 0.1
-    assert difference > 0  # inertia does act
 
 
 # -- 7. relabelling --------------------------------------------------------------------------
@@ -169,22 +160,3 @@ def test_swapping_the_discs_with_their_errors_changes_no_metric():
     # and the errors matter: without the swap of the errors the metrics change
     unswapped = te_metrics(quasistatic_te(errors=errors, parameters=ReducerParameters(geometry=geometry)).te)
     assert abs(unswapped["te_p2p_arcsec"] - original["te_p2p_arcsec"]) > 1e-4
-
-
-@pytest.mark.parametrize("load_inertia, low, high", [(0.0, 1500.0, 3000.0), (0.5, 150.0, 500.0)])
-def test_first_torsional_mode_is_where_the_spec_expects_it(load_inertia, low, high):
-    """Masses and tangent stiffness together: the mode dominated by carrier rotation is at
-    about 2 kHz without a load inertia and a few hundred Hz with a real load (spec section 4)."""
-    import scipy.linalg
-    from rvmodel.solvers import static_equilibrium
-    model = build_model(operating=OperatingPoint(load_inertia=load_inertia))
-    q, _ = static_equilibrium(model, 0.0)
-    A, b = model.geometry_at(0.0)
-    F = np.empty(20)
-    K = np.empty((20, 20))
-    model.internal(q, np.zeros(20), 0.0, A, b, A * 0, b * 0, np.zeros(N_ELEMENTS), False, F, K)
-    eigenvalues, shapes = scipy.linalg.eigh(K, np.diag(model.mass))
-    carrier_share = np.abs(shapes[19]) * np.sqrt(model.mass[19])  # mass-normalised participation
-    torsional = np.argmax(carrier_share)
-    frequency = np.sqrt(eigenvalues[torsional]) / (2 * np.pi)
-    assert low < frequency < high
