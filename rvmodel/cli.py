@@ -1,4 +1,4 @@
-"""Command line: ``rvmodel simulate`` and ``rvmodel stiffness``."""
+"""Command line: ``rvmodel simulate``, ``rvmodel assemble`` and ``rvmodel stiffness``."""
 
 from __future__ import annotations
 
@@ -89,6 +89,39 @@ def _stiffness(args) -> int:
     return 0
 
 
+def _assemble(args) -> int:
+    from .analysis.selective import selective_assembly, write_selective
+    from .measured import read_measurements
+    from .tables import scenario_hash
+    config, data = _simulation_config(args)
+    if data.get("errors"):
+        raise ValueError("--config: the measured parts give the errors; leave out the errors section")
+    if not args.spec_limit_arcsec > 0:
+        raise ValueError(f"--spec-limit-arcsec: expected > 0, got {args.spec_limit_arcsec}")
+    measurements = read_measurements(args.measured)
+    result = selective_assembly(measurements, config, args.spec_limit_arcsec, metric=args.metric,
+                                objective=args.objective, n_random=args.random, seed=args.seed)
+    settings = {**data, "measured": {"dir": str(args.measured), "spec_limit_arcsec": args.spec_limit_arcsec,
+                                     "metric": args.metric, "objective": args.objective,
+                                     "n_random": args.random, "seed": args.seed}}
+    paths = write_selective(result, args.out, {"rvmodel.config": settings,
+                                               "rvmodel.scenario_hash": scenario_hash(settings),
+                                               "rvmodel.seed": args.seed}, args.spec_limit_arcsec)
+    table = result.comparison.set_index(["assembly", "evaluated_by"])
+    random = result.comparison[result.comparison["assembly"] == "random"]
+    random = random[random["evaluated_by"] == "surrogate"]
+    print(json.dumps({
+        "units": len(result.assembly), "metric": args.metric, "spec_limit_arcsec": args.spec_limit_arcsec,
+        "selective_units_in_spec": int(table.loc[("selective", "model"), "units_in_spec"]),
+        "selective_worst_arcsec": round(float(table.loc[("selective", "model"), "worst_arcsec"]), 4),
+        "as_built_units_in_spec": int(table.loc[("as_built", "model"), "units_in_spec"]),
+        "random_units_in_spec_mean": round(float(random["units_in_spec"].mean()), 3),
+        "random_worst_arcsec_median": round(float(random["worst_arcsec"].median()), 4),
+        "method": result.method, "model_runs": result.model_runs, "surrogate_error_arcsec": round(result.surrogate_error_arcsec, 4),
+        "outputs": {k: str(v) for k, v in paths.items()}}, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rvmodel", description="RV reducer transmission-error model")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -101,6 +134,20 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--unit", help="unit id of the measured assembly table whose errors to run")
     sim.add_argument("--out", required=True, help="output directory")
     sim.set_defaults(func=_simulate)
+    assemble = sub.add_parser("assemble", help="selective assembly of measured lots: which discs, crank shafts "
+                                                "and pin sets go together (docs/measured.md)")
+    assemble.add_argument("--measured", required=True, help="directory of measured part tables")
+    assemble.add_argument("--spec-limit-arcsec", type=float, required=True, help="a unit is within spec at or "
+                                                                                   "below this value of --metric")
+    assemble.add_argument("--metric", choices=["te_p2p", "te_max_abs"], default="te_p2p")
+    assemble.add_argument("--objective", choices=["yield", "worst"], default="yield",
+                          help="most units within spec (default) or the least worst unit")
+    assemble.add_argument("--random", type=int, default=200, help="random assemblies to compare with")
+    assemble.add_argument("--seed", type=int, default=0, help="seed of the random starts and assemblies")
+    assemble.add_argument("--config", help="YAML with operating, solver, parameters sections (no errors)")
+    assemble.add_argument("--steps", type=int, help="steps per crank revolution (overrides the config)")
+    assemble.add_argument("--out", required=True, help="output directory")
+    assemble.set_defaults(func=_assemble)
     stiff = sub.add_parser("stiffness", help="wind-up and torsional stiffness from a load sweep, no errors")
     stiff.add_argument("--config", help="YAML as for simulate (its errors section is used if present)")
     stiff.add_argument("--points", type=int, default=11, help="load points from 0 to the rated torque")

@@ -58,7 +58,8 @@ from .geometry import RVGeometry
 from .tables import UNITS, atomic_write, column_unit
 
 __all__ = ["MeasurementError", "TABLES", "Measurements", "read_measurements", "assembled_errors",
-           "unit_errors", "unit_error_set", "unit_part_tables", "write_measurements", "ASSEMBLY_PARTS"]
+           "unit_errors", "unit_error_set", "unit_part_tables", "write_measurements", "ASSEMBLY_PARTS",
+           "units_table", "units_schema", "check_assembly"]
 
 N_PINS, N_TEETH, N_CRANKS, N_DISCS = 40, 39, 3, 2
 #: Crank positions phi_i on the carrier and eccentric phases psi_j (the model's geometry).
@@ -316,7 +317,7 @@ def read_measurements(directory) -> Measurements:
                                f"are not measured")
     measurements = Measurements(directory, tables, sources)
     _check_discs(measurements)
-    _check_assembly(measurements)
+    check_assembly(measurements)
     return measurements
 
 
@@ -355,7 +356,8 @@ def _check_discs(m: Measurements) -> None:
                                    f"(no rows in disc_teeth or disc_harmonics)")
 
 
-def _check_assembly(m: Measurements) -> None:
+def check_assembly(m: Measurements) -> None:
+    """The assembly table of ``m`` against its part tables (see :func:`read_measurements`)."""
     assembly, source = m.tables["assembly"], m.sources["assembly"]
     positions = dict(zip(m.tables["discs"]["disc_id"], m.tables["discs"]["position"]))
     used: dict[tuple[str, str], tuple[int, str]] = {}
@@ -587,3 +589,30 @@ def write_measurements(tables: dict[str, pd.DataFrame], directory, decimals: int
         text = frame.to_csv(index=False, lineterminator="\n", float_format=f"%.{decimals}f")
         paths[name] = atomic_write(directory / f"{name}.csv", lambda sink, text=text: sink.write(text), mode="w")
     return paths
+
+
+# -- every unit of a data set ----------------------------------------------------------
+
+def units_schema():
+    """The schema of :func:`units_table`: the assembly's id columns, then the results'."""
+    import pyarrow as pa
+    from .analysis.runner import RESULT_METRICS, RUN_RECORD
+    return pa.schema([pa.field(c, pa.string(), nullable=False) for c in TABLES["assembly"].columns]
+                     + [pa.field(c, pa.float64(), nullable=False) for c in RESULT_METRICS]
+                     + [pa.field(c, pa.int64(), nullable=False) for c in RUN_RECORD])
+
+
+def units_table(m: Measurements, config, n_jobs: int = 1) -> pd.DataFrame:
+    """One row per unit of the assembly table: its part ids and its TE metrics
+    (:data:`rvmodel.analysis.runner.RESULT_METRICS` and the run record), run at
+    ``config``'s operating point and solver (a :class:`~rvmodel.simulation.SimulationConfig`;
+    its errors are not used) with ``n_jobs`` workers."""
+    from .analysis.runner import evaluate_error_sets
+    from .simulation import SOLVERS
+    error_sets = [unit_error_set(m, unit) for unit in m.units]
+    default_steps = SOLVERS[config.solver].__kwdefaults__["steps_per_crank_rev"]
+    kwargs = {"parameters": config.parameters, "operating": config.operating, "solver": config.solver,
+              "steps_per_crank_rev": default_steps, **config.solver_options}
+    results = evaluate_error_sets(error_sets, None, n_jobs=n_jobs, simulation_kwargs=kwargs)
+    table = m.tables["assembly"].reset_index(drop=True).copy()
+    return pd.concat([table, results.drop(columns="sample_id")], axis=1)

@@ -37,7 +37,8 @@ import pandas as pd  # noqa: E402
 
 from .local import NOMINAL_PREFIX  # noqa: E402
 
-__all__ = ["plot_local_ranking", "plot_sensitivity_curves", "plot_sobol_ranking", "plot_te_distribution"]
+__all__ = ["plot_local_ranking", "plot_sensitivity_curves", "plot_sobol_ranking", "plot_te_distribution",
+           "plot_assembly_comparison"]
 
 _METRIC_TITLES = {"te_max_abs": "max |TE|", "te_p2p": "peak-to-peak TE"}
 
@@ -147,4 +148,34 @@ def plot_te_distribution(results: pd.DataFrame, scenario, path) -> Path:
     axis.set_xlabel(f"{_METRIC_TITLES[scenario.spec_metric]} (arcsec)")
     axis.set_ylabel("reducers")
     axis.set_title(f"{scenario.name}: {values.size} Monte Carlo units, {out:.2f} % above the limit")
+    return _save(figure, path)
+
+
+def plot_assembly_comparison(comparison: pd.DataFrame, spec_limit_arcsec: float, path) -> Path:
+    """Selective against random assembly of the same lots: histograms of the random
+    assemblies' units within spec and worst TE (additive model), with the selective and
+    as-built assemblies marked (additive model dashed, full model solid)."""
+    metric = _METRIC_TITLES.get(comparison["metric"].iloc[0], comparison["metric"].iloc[0])
+    random = comparison[(comparison["assembly"] == "random") & (comparison["evaluated_by"] == "surrogate")]
+    n_units = int(comparison["n_units"].iloc[0])
+    figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    left.hist(random["units_in_spec"], bins=np.arange(-0.5, n_units + 1.5), color="0.75",
+              label=f"random assembly ({len(random)})")
+    right.hist(random["worst_arcsec"], bins=30, color="0.75", label=f"random assembly ({len(random)})")
+    right.axvline(spec_limit_arcsec, color="k", lw=1, ls=":", label=f"spec limit {spec_limit_arcsec:g} arcsec")
+    for name, color in (("selective", "C3"), ("as_built", "C0")):
+        for by, style in (("surrogate", "--"), ("model", "-")):
+            rows = comparison[(comparison["assembly"] == name) & (comparison["evaluated_by"] == by)]
+            if rows.empty:
+                continue
+            label = f"{name.replace('_', '-')} ({'additive model' if by == 'surrogate' else 'model'})"
+            left.axvline(rows["units_in_spec"].iloc[0], color=color, ls=style, lw=1.5, label=label)
+            right.axvline(rows["worst_arcsec"].iloc[0], color=color, ls=style, lw=1.5, label=label)
+    left.set_xlabel(f"units within spec (of {n_units})")
+    left.set_ylabel("assemblies")
+    right.set_xlabel(f"worst unit's {metric} (arcsec)")
+    right.set_ylabel("assemblies")
+    left.legend(fontsize=7, loc="upper left")
+    right.legend(fontsize=7, loc="upper right")
+    figure.suptitle(f"Selective against random assembly of the same measured lots ({metric})")
     return _save(figure, path)
