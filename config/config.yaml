@@ -35,3 +35,14 @@ threads:
   local: 2
 results_dir: results
 logs_dir: logs
+
+# The synthetic measured data set (docs/measured.md): TE of its 8 units and the
+# selective assembly of its lots, about 140 model runs.
+measured:
+  dir: examples/measured
+  simulation: {solver: {name: quasistatic, steps_per_crank_rev: 32}}
+  spec_limit_arcsec: 20.0
+  spec_metric: te_p2p
+  objective: yield
+  n_random: 200
+  seed: 0

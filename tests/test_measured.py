@@ -196,3 +196,25 @@ def test_a_bad_table_stops_the_cli_before_any_output(example, tmp_path, capsys):
     assert main(["simulate", "--measured", str(example), "--unit", "U001", "--out", str(out)]) == 2
     assert "housings.csv, row 1 (line 2), column pin: housing_id 'H001' has 39 pins" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_simulate_a_measured_unit_is_the_run_of_its_error_set(tmp_path, capsys):
+    """`rvmodel simulate --measured DIR --unit ID` runs exactly the unit's error set and
+    records where it came from."""
+    import yaml
+    from rvmodel.measured import unit_errors
+    from rvmodel.outputs import METRICS_SCHEMA
+    from rvmodel.tables import read_table
+    solver = {"solver": {"name": "quasistatic", "steps_per_crank_rev": 8}}
+    (tmp_path / "solver.yaml").write_text(yaml.safe_dump(solver))
+    assert main(["simulate", "--measured", str(EXAMPLE), "--unit", "U004", "--config", str(tmp_path / "solver.yaml"),
+                 "--out", str(tmp_path / "measured")]) == 0
+    errors = unit_errors(read_measurements(EXAMPLE), "U004")
+    (tmp_path / "dict.yaml").write_text(yaml.safe_dump({**solver, "errors": errors}))
+    assert main(["simulate", "--config", str(tmp_path / "dict.yaml"), "--out", str(tmp_path / "dict")]) == 0
+    measured, meta = read_table(tmp_path / "measured" / "metrics.parquet", METRICS_SCHEMA)
+    direct, _ = read_table(tmp_path / "dict" / "metrics.parquet", METRICS_SCHEMA)
+    assert measured.equals(direct)
+    assert meta["rvmodel.config"]["measured"] == {"dir": str(EXAMPLE), "unit": "U004"}
+    assert main(["simulate", "--measured", str(EXAMPLE), "--unit", "U999", "--out", str(tmp_path / "x")]) == 2
+    assert "no unit 'U999'" in capsys.readouterr().err

@@ -9,7 +9,7 @@ import pytest
 
 from rvmodel.analysis.assignment import assign, block_assignment, brute_force_assignment, objective_key
 from rvmodel.analysis.selective import METRICS, measured_lots, part_responses, selective_assembly
-from rvmodel.measured import Measurements, check_assembly, read_measurements
+from rvmodel.measured import Measurements, read_measurements
 from rvmodel.simulation import SimulationConfig
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "measured"
@@ -79,20 +79,34 @@ def test_the_search_beats_random_assembly_on_a_tiny_lot(tiny):
     assert exact.key[0] <= found.key[0] <= np.quantile(random, 0.1)
 
 
-def test_selective_assembly_beats_random_assembly_of_the_example_lots():
-    """All units of the example, its lots, at a coarse resolution: more units within spec
-    than the median random assembly and a worst unit better than every random one, by the
-    full model; the additive model is within a few arcsec of the full model."""
-    m = read_measurements(EXAMPLE)
-    result = selective_assembly(m, COARSE, spec_limit_arcsec=20.0, n_random=50, n_validate=1)
-    table = result.comparison
+def test_assemble_beats_random_assembly_of_the_example_lots(tmp_path, capsys):
+    """`rvmodel assemble` on the example (8 units, coarse resolution): more units within
+    spec than the median random assembly of the same lots and a worst unit better than
+    every random one, by the full model; the additive model within a few arcsec of the
+    model; and its assembly.csv an assembly table of the same parts."""
+    import json
+    import shutil
+    from rvmodel.cli import main
+    from rvmodel.tables import read_table
+    out = tmp_path / "out"
+    assert main(["assemble", "--measured", str(EXAMPLE), "--spec-limit-arcsec", "20", "--steps", "8",
+                 "--random", "50", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    units, meta = read_table(out / "selective_units.parquet")
+    table, _ = read_table(out / "assembly_comparison.parquet")
     chosen = table[(table["assembly"] == "selective") & (table["evaluated_by"] == "model")].iloc[0]
     random = table[(table["assembly"] == "random") & (table["evaluated_by"] == "surrogate")]
+    assert len(random) == 50
     assert chosen["units_in_spec"] > random["units_in_spec"].median()
     assert chosen["worst_arcsec"] < random["worst_arcsec"].min()
-    print("additive model against the model, largest difference (arcsec):", result.surrogate_error_arcsec)
-    assert result.surrogate_error_arcsec < 3.0  # docs/measured.md: within 2-3 arcsec on the example
-    assert result.model_runs == 1 + 8 + 16 + 3 * 24 + 3 + 3 * 8
-    # the chosen assembly is a valid assembly table of the same parts
-    check = Measurements(m.directory, {**m.tables, "assembly": result.assembly}, m.sources)
-    check_assembly(check)
+    assert chosen["worst_arcsec"] == pytest.approx(units["model_arcsec"].max())
+    assert summary["surrogate_error_arcsec"] < 3.0  # docs/measured.md: within 2-3 arcsec on the example
+    # ideal, 8 frames, 16 discs, 24 shafts at 3 positions, 3 pin groups; then the full runs
+    # of the selective and as-built assemblies and of 2 random ones
+    assert meta["rvmodel.model_runs"] == 1 + 8 + 16 + 3 * 24 + 3 + 4 * 8
+    assert meta["rvmodel.method"] == "search"
+    copy = tmp_path / "measured"
+    shutil.copytree(EXAMPLE, copy)
+    shutil.copy(out / "assembly.csv", copy / "assembly.csv")
+    assert read_measurements(copy).units == list(units["unit_id"])
+    assert (out / "assembly_comparison.png").stat().st_size > 10_000

@@ -190,3 +190,35 @@ def readings_outputs():
 
 def all_outputs():
     return [path for name in SCENARIOS for path in scenario_outputs(name)] + readings_outputs()
+
+
+# Measured units (rules/measured.smk), on when config has a measured section.
+MEASURED = config.get("measured")
+
+
+def _measured_setup():
+    """The data set's directory and simulation config, both validated at parse time, so a
+    bad table stops the workflow before any job (file, row and column named)."""
+    from rvmodel.measured import read_measurements
+    from rvmodel.simulation import SimulationConfig
+
+    folder = Path(MEASURED["dir"])
+    if not folder.is_absolute() and not folder.is_dir():
+        folder = _repo_root() / folder
+    try:
+        read_measurements(folder)
+        SimulationConfig.from_dict(MEASURED.get("simulation"))
+    except ValueError as error:
+        raise WorkflowError(f"config.measured: {error}")
+    return folder
+
+
+def measured_outputs():
+    if not MEASURED:
+        return []
+    folder = f"{RESULTS}/measured"
+    return [f"{folder}/units.parquet"] + [
+        f"{folder}/assemble/{name}"
+        for name in ("assembly.csv", "selective_units.parquet", "assembly_comparison.parquet",
+                     "assembly_comparison.png")
+    ]

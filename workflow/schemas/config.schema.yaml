@@ -64,6 +64,31 @@ properties:
     type: string
     minLength: 1
     default: logs
+  measured:
+    description: >
+      A measured data set (docs/measured.md): the TE of every unit of its
+      assembly table and the selective assembly of its lots.  Left out: not run.
+    type: object
+    additionalProperties: false
+    required: [dir, spec_limit_arcsec]
+    properties:
+      dir:
+        description: The tables' folder, relative to the working directory (if it exists there) or the repository root.
+        type: string
+        minLength: 1
+      simulation:
+        description: How to run each unit, as the config of `rvmodel simulate` without errors (operating, solver, parameters).
+        type: object
+        propertyNames: {enum: [operating, solver, parameters]}
+        default: {}
+      spec_limit_arcsec: {type: number, exclusiveMinimum: 0}
+      spec_metric: {enum: [te_p2p, te_max_abs], default: te_p2p}
+      objective:
+        description: yield (most units within spec) or worst (the least worst unit).
+        enum: [yield, worst]
+        default: yield
+      n_random: {description: Random assemblies compared with., type: integer, minimum: 1, default: 200}
+      seed: {description: Seed of the search's random starts and of the random assemblies., type: integer, minimum: 0, default: 0}
 
 $defs:
   overrides:
