@@ -43,6 +43,7 @@ def rattling():
     return model, solve_dynamic(model, steps_per_crank_rev=STEPS), solve_quasistatic(model, steps_per_crank_rev=STEPS)
 
 
+@pytest.mark.slow
 def test_a_chattering_run_is_integrated_again_with_a_finer_step(rattling):
     model, dynamic, _ = rattling
     failed = dynamic.options["failed_integrations"]
@@ -62,6 +63,7 @@ def test_a_chattering_run_is_integrated_again_with_a_finer_step(rattling):
     np.testing.assert_array_equal(dynamic.output_angle, output_angles(model, STEPS))
 
 
+@pytest.mark.slow
 def test_the_refined_run_agrees_with_the_quasistatic_limit(rattling):
     """At rated speed the dynamic and quasi-static TE differ by well under 1 arcsec (spec 4)."""
     _, dynamic, quasistatic = rattling
@@ -109,6 +111,7 @@ def chattering():
     return model, solve_dynamic(model, steps_per_crank_rev=STEPS), solve_quasistatic(model, steps_per_crank_rev=STEPS)
 
 
+@pytest.mark.slow
 def test_the_bounded_chatter_is_wrong_without_the_resolution_check(chattering):
     """The premise of the check: unchecked, the 400-step run either runs away or is
     accepted with TE spikes that put its p2p some 20 arcsec off the quasi-static one.
@@ -125,6 +128,7 @@ def test_the_bounded_chatter_is_wrong_without_the_resolution_check(chattering):
         assert unchecked.options["resolution_checks"] == []
 
 
+@pytest.mark.slow
 def test_the_resolution_check_refines_the_bounded_chatter(chattering):
     _, dynamic, quasistatic = chattering
     checks = dynamic.options["resolution_checks"]
@@ -145,6 +149,7 @@ def test_the_resolution_check_refines_the_bounded_chatter(chattering):
     assert dynamic.options["time_steps_per_crank_rev"] == checks[-1]["time_steps_per_crank_rev"]
 
 
+@pytest.mark.slow
 def test_the_refined_chatter_agrees_with_the_quasistatic_limit(chattering):
     _, dynamic, quasistatic = chattering
     assert abs(np.ptp(dynamic.te) - np.ptp(quasistatic.te)) * ARCSEC_PER_RAD < 0.1
@@ -194,6 +199,7 @@ def test_predictor_is_validated():
         solve_dynamic(build_model(), steps_per_crank_rev=16, predictor="taylor")
 
 
+@pytest.mark.slow
 def test_min_refinements_fixes_the_time_step(chattering):
     """A run told to take the refined time step from the start (as a finite-difference
     stencil's points must share one) integrates exactly as the refinement did."""

@@ -164,6 +164,7 @@ def _lane_residual(model, s, q, start, windows=None):
     return F, K, computed
 
 
+@pytest.mark.slow
 def test_a_residual_on_the_pin_windows_is_the_residual_on_every_pin():
     """Near the start the windows leave pins out and change nothing but the rounding; a
     point farther than WINDOW_DRIFT from the start, where the start's windows miss pins in

@@ -14,7 +14,6 @@ run's; a bad config or scenario fails before any job runs, naming the field;
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import signal
 import subprocess
@@ -53,13 +52,9 @@ TINY_SCENARIO = {
 # Sobol' design: 8 x (3 + 2) = 40 rows -> chunks of 16: 3 chunks; Monte Carlo: 16 rows -> 1 chunk.
 CHUNK_SIZE = 16
 N_SOBOL_CHUNKS = 3
-
-
-@pytest.mark.parametrize("module", ["snakemake", "snakemake_executor_plugin_slurm"])
-def test_the_workflow_dependencies_are_installed(module):
-    """snakemake is a dependency of the package and the SLURM plugin one of its test extra:
-    a broken install fails here (and in every workflow test), it is never skipped."""
-    assert importlib.util.find_spec(module) is not None, f"{module} is not installed: pip install -e '.[test]'"
+# each test runs snakemake in a subprocess; snakemake and its SLURM plugin are declared
+# dependencies, checked by test_dependencies.py (never skipped)
+pytestmark = pytest.mark.slow
 
 
 def tiny_config(root: Path, **changes) -> Path:
@@ -158,6 +153,33 @@ def test_clean_run_produces_every_output_with_its_schema(clean_run):
     report = (root / "results" / "tiny" / "report.md").read_text()
     for type_id in TINY_SCENARIO["error_types"]:
         assert type_id in report
+
+
+def test_workflow_numbers_equal_the_in_process_api(clean_run):
+    """A Monte Carlo row is run_metrics of that row's error set, and the local table is
+    local_sensitivity of the same scenario: equal to the last bit (the workflow's worker
+    processes load the same compiled kernels as this one)."""
+    import pandas as pd
+
+    from rvmodel import run_metrics
+    from rvmodel.analysis.design import row_error_set
+    from rvmodel.analysis.local import local_sensitivity
+    from rvmodel.analysis.scenario import Scenario
+    from rvmodel.tables import read_table
+
+    root, _, _, _ = clean_run
+    base = root / "results" / "tiny"
+    scenario = Scenario.from_yaml(base / "scenario.yaml")
+    design, _ = read_table(base / "design_montecarlo.parquet")
+    results, _ = read_table(base / "results_montecarlo.parquet")
+    row = 5
+    assert results["sample_id"][row] == design["sample_id"][row]
+    metrics = run_metrics(row_error_set(scenario, design.iloc[row]), **scenario.simulation_kwargs())
+    for column in ("te_max_abs_arcsec", "te_p2p_arcsec", "te_mean_arcsec", "te_rms_urad"):
+        assert results[column][row] == metrics[column], column
+    assert metrics["te_p2p_arcsec"] > 0.1  # a set with errors, not the ideal reducer
+    local, _ = read_table(base / "local.parquet")
+    pd.testing.assert_frame_equal(local, local_sensitivity(scenario), check_exact=True)
 
 
 def test_rerun_does_nothing(clean_run):
