@@ -16,13 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["ARCSEC_PER_RAD", "URAD_PER_RAD", "te_metrics", "harmonic_amplitudes", "leading_orders",
-           "METRIC_NAMES", "DEFAULT_ORDERS"]
+           "aliased_order", "METRIC_NAMES", "DEFAULT_ORDERS", "PIN_PASSING_ORDER"]
 
 ARCSEC_PER_RAD = 180.0 / np.pi * 3600.0
 URAD_PER_RAD = 1e6
 METRIC_NAMES = ("te_max_abs", "te_p2p", "te_mean", "te_rms")
 # orders per output revolution: carrier, crank (40), its harmonics, eccentric (39), pin passing (40 x 39)
-DEFAULT_ORDERS = (1, 2, 3, 39, 40, 78, 80, 120, 1560)
+PIN_PASSING_ORDER = 1560
+DEFAULT_ORDERS = (1, 2, 3, 39, 40, 78, 80, 120, PIN_PASSING_ORDER)
 
 
 def _check(te):
@@ -54,6 +55,21 @@ def harmonic_amplitudes(te, orders=DEFAULT_ORDERS) -> dict[int, float]:
         factor = 1.0 if (te.size % 2 == 0 and order == te.size // 2) else 2.0
         out[order] = float(factor * abs(spectrum[order]))
     return out
+
+
+def aliased_order(order: int, samples: int) -> int:
+    """The order at which a sinusoid of ``order`` per revolution shows in the spectrum of
+    ``samples`` uniform samples per revolution: itself below the Nyquist order
+    ``samples / 2``, else folded back below it (sampling cannot tell n from |n - k samples|).
+
+    >>> aliased_order(1560, 1280), aliased_order(120, 1280), aliased_order(1000, 1280)
+    (280, 120, 280)
+    """
+    order, samples = int(order), int(samples)
+    if order < 0 or samples < 1:
+        raise ValueError(f"aliased_order: expected order >= 0 and samples >= 1, got {order}, {samples}")
+    folded = order % samples
+    return min(folded, samples - folded)
 
 
 def leading_orders(te, count: int = 5) -> list[tuple[int, float]]:

@@ -11,17 +11,38 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import ARCSEC_PER_RAD  # noqa: E402
+from .metrics import ARCSEC_PER_RAD, PIN_PASSING_ORDER, aliased_order  # noqa: E402
 
 __all__ = ["plot_te", "plot_stiffness"]
 
 
 def plot_te(output_angle_rad, te_rad, path, title: str = "") -> Path:
-    """TE (arcsec) against output angle (deg), and the amplitude of each order."""
+    """TE (arcsec) against output angle (deg), and the amplitude of each order the
+    sampling resolves.
+
+    N uniform samples per output revolution resolve the orders below N / 2 (the
+    Nyquist order); an order above it shows folded back below it
+    (:func:`rvmodel.metrics.aliased_order`).  The spectrum is drawn up to N / 2
+    only, and where a harmonic of the pin-passing order (1,560 per output
+    revolution) is not resolved, the order it would alias to is marked with a
+    dashed line and named in the legend: at the single run's default grid (32 steps
+    per crank revolution, N = 1,280) the pin-passing order shows as order 280.
+    The grid is kept and the plot says so, rather than the default grid made fine
+    enough for the pin-passing order (N > 3,120: 79 steps per crank revolution,
+    2.5 times the cost of a run whose TE metrics are converged from 16-32 steps);
+    ``rvmodel simulate --steps 80`` resolves it.
+
+    >>> theta = 2 * np.pi * np.arange(1280) / 1280
+    >>> plot_te(theta, 1e-6 * np.sin(40 * theta), "/tmp/te_example.png").name
+    'te_example.png'
+    """
     te = np.asarray(te_rad) * ARCSEC_PER_RAD
     angle = np.degrees(output_angle_rad)
-    spectrum = 2 * np.abs(np.fft.rfft(te) / te.size)
+    samples = te.size
+    spectrum = 2 * np.abs(np.fft.rfft(te) / samples)
+    nyquist = samples / 2
     orders = np.arange(spectrum.size)
+    resolved = (orders >= 1) & (orders < nyquist)
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6.5), constrained_layout=True)
     ax1.plot(angle, te, lw=0.8)
     ax1.axhline(te.mean(), color="0.5", ls="--", lw=0.8, label=f"mean (wind-up) {te.mean():.3f} arcsec")
@@ -30,11 +51,24 @@ def plot_te(output_angle_rad, te_rad, path, title: str = "") -> Path:
     ax1.set_xlim(0, 360)
     ax1.set_title(title or "Output transmission error over one revolution")
     ax1.legend(loc="best", fontsize=8)
-    ax2.stem(orders[1:], spectrum[1:], markerfmt=" ", basefmt=" ")
-    ax2.set_yscale("log")
-    ax2.set_ylim(bottom=max(spectrum[1:].max() * 1e-6, 1e-12) if spectrum.size > 1 else 1e-12)
+    if resolved.any():
+        ax2.stem(orders[resolved], spectrum[resolved], markerfmt=" ", basefmt=" ")
+        ax2.set_yscale("log")
+        ax2.set_ylim(bottom=max(spectrum[resolved].max() * 1e-6, 1e-12))
+    for harmonic in (1, 2, 3):
+        order = harmonic * PIN_PASSING_ORDER
+        if order >= nyquist:
+            alias = aliased_order(order, samples)
+            ax2.axvline(alias, color="tab:red", ls="--", lw=0.8,
+                        label=f"order {order:,} (pin passing{'' if harmonic == 1 else f' x {harmonic}'}): "
+                              f"not resolved, shows as {alias}")
+    ax2.set_xlim(0, nyquist)
     ax2.set_xlabel("order (per output revolution)")
     ax2.set_ylabel("amplitude (arcsec)")
+    ax2.set_title(f"Orders below {nyquist:,.0f}, the ones {samples:,} samples per revolution resolve; "
+                  "higher orders fold back below it", fontsize=9)
+    if ax2.get_legend_handles_labels()[0]:
+        ax2.legend(loc="upper right", fontsize=7)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

@@ -70,3 +70,22 @@ def test_te_distribution_plot(tmp_path, scenario):
     assert plot_te_distribution(results, scenario, tmp_path / "te2.png").read_bytes() == first.read_bytes()
     with pytest.raises(ValueError, match="te_max_abs_arcsec"):
         plot_te_distribution(results.assign(te_max_abs_arcsec=np.nan), scenario, tmp_path / "nan.png")
+
+
+def test_an_unresolved_order_shows_where_aliased_order_says():
+    """At the single run's default grid (1,280 samples per output revolution) the
+    pin-passing order 1,560 shows as order 280: te.png marks it there."""
+    from rvmodel.metrics import PIN_PASSING_ORDER, aliased_order
+
+    theta = 2 * np.pi * np.arange(1280) / 1280
+    spectrum = np.abs(np.fft.rfft(np.sin(PIN_PASSING_ORDER * theta + 0.3)))
+    assert int(np.argmax(spectrum)) == aliased_order(PIN_PASSING_ORDER, 1280) == 280
+    assert aliased_order(120, 1280) == 120 and aliased_order(1560, 3200) == 1560
+
+
+def test_te_plot_draws_the_resolved_orders(tmp_path):
+    from rvmodel.plotting import plot_te
+
+    theta = 2 * np.pi * np.arange(1280) / 1280
+    path = plot_te(theta, 1e-6 * np.sin(40 * theta) + 1e-8 * np.sin(1560 * theta), tmp_path / "te.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
