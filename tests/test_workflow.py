@@ -33,24 +33,11 @@ TABLES = ("design_sobol", "design_montecarlo", "results_sobol", "results_monteca
           "sobol_indices", "sobol_convergence", "linear_vs_sobol", "montecarlo_summary")
 PLOTS = ("local_ranking", "sensitivity_curves", "sobol_ranking", "te_distribution")
 
-TINY_SCENARIO = {
-    "name": "tiny",
-    "error_types": {
-        "cam_eccentricity": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0.0, "high": 10.0}},
-        "cam_bore_clearance": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0.0, "high": 10.0}},
-        "carrier_hole": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0.0, "high": 10.0}},
-    },
-    "operating": {"load_torque_n_m": 784.0, "output_speed_rpm": 15.0},
-    "solver": {"name": "quasistatic", "steps_per_crank_rev": 8},
-    "seeds": {"sobol": 11, "montecarlo": 12},
-    "spec_metric": "te_p2p",
-    "spec_limit_arcsec": 40.0,
-    "local": {"magnitudes_um": [2.0, 6.0], "rel_step": 0.05, "nominal": True},
-    "sobol": {"n_base": 8, "second_order": False, "n_resamples": 20, "conf_level": 0.95},
-    "montecarlo": {"n_samples": 16},
-}
+# The tests' config and scenario are the workflow's .test/ ones (also CI's).
+TEST_CONFIG = yaml.safe_load((REPO / ".test" / "config" / "config.yaml").read_text())
+TINY_SCENARIO = yaml.safe_load((REPO / ".test" / "config" / "scenarios" / "tiny.yaml").read_text())
 # Sobol' design: 8 x (3 + 2) = 40 rows -> chunks of 16: 3 chunks; Monte Carlo: 16 rows -> 1 chunk.
-CHUNK_SIZE = 16
+CHUNK_SIZE = TEST_CONFIG["chunk_size"]
 N_SOBOL_CHUNKS = 3
 # each test runs snakemake in a subprocess; snakemake and its SLURM plugin are declared
 # dependencies, checked by test_dependencies.py (never skipped)
@@ -63,8 +50,7 @@ def tiny_config(root: Path, **changes) -> Path:
     scenario.update(changes.pop("scenario", {}))
     (root / "scenarios").mkdir(parents=True, exist_ok=True)
     (root / "scenarios" / "tiny.yaml").write_text(yaml.safe_dump(scenario, sort_keys=False))
-    config = {"scenarios": ["tiny"], "scenario_dir": str(root / "scenarios"), "chunk_size": CHUNK_SIZE,
-              "threads": {"simulate": 2, "local": 2}}
+    config = {**TEST_CONFIG, "scenario_dir": str(root / "scenarios")}
     config.update(changes)
     path = root / "tiny_config.yaml"
     path.write_text(yaml.safe_dump(config, sort_keys=False))
@@ -182,6 +168,30 @@ def test_workflow_numbers_equal_the_in_process_api(clean_run):
     pd.testing.assert_frame_equal(local, local_sensitivity(scenario), check_exact=True)
 
 
+def test_the_run_says_what_it_does(clean_run):
+    """Every job announces itself (its rule's message) on the terminal."""
+    _, _, done, _ = clean_run
+    text = done.stdout + done.stderr
+    for line in ("Resolving scenario tiny", "Simulating sobol chunk 0000 of scenario tiny (16 runs, 2 threads)",
+                 "Local sensitivities of scenario tiny", "Plotting sobol_ranking of scenario tiny",
+                 "Writing the report of scenario tiny"):
+        assert line in text, line
+
+
+def test_report_html_has_the_captioned_figures_and_tables(clean_run):
+    """``snakemake --report report.html`` after a run: one HTML file with every figure
+    and analysis table of the scenario, each with its caption."""
+    root, config, _, _ = clean_run
+    snakemake(root, "--report", str(root / "report.html"), configfile=config, timeout=120)
+    html = (root / "report.html").read_text()
+    for name in (*(f"{plot}.png" for plot in PLOTS), "sobol_indices.parquet", "montecarlo_summary.parquet",
+                 "report.md"):
+        assert name in html, name
+    for caption in ("stencil straddles a kink", "Sobol' total indices ST", "specification limit",
+                    "Monte Carlo summary (Parquet)", "Tolerance study of the RV-80E"):
+        assert caption in html, caption
+
+
 def test_rerun_does_nothing(clean_run):
     root, config, _, _ = clean_run
     done = snakemake(root, "--cores", "2", "-n", configfile=config)
@@ -263,8 +273,9 @@ def test_lint_is_clean(tmp_path):
     assert "Lints for" not in done.stdout + done.stderr, done.stdout + done.stderr
 
 
-def test_dry_run_of_the_default_and_full_configs(tmp_path):
-    for configfile in (REPO / "config" / "config.yaml", REPO / "config" / "full.yaml"):
+def test_dry_run_of_the_default_full_and_test_configs(tmp_path):
+    for configfile in (REPO / "config" / "config.yaml", REPO / "config" / "full.yaml",
+                       REPO / ".test" / "config" / "config.yaml"):
         done = snakemake(tmp_path, "-n", "--cores", "2", configfile=configfile, timeout=120)
         text = done.stdout + done.stderr
         assert "simulate_chunk" in text and "report" in text

@@ -121,10 +121,26 @@ def _load_scenarios():
 SCENARIOS = _load_scenarios()
 
 
+# The figures of a scenario, each with the tables it is drawn from (rule plot).
+PLOT_INPUTS = {
+    "local_ranking": {"local": "local.parquet"},
+    "sensitivity_curves": {"local": "local.parquet"},
+    "sobol_ranking": {"indices": "sobol_indices.parquet"},
+    "te_distribution": {"scenario": "scenario.yaml", "results": "results_montecarlo.parquet"},
+}
+PLOTS = tuple(PLOT_INPUTS)
+
+
+def plot_inputs(wildcards):
+    """The input files of one figure, by name."""
+    return {name: f"{RESULTS}/{wildcards.scenario}/{file}" for name, file in PLOT_INPUTS[wildcards.plot].items()}
+
+
 wildcard_constraints:
     scenario="|".join(re.escape(name) for name in SCENARIOS),
     kind="|".join(KINDS),
     chunk=r"\d{4}",
+    plot="|".join(PLOT_INPUTS),
 
 
 def design_rows(name, kind):
@@ -158,7 +174,6 @@ def scenario_dict(wildcards):
     return SCENARIOS[wildcards.scenario].to_dict()
 
 
-PLOTS = ("local_ranking", "sensitivity_curves", "sobol_ranking", "te_distribution")
 TABLES = (
     "design_sobol",
     "design_montecarlo",

@@ -6,11 +6,18 @@ rule local:
     input:
         scenario=rules.resolve_scenario.output[0],
     output:
-        f"{RESULTS}/{{scenario}}/local.parquet",
+        report(
+            f"{RESULTS}/{{scenario}}/local.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Tables",
+        ),
     threads: config["threads"]["local"]
     resources:
         mem_mb=1000,
         runtime=60,
+    message:
+        "Local sensitivities of scenario {wildcards.scenario} (five-point stencils, {threads} threads)"
     log:
         f"{LOGS}/{{scenario}}/local.log",
     benchmark:

@@ -9,8 +9,20 @@ rule montecarlo:
         results=f"{RESULTS}/{{scenario}}/results_montecarlo.parquet",
         local=rules.local.output[0],
     output:
-        f"{RESULTS}/{{scenario}}/montecarlo_summary.parquet",
-        yields=f"{RESULTS}/{{scenario}}/montecarlo_yield.parquet",
+        report(
+            f"{RESULTS}/{{scenario}}/montecarlo_summary.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Tables",
+        ),
+        yields=report(
+            f"{RESULTS}/{{scenario}}/montecarlo_yield.parquet",
+            caption="../report/yield.rst",
+            category="{scenario}",
+            subcategory="Tables",
+        ),
+    message:
+        "Monte Carlo yield against the specification, scenario {wildcards.scenario}"
     log:
         f"{LOGS}/{{scenario}}/montecarlo.log",
     conda:

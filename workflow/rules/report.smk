@@ -11,7 +11,14 @@ rule report:
         yields=rules.montecarlo.output.yields,
         plots=[f"{RESULTS}/{{scenario}}/plots/{plot}.png" for plot in PLOTS],
     output:
-        f"{RESULTS}/{{scenario}}/report.md",
+        report(
+            f"{RESULTS}/{{scenario}}/report.md",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Summary",
+        ),
+    message:
+        "Writing the report of scenario {wildcards.scenario}"
     log:
         f"{LOGS}/{{scenario}}/report.log",
     conda:

@@ -8,6 +8,8 @@ rule resolve_scenario:
         f"{RESULTS}/{{scenario}}/scenario.yaml",
     params:
         scenario=scenario_dict,
+    message:
+        "Resolving scenario {wildcards.scenario} (scenario file + scenario_overrides)"
     log:
         f"{LOGS}/{{scenario}}/resolve_scenario.log",
     localrule: True
@@ -23,6 +25,8 @@ rule sample:
         scenario=rules.resolve_scenario.output[0],
     output:
         f"{RESULTS}/{{scenario}}/design_{{kind}}.parquet",
+    message:
+        "Sampling the {wildcards.kind} design of scenario {wildcards.scenario}"
     log:
         f"{LOGS}/{{scenario}}/sample_{{kind}}.log",
     conda:

@@ -17,6 +17,8 @@ rule simulate_chunk:
     resources:
         mem_mb=1000,
         runtime=30,
+    message:
+        "Simulating {wildcards.kind} chunk {wildcards.chunk} of scenario {wildcards.scenario} ({params.chunk_size} runs, {threads} threads)"
     log:
         f"{LOGS}/{{scenario}}/simulate_{{kind}}/chunk_{{chunk}}.log",
     benchmark:
@@ -35,6 +37,8 @@ rule gather:
         chunks=chunk_files,
     output:
         f"{RESULTS}/{{scenario}}/results_{{kind}}.parquet",
+    message:
+        "Gathering the {wildcards.kind} chunks of scenario {wildcards.scenario}"
     log:
         f"{LOGS}/{{scenario}}/gather_{{kind}}.log",
     conda:

@@ -8,8 +8,20 @@ rule sobol:
         design=f"{RESULTS}/{{scenario}}/design_sobol.parquet",
         results=f"{RESULTS}/{{scenario}}/results_sobol.parquet",
     output:
-        indices=f"{RESULTS}/{{scenario}}/sobol_indices.parquet",
-        convergence=f"{RESULTS}/{{scenario}}/sobol_convergence.parquet",
+        indices=report(
+            f"{RESULTS}/{{scenario}}/sobol_indices.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Tables",
+        ),
+        convergence=report(
+            f"{RESULTS}/{{scenario}}/sobol_convergence.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Tables",
+        ),
+    message:
+        "Sobol' indices and their convergence, scenario {wildcards.scenario}"
     log:
         f"{LOGS}/{{scenario}}/sobol.log",
     benchmark:
@@ -26,7 +38,14 @@ rule linear_vs_sobol:
         local=rules.local.output[0],
         indices=rules.sobol.output.indices,
     output:
-        f"{RESULTS}/{{scenario}}/linear_vs_sobol.parquet",
+        report(
+            f"{RESULTS}/{{scenario}}/linear_vs_sobol.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Tables",
+        ),
+    message:
+        "Linear variance budget against Sobol' indices, scenario {wildcards.scenario}"
     log:
         f"{LOGS}/{{scenario}}/linear_vs_sobol.log",
     conda:

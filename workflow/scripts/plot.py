@@ -1,4 +1,4 @@
-"""Rules plot_*: one figure, drawn by rvmodel.analysis.plots."""
+"""Rule plot: one figure of a scenario ({plot}), drawn by rvmodel.analysis.plots."""
 
 import sys
 
@@ -15,17 +15,18 @@ matplotlib.use("Agg")
 from rvmodel.analysis import plots  # noqa: E402
 from rvmodel.tables import read_table  # noqa: E402
 
-rule = snakemake.rule  # noqa: F821
+figure = snakemake.wildcards.plot  # noqa: F821
+inputs = snakemake.input  # noqa: F821
 out = snakemake.output[0]  # noqa: F821
-if rule == "plot_local_ranking":
-    plots.plot_local_ranking(read_table(snakemake.input.local)[0], out)  # noqa: F821
-elif rule == "plot_sensitivity_curves":
-    plots.plot_sensitivity_curves(read_table(snakemake.input.local)[0], out)  # noqa: F821
-elif rule == "plot_sobol_ranking":
-    plots.plot_sobol_ranking(read_table(snakemake.input.indices)[0], out)  # noqa: F821
-elif rule == "plot_te_distribution":
-    scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
-    plots.plot_te_distribution(read_table(snakemake.input.results)[0], scenario, out)  # noqa: F821
+if figure == "local_ranking":
+    plots.plot_local_ranking(read_table(inputs.local)[0], out)
+elif figure == "sensitivity_curves":
+    plots.plot_sensitivity_curves(read_table(inputs.local)[0], out)
+elif figure == "sobol_ranking":
+    plots.plot_sobol_ranking(read_table(inputs.indices)[0], out)
+elif figure == "te_distribution":
+    scenario = load_scenario(inputs.scenario, snakemake.wildcards.scenario)  # noqa: F821
+    plots.plot_te_distribution(read_table(inputs.results)[0], scenario, out)
 else:
-    raise ValueError(f"plot.py does not draw for rule {rule!r}")
+    raise ValueError(f"plot.py draws no figure {figure!r}")
 log.info("wrote %s", out)

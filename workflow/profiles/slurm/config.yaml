@@ -49,10 +49,7 @@ groups:
   sobol: post
   linear_vs_sobol: post
   montecarlo: post
-  plot_local_ranking: post
-  plot_sensitivity_curves: post
-  plot_sobol_ranking: post
-  plot_te_distribution: post
+  plot: post
   report: post
 group-components:
   chunks: 4

@@ -1,0 +1,22 @@
+# The tests' and CI's config (Snakemake's .test/ convention): the tiny scenario,
+#   snakemake --cores 2 --configfile .test/config/config.yaml
+# Sobol' design: 8 x (3 + 2) = 40 rows, in chunks of 16: 3 chunks; Monte Carlo:
+# 16 rows, 1 chunk.  Run from the repository root, Snakemake merges this file
+# over config/config.yaml, so every key is set here, the overrides too (to the
+# tiny scenario's own values).
+
+scenarios: [tiny]
+scenario_dir: .test/config/scenarios
+
+scenario_overrides:
+  solver: {steps_per_crank_rev: 8}
+  local: {magnitudes_um: [2.0, 6.0]}
+  sobol: {n_base: 8, n_resamples: 20}
+  montecarlo: {n_samples: 16}
+
+chunk_size: 16
+threads:
+  simulate: 2
+  local: 2
+results_dir: results
+logs_dir: logs
