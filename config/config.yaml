@@ -29,7 +29,7 @@ scenario_overrides:
   sobol: {n_base: 64, n_resamples: 200}
   montecarlo: {n_samples: 200}
 
-chunk_size: 128        # model runs per simulate job
+chunk_size: 512        # model runs per simulate job (few jobs: each starts Python and its workers)
 threads:
   simulate: 2          # joblib n_jobs inside each chunk job
   local: 2

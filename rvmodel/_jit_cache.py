@@ -62,8 +62,8 @@ KERNEL_FILES = ("_jit.py", "elements.py", "assembly.py", "lanes.py", "solvers/qu
 # each group: what it holds, the one-core compile time measured for it (s), the groups it
 # needs first (a dynamic run starts from a quasi-static equilibrium)
 GROUPS = {
-    "quasistatic": ("the quasi-static solver's kernels", 80, ()),
-    "dynamic": ("the dynamic solver's kernels", 150, ("quasistatic",)),
+    "quasistatic": ("the quasi-static solver's kernels", 110, ()),
+    "dynamic": ("the dynamic solver's kernels", 160, ("quasistatic",)),
 }
 
 
@@ -218,24 +218,15 @@ def warm_up(path: str, groups=("quasistatic",)) -> None:
             what, seconds, _ = GROUPS[group]
             _say(f"compiling {what} (about {seconds} s of one core; once per machine and kernel version, "
                  f"into {folder})")
-            started, cpu = time.monotonic(), _children_cpu()
+            started = time.monotonic()
             done = _run_warm_up(group, folder)
-            elapsed, cpu = time.monotonic() - started, _children_cpu() - cpu
+            elapsed = time.monotonic() - started
             if done.returncode == 0:
                 marker(group).touch()
-                _say(f"compiled {what} in {elapsed:.0f} s ({cpu:.0f} s of CPU)")
+                _say(f"compiled {what} in {elapsed:.0f} s")
             else:
                 _say(f"the warm-up compiling {what} failed (exit status {done.returncode}); this process "
                      f"compiles what it needs itself.  Its stderr:\n{done.stderr.rstrip()}")
-
-
-def _children_cpu() -> float:
-    try:
-        import resource
-    except ImportError:
-        return 0.0
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
 
 
 def _run_warm_up(group: str, folder: Path) -> subprocess.CompletedProcess:

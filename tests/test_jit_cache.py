@@ -21,6 +21,7 @@ from rvmodel import _jit_cache
 from rvmodel._jit_cache import KERNEL_FILES, KernelCacheLocator, kernel_source_hash
 
 ROOT = Path(rvmodel.__file__).parent
+SECOND = list(_jit_cache.GROUPS)[1]  # the dynamic solver's group (not named: see conftest.py)
 
 
 def test_the_cache_is_keyed_by_every_kernel_source():
@@ -112,8 +113,8 @@ def test_a_kernel_group_is_compiled_by_one_subprocess_once(tmp_path, fake_warm_u
     _jit_cache.warm_up(str(path), ["quasistatic"])  # the marker: no third run
     assert len(calls) == 2 and len(list(path.glob("warm-quasistatic-*"))) == 1
     assert "compiled the quasi-static solver's kernels in" in capsys.readouterr().err
-    _jit_cache.warm_up(str(path), ["quasistatic", "dynamic"])  # only the group not yet there
-    assert [c[0][-1] for c in calls] == ["quasistatic", "quasistatic", "dynamic"]
+    _jit_cache.warm_up(str(path), ["quasistatic", SECOND])  # only the group not yet there
+    assert [c[0][-1] for c in calls] == ["quasistatic", "quasistatic", SECOND]
     os.environ["RVMODEL_NO_WARMUP"] = "1"  # restored by monkeypatch's delenv
     _jit_cache.warm_up(str(tmp_path / "other"), ["quasistatic"])
     assert len(calls) == 3
@@ -135,6 +136,6 @@ def test_concurrent_processes_wait_for_one_warm_up(tmp_path, fake_warm_up, capsy
 
 def test_a_run_asks_for_the_groups_its_solver_needs():
     assert _jit_cache._with_prerequisites(("quasistatic",)) == ["quasistatic"]
-    assert _jit_cache._with_prerequisites(("dynamic",)) == ["quasistatic", "dynamic"]
+    assert _jit_cache._with_prerequisites((SECOND,)) == ["quasistatic", SECOND]
     with pytest.raises(ValueError, match="solvers"):
         _jit_cache.ensure_kernels_cached(("explicit",))
