@@ -155,6 +155,14 @@ class Measurements:
     tables: dict
     sources: dict
 
+    def rows(self, name: str, part_id: str) -> pd.DataFrame:
+        """The rows of part ``part_id`` in table ``name`` (empty if it has none there)."""
+        cache = self.__dict__.setdefault("_rows", {})
+        if name not in cache:
+            table = self.tables[name]
+            cache[name] = dict(iter(table.groupby(TABLES[name].id_column, sort=False)))
+        return cache[name].get(part_id, self.tables[name].iloc[:0])
+
     def ids(self, name: str) -> list[str]:
         """The part ids of table ``name`` in file order (each once)."""
         if name not in self.tables:
@@ -166,8 +174,7 @@ class Measurements:
         return list(self.tables["assembly"]["unit_id"])
 
     def unit_row(self, unit_id: str) -> dict:
-        assembly = self.tables["assembly"]
-        rows = assembly[assembly["unit_id"] == unit_id]
+        rows = self.rows("assembly", unit_id)
         if rows.empty:
             raise MeasurementError(f"{self.sources['assembly'].file}: no unit {unit_id!r}; "
                                    f"units are {self.units[:10]}{' ...' if len(self.units) > 10 else ''}")
@@ -232,14 +239,17 @@ def _typed_column(values: pd.Series, column: str, kind: str, source: _Source) ->
         return text
     numbers = pd.to_numeric(values.map(lambda v: v.strip() if isinstance(v, str) else v), errors="coerce")
     numbers = numbers.astype(float)
-    for row, (raw, value) in enumerate(zip(values, numbers)):
-        if not math.isfinite(value):
-            raise MeasurementError(f"{source.at(row, column)}: expected a finite number, got {raw!r}")
-        if kind == "int" and value != round(value):
-            raise MeasurementError(f"{source.at(row, column)}: expected an integer, got {raw!r}")
-        if kind == "nonneg" and value < 0:
-            what = "a clearance" if "clearance" in column else "a magnitude (the phase carries the direction)"
-            raise MeasurementError(f"{source.at(row, column)}: {what} must be >= 0, got {raw!r}")
+    array = numbers.to_numpy()
+    checks = [(~np.isfinite(array), "expected a finite number")]
+    if kind == "int":
+        checks.append((np.isfinite(array) & (array != np.round(array)), "expected an integer"))
+    if kind == "nonneg":
+        what = "a clearance" if "clearance" in column else "a magnitude (the phase carries the direction)"
+        checks.append((array < 0, f"{what} must be >= 0"))
+    for bad, message in checks:  # vectorised; the first offending row is reported
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise MeasurementError(f"{source.at(row, column)}: {message}, got {values.iloc[row]!r}")
     return numbers.astype(np.int64) if kind == "int" else numbers
 
 
@@ -361,12 +371,13 @@ def check_assembly(m: Measurements) -> None:
     assembly, source = m.tables["assembly"], m.sources["assembly"]
     positions = dict(zip(m.tables["discs"]["disc_id"], m.tables["discs"]["position"]))
     used: dict[tuple[str, str], tuple[int, str]] = {}
+    known = {table: set(m.ids(table)) for table in set(ASSEMBLY_PARTS.values())}
     for row, record in enumerate(assembly.to_dict("records")):
         for column, table in ASSEMBLY_PARTS.items():
             part = record[column]
             if column == "pin_group_id" and not part:
                 continue
-            if part not in m.ids(table):
+            if part not in known[table]:
                 found = f"{m.sources[table].file}" if table in m.sources else f"{table}.csv (absent)"
                 raise MeasurementError(f"{source.at(row, column)}: {part!r} has no measurement in {found}")
             if column.startswith("disc") and positions[part] != int(column[4]):
@@ -393,8 +404,7 @@ def check_assembly(m: Measurements) -> None:
 # -- the mapping onto the error set ----------------------------------------------------
 
 def _part(m: Measurements, name: str, part_id: str) -> pd.DataFrame:
-    table = m.tables[name]
-    return table[table[TABLES[name].id_column] == part_id]
+    return m.rows(name, part_id)
 
 
 def _polar_from_xy(x_um, y_um, reference_rad) -> tuple[np.ndarray, np.ndarray]:
@@ -447,7 +457,7 @@ def assembled_errors(m: Measurements, housing=None, pin_group=None, discs=(None,
             x = [row[f"bore{i}_x_um"] for i in range(1, N_CRANKS + 1)]
             y = [row[f"bore{i}_y_um"] for i in range(1, N_CRANKS + 1)]
             magnitude[j], phase[j] = _polar_from_xy(x, y, crank_angles)
-            if "disc_teeth" in m.tables and disc in set(m.tables["disc_teeth"]["disc_id"]):
+            if "disc_teeth" in m.tables and not _part(m, "disc_teeth", disc).empty:
                 rows = _part(m, "disc_teeth", disc).sort_values("tooth")
                 teeth["disc_profile_radial"][j] = rows["profile_deviation_um"].to_numpy()
                 teeth["disc_pitch"][j] = rows["pitch_deviation_um"].to_numpy()

@@ -14,13 +14,18 @@ from rvmodel.measured import read_measurements, units_schema, units_table  # noq
 from rvmodel.simulation import SimulationConfig  # noqa: E402
 from rvmodel.tables import scenario_hash, write_table  # noqa: E402
 
+POOL_MIN_UNITS = 500  # measured: 100 units ran in 14 s in one process, 33 s with 2 loky workers
+
 settings = dict(snakemake.params.measured)  # noqa: F821
 measurements = read_measurements(Path(snakemake.input[0]).parent)  # noqa: F821
 config = SimulationConfig.from_dict(settings.get("simulation"))
 meta = {"rvmodel.config": settings, "rvmodel.scenario_hash": scenario_hash(settings),
         "rvmodel.seed": settings.get("seed", 0)}
 if snakemake.rule == "measured_units":  # noqa: F821
-    table = units_table(measurements, config, n_jobs=snakemake.threads)  # noqa: F821
+    # A worker pool costs seconds to start (each worker loads rvmodel and its kernels):
+    # more than a few hundred single runs cost in one process, so small data sets run in one.
+    n_jobs = snakemake.threads if len(measurements.units) >= POOL_MIN_UNITS else 1  # noqa: F821
+    table = units_table(measurements, config, n_jobs=n_jobs)
     write_table(table, snakemake.output[0], units_schema(), meta)  # noqa: F821
     log.info("%d measured units", len(table))
 else:
