@@ -5,40 +5,57 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .solvers.result import ConvergenceError
+from .validation import integer, mapping, read_yaml
 
-__all__ = ["main"]
+__all__ = ["main", "validate_config"]
 
 
-def _read_config(path) -> dict:
-    if path is None:
-        return {}
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"--config: no such file {str(path)!r}")
-    data = yaml.safe_load(path.read_text()) or {}
-    if not isinstance(data, dict):
-        raise ValueError(f"--config: {path} must hold a mapping")
-    return data
+def validate_config(data, solver: str | None = None, steps: int | None = None):
+    """The command line's whole check of a config mapping (as read from ``--config``)
+    with the ``--solver`` and ``--steps`` overrides applied: the validated
+    :class:`~rvmodel.simulation.SimulationConfig` and the config as it is recorded in
+    the tables' metadata (numbers normalised, :func:`~rvmodel.simulation.normalised_config`).
+    Raises ValueError naming the field.
+
+    >>> validate_config({"operating": {"load_torque_n_m": 784}}, steps=16)[1]
+    {'operating': {'load_torque_n_m': 784.0}, 'solver': {'steps_per_crank_rev': 16}}
+    """
+    from .simulation import SimulationConfig, normalised_config
+    data = dict(mapping(data, "config", {"operating", "solver", "parameters", "errors"}))
+    if solver is not None:
+        given = mapping(data.get("solver"), "config.solver", set(data.get("solver") or {}))
+        if given.get("name", "quasistatic") != solver:
+            # options of another solver do not carry over
+            given = {k: v for k, v in given.items() if k == "steps_per_crank_rev"}
+        data["solver"] = {**given, "name": solver}
+    if steps is not None:
+        steps = integer(steps, "--steps", at_least=4)
+        data["solver"] = {**mapping(data.get("solver"), "config.solver", set(data.get("solver") or {})),
+                          "steps_per_crank_rev": steps}
+    return SimulationConfig.from_dict(data), normalised_config(data)
 
 
 def _simulation_config(args):
-    from .simulation import SimulationConfig
-    data = _read_config(args.config)
-    if getattr(args, "solver", None):
-        data = {**data, "solver": {**(data.get("solver") or {}), "name": args.solver}}
-        if args.solver != (_read_config(args.config).get("solver") or {}).get("name", args.solver):
-            # options of another solver do not carry over
-            data["solver"] = {"name": args.solver, **{k: v for k, v in data["solver"].items()
-                                                       if k == "steps_per_crank_rev"}}
-    if getattr(args, "steps", None):
-        data = {**data, "solver": {**(data.get("solver") or {}), "steps_per_crank_rev": args.steps}}
-    return SimulationConfig.from_dict(data), data
+    data = read_yaml(args.config, "--config") if args.config is not None else {}
+    return validate_config(data, getattr(args, "solver", None), getattr(args, "steps", None))
+
+
+def _writable_directory(path) -> Path:
+    """Create ``path`` if needed and check that a file can be written in it, before any work."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as error:
+        raise ValueError(f"--out: cannot write to {str(path)!r}: {error.strerror or error}") from None
+    return path
 
 
 def _measured_unit(args, config, data):
@@ -53,7 +70,7 @@ def _measured_unit(args, config, data):
     if data.get("errors"):
         raise ValueError("--config: an errors section and --measured both give the errors; use one")
     errors = unit_errors(read_measurements(args.measured), args.unit)
-    config.errors = ErrorSet.from_dict(errors)
+    config.errors = ErrorSet.from_dict(errors, "--measured", config.parameters.geometry)
     return config, {**data, "errors": errors, "measured": {"dir": str(args.measured), "unit": args.unit}}
 
 
@@ -61,6 +78,7 @@ def _simulate(args) -> int:
     from .outputs import write_simulation
     from .metrics import te_metrics
     config, data = _measured_unit(args, *_simulation_config(args))
+    _writable_directory(args.out)
     result = config.run()
     paths = write_simulation(result, args.out, data)
     metrics = te_metrics(result.te)
@@ -75,7 +93,12 @@ def _stiffness(args) -> int:
     from .outputs import write_stiffness
     from .stiffness import load_sweep, catalogue_stiffness
     config, data = _simulation_config(args)
-    table = load_sweep(config.parameters, config.operating, np.linspace(0, 1, args.points), config.errors,
+    points = integer(args.points, "--points", at_least=2)
+    if not config.operating.load_torque > 0:
+        raise ValueError("config.operating.load_torque_n_m: the sweep runs from zero to this torque; expected > 0, "
+                         f"got {config.operating.load_torque:g}")
+    _writable_directory(args.out)
+    table = load_sweep(config.parameters, config.operating, np.linspace(0, 1, points), config.errors,
                        steps_per_crank_rev=args.steps or 16)
     rated = config.operating.load_torque
     value = catalogue_stiffness(table, rated)
@@ -167,6 +190,13 @@ def main(argv=None) -> int:
     except ConvergenceError as error:  # the solver's own account, with every attempt in its notes
         notes = "".join(f"\n{note}" for note in getattr(error, "__notes__", ()))
         print(f"rvmodel {args.command}: the solve failed: {error}{notes}", file=sys.stderr)
+        return 1
+    except (FloatingPointError, np.linalg.LinAlgError) as error:
+        print(f"rvmodel {args.command}: the solve failed: {type(error).__name__}: {error}", file=sys.stderr)
+        return 1
+    except OSError as error:  # a full disk, say: the atomic writes leave no partial file
+        where = f" {error.filename}" if error.filename else ""
+        print(f"rvmodel {args.command}: cannot write{where}: {error.strerror or error}", file=sys.stderr)
         return 1
 
 

@@ -34,7 +34,9 @@ import math
 
 import numpy as np
 
-__all__ = ["ErrorSet", "ERROR_FIELDS", "N_PROFILE_ORDERS"]
+from .validation import choice, integer, mapping, number, number_array
+
+__all__ = ["ErrorSet", "ERROR_FIELDS", "ERROR_BOUNDS", "N_PROFILE_ORDERS", "error_bound"]
 
 UM = 1e-6
 N_CRANKS, N_DISCS, N_PINS, N_DISC_TEETH = 3, 2, 40, 39
@@ -127,8 +129,8 @@ class ErrorSet:
 
     # -- construction from config ------------------------------------------------------
     @classmethod
-    def from_dict(cls, values: dict | None) -> "ErrorSet":
-        """Build from engineering units.
+    def from_dict(cls, values: dict | None, where: str = "errors", geometry=None) -> "ErrorSet":
+        """Build from engineering units, every value checked (type, shape, sign).
 
         Accepted forms per error kind (scalars broadcast to the field's shape):
 
@@ -139,32 +141,48 @@ class ErrorSet:
         * disc profile / pitch: ``{harmonics: [{order, amplitude_um, phase_deg, disc}]}``
           meaning amplitude sin(order theta + phase) on disc 1, 2 or both (disc
           omitted), and/or ``{tooth_um: [[39 values], [39 values]]}``.
+
+        ``where`` is the dotted path of the mapping in its config, for the messages.
+        With ``geometry`` (an :class:`~rvmodel.geometry.RVGeometry`) every magnitude
+        is also checked against the dimension of the reducer it would use up
+        (:func:`error_bound`), e.g. a cam eccentricity error against the cam's own
+        eccentricity.
+
+        >>> from rvmodel.geometry import RVGeometry
+        >>> ErrorSet.from_dict({"cam_eccentricity": {"magnitude_um": 2000}}, "config.errors", RVGeometry())
+        Traceback (most recent call last):
+        ...
+        ValueError: config.errors.cam_eccentricity.magnitude_um: expected a magnitude < 1500 um (the eccentricity of the cams, 1.5 mm: the cycloid teeth are twice as deep), got 2000
         """
-        values = dict(values or {})
-        unknown = set(values) - set(ERROR_FIELDS)
-        if unknown:
-            raise ValueError(f"errors: unknown error type(s) {sorted(unknown)}; expected some of {sorted(ERROR_FIELDS)}")
+        values = mapping(values, where, ERROR_FIELDS)
         kwargs: dict[str, object] = {}
         for name, spec in values.items():
             kind, shape = ERROR_FIELDS[name]
             if spec is None:
                 continue
-            if not isinstance(spec, dict):
-                raise ValueError(f"errors.{name}: expected a mapping, got {spec!r}")
-            if kind == "polar":
-                _check_keys(name, spec, {"magnitude_um", "phase_deg"})
-                kwargs[name] = _broadcast(name + ".magnitude_um", spec.get("magnitude_um", 0.0), shape) * UM
-                kwargs[name + "_phase"] = np.radians(_broadcast(name + ".phase_deg", spec.get("phase_deg", 0.0), shape))
-            elif kind == "clearance":
-                _check_keys(name, spec, {"clearance_um"})
-                kwargs[name] = _broadcast(name + ".clearance_um", spec.get("clearance_um", 0.0), shape) * UM
-            elif kind == "deviation":
-                _check_keys(name, spec, {"deviation_um"})
-                kwargs[name] = _broadcast(name + ".deviation_um", spec.get("deviation_um", 0.0), shape) * UM
-            else:
-                _check_keys(name, spec, {"harmonics", "tooth_um"})
-                cos, sin = _profile_coefficients(name, spec)
+            here = f"{where}.{name}"
+            bound = {}
+            if geometry is not None:
+                limit, why = error_bound(name, geometry)
+                bound = {"below": limit / UM, "absolute": kind == "deviation", "unit": "um", "why": why}
+            if kind == "profile":
+                spec = mapping(spec, here, {"harmonics", "tooth_um"})
+                cos, sin = _profile_coefficients(here, spec)
+                if bound:
+                    _check_profile(here, cos, sin, bound)
                 kwargs[name + "_cos"], kwargs[name + "_sin"] = cos, sin
+                continue
+            key = {"polar": "magnitude_um", "clearance": "clearance_um", "deviation": "deviation_um"}[kind]
+            spec = mapping(spec, here, {key, "phase_deg"} if kind == "polar" else {key})
+            sign = {} if kind == "deviation" else {"at_least": 0.0}
+            value = number_array(spec.get(key, 0.0), f"{here}.{key}", shape, **sign)
+            if bound:
+                number_array(value if np.ndim(spec.get(key, 0.0)) else float(value.flat[0]), f"{here}.{key}",
+                             shape, **bound)
+            kwargs[name] = value * UM
+            if kind == "polar":
+                kwargs[name + "_phase"] = np.radians(number_array(spec.get("phase_deg", 0.0), f"{here}.phase_deg",
+                                                                  shape))
         for key, value in kwargs.items():
             if np.ndim(value) == 0:
                 kwargs[key] = float(value)
@@ -220,24 +238,51 @@ class ErrorSet:
                    for f in fields(self) if not f.name.endswith("_phase"))
 
 
-def _check_keys(name, spec, allowed):
-    unknown = set(spec) - allowed
-    if unknown:
-        raise ValueError(f"errors.{name}: unknown key(s) {sorted(unknown)}; expected some of {sorted(allowed)}")
+#: The dimension of the reducer that bounds each error source's magnitude: a deviation
+#: that large would take the parts out of mesh or out of their seats.  First-stage
+#: errors are bounded by the gears' module (one module of runout takes a tooth out of
+#: mesh), the pin radius error by the pin radius, every other error of the cycloid
+#: stage by the cams' eccentricity (the cycloid teeth are 2 e deep).  An error type
+#: added to ERROR_FIELDS needs its entry here.
+ERROR_BOUNDS: dict[str, str] = {
+    "sun_eccentricity": "module", "sun_assembly": "module", "planet_eccentricity": "module",
+    "pin_radius": "pin_radius",
+    **{name: "eccentricity" for name in ("cam_eccentricity", "disc_bore", "carrier_hole", "carrier_assembly",
+                                         "crank_hole_clearance", "carrier_clearance", "cam_bore_clearance",
+                                         "pin_radial", "pin_pitch", "disc_profile_radial", "disc_pitch")},
+}
+
+_BOUND_REASONS = {
+    "module": "the gears' module, {mm:g} mm: a larger runout takes the teeth out of mesh",
+    "pin_radius": "the pin radius, {mm:g} mm",
+    "eccentricity": "the eccentricity of the cams, {mm:g} mm: the cycloid teeth are twice as deep",
+}
 
 
-def _broadcast(where: str, value, shape) -> np.ndarray:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"errors.{where}: expected numbers, got {value!r}") from None
-    if array.ndim == 0:
-        return np.full(shape, float(array)) if shape else array
-    if array.shape != tuple(shape):
-        raise ValueError(f"errors.{where}: expected a scalar or shape {tuple(shape)}, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"errors.{where}: expected finite numbers")
-    return array
+def error_bound(name: str, geometry) -> tuple[float, str]:
+    """The bound (m) of error source ``name``'s magnitude in ``geometry``, and its reason.
+
+    >>> from rvmodel.geometry import RVGeometry
+    >>> error_bound("pin_radius", RVGeometry())
+    (0.003, 'the pin radius, 3 mm')
+    """
+    dimension = ERROR_BOUNDS[name]
+    value = {"module": geometry.module, "pin_radius": geometry.pin_radius,
+             "eccentricity": geometry.eccentricity}[dimension]
+    return value, _BOUND_REASONS[dimension].format(mm=value * 1e3)
+
+
+def _check_profile(where: str, cos: np.ndarray, sin: np.ndarray, bound: dict) -> None:
+    """The profile series, evaluated finely over each disc, against its bound (um)."""
+    theta = np.linspace(0.0, 2 * np.pi, 16 * N_DISC_TEETH, endpoint=False)
+    n = np.arange(N_PROFILE_ORDERS)[:, None]
+    basis_cos, basis_sin = np.cos(n * theta), np.sin(n * theta)
+    for j in range(N_DISCS):
+        profile = np.abs(cos[j] @ basis_cos + sin[j] @ basis_sin) / UM
+        k = int(np.argmax(profile))
+        if not profile[k] < bound["below"]:
+            raise ValueError(f"{where}: the deviation reaches {profile[k]:.6g} um on disc {j + 1} at "
+                             f"{np.degrees(theta[k]):.4g} deg; expected < {bound['below']:g} um ({bound['why']})")
 
 
 def tooth_values_to_fourier(tooth_values: np.ndarray, offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -262,19 +307,20 @@ def tooth_values_to_fourier(tooth_values: np.ndarray, offset: float = 0.0) -> tu
 def _profile_coefficients(name: str, spec: dict) -> tuple[np.ndarray, np.ndarray]:
     cos = np.zeros((N_DISCS, N_PROFILE_ORDERS))
     sin = np.zeros((N_DISCS, N_PROFILE_ORDERS))
-    for index, harmonic in enumerate(spec.get("harmonics", []) or []):
+    harmonics = spec.get("harmonics") or []
+    if not isinstance(harmonics, list):
+        raise ValueError(f"{name}.harmonics: expected a list of {{order, amplitude_um, phase_deg, disc}}, "
+                         f"got {harmonics!r}")
+    for index, harmonic in enumerate(harmonics):
         where = f"{name}.harmonics[{index}]"
-        if not isinstance(harmonic, dict):
-            raise ValueError(f"errors.{where}: expected a mapping with order, amplitude_um, phase_deg")
-        _check_keys(where, harmonic, {"order", "amplitude_um", "phase_deg", "disc"})
-        order = harmonic.get("order")
-        if not isinstance(order, int) or not 0 <= order < N_PROFILE_ORDERS:
-            raise ValueError(f"errors.{where}.order: expected an integer 0..{N_PROFILE_ORDERS - 1}, got {order!r}")
-        amplitude = float(harmonic.get("amplitude_um", 0.0)) * UM
-        phase = math.radians(float(harmonic.get("phase_deg", 0.0)))
+        harmonic = mapping(harmonic, where, {"order", "amplitude_um", "phase_deg", "disc"}, {"order"})
+        order = integer(harmonic["order"], f"{where}.order", at_least=0, at_most=N_PROFILE_ORDERS - 1,
+                        why=f"the orders a {N_DISC_TEETH}-tooth profile has")
+        amplitude = number(harmonic.get("amplitude_um", 0.0), f"{where}.amplitude_um") * UM
+        phase = math.radians(number(harmonic.get("phase_deg", 0.0), f"{where}.phase_deg"))
         disc = harmonic.get("disc")
-        if disc not in (None, 1, 2):
-            raise ValueError(f"errors.{where}.disc: expected 1, 2 or omitted (both), got {disc!r}")
+        if disc is not None:
+            disc = choice(disc, f"{where}.disc", (1, 2))
         discs = range(N_DISCS) if disc is None else [disc - 1]
         for j in discs:
             # A sin(n theta + p) = A sin p cos(n theta) + A cos p sin(n theta)
@@ -282,7 +328,7 @@ def _profile_coefficients(name: str, spec: dict) -> tuple[np.ndarray, np.ndarray
             if order > 0:  # order 0 is the constant offset A sin(p)
                 sin[j, order] += amplitude * math.cos(phase)
     if "tooth_um" in spec and spec["tooth_um"] is not None:
-        teeth = _broadcast(f"{name}.tooth_um", spec["tooth_um"], (N_DISCS, N_DISC_TEETH)) * UM
+        teeth = number_array(spec["tooth_um"], f"{name}.tooth_um", (N_DISCS, N_DISC_TEETH)) * UM
         for j in range(N_DISCS):
             c, s = tooth_values_to_fourier(teeth[j], offset=DISC_TOOTH_SPACE_OFFSET[j])
             cos[j] += c

@@ -115,6 +115,87 @@ class RVGeometry:
                              f"expected some of {sorted(cls.__dataclass_fields__)}")
         return cls(**converted)
 
+    @classmethod
+    def from_config(cls, values: dict | None, where: str = "geometry") -> "RVGeometry":
+        """Build from a config mapping in catalogue units, every value checked.
+
+        Lengths take ``_mm`` (the modifications also ``_um``), angles ``_deg``
+        (``planet_angles_deg`` three values, ``disc_phases_deg`` two); tooth counts
+        and profile shifts are plain numbers.  The element list of the model is
+        built for 40 pins and a 39-tooth disc, so those two counts are fixed.
+
+        >>> RVGeometry.from_config({"eccentricity_mm": 1.5}).eccentricity
+        0.0015
+        >>> RVGeometry.from_config({"pin_radius_mm": 7})
+        Traceback (most recent call last):
+        ...
+        ValueError: geometry.pin_radius_mm: expected < 6.00212 mm (half the pin spacing, or neighbouring pins overlap), got 7
+        """
+        from .validation import integer, mapping, number, number_array
+
+        lengths = ("module", "sun_face_width", "disc_face_width", "pin_circle_radius", "pin_radius",
+                   "pin_face_width", "eccentricity")
+        modifications = ("equidistant_modification", "radial_shift_modification")
+        allowed = ({f"{n}_mm" for n in lengths + modifications} | {f"{n}_um" for n in modifications}
+                   | {"pressure_angle_deg", "planet_angles_deg", "disc_phases_deg", "sun_teeth", "planet_teeth",
+                      "disc_teeth", "pin_count", "sun_profile_shift", "planet_profile_shift"})
+        values = mapping(values, where, allowed)
+        si: dict[str, object] = {}
+        for name in lengths:
+            if f"{name}_mm" in values:
+                si[name] = number(values[f"{name}_mm"], f"{where}.{name}_mm", above=0.0, at_most=1000.0, unit="mm",
+                                  why="a reducer this model describes is well under a metre across") * 1e-3
+        for name in ("sun_teeth", "planet_teeth"):
+            if name in values:
+                si[name] = integer(values[name], f"{where}.{name}", at_least=6, at_most=200,
+                                   why="a gear of the first stage")
+        for name, fixed in (("pin_count", 40), ("disc_teeth", 39)):
+            if name in values:
+                si[name] = integer(values[name], f"{where}.{name}", at_least=fixed, at_most=fixed,
+                                   why="the model's element list is built for 40 pins and a 39-tooth disc")
+        for name in ("sun_profile_shift", "planet_profile_shift"):
+            if name in values:
+                si[name] = number(values[name], f"{where}.{name}", at_least=-1.0, at_most=1.0,
+                                  why="a profile shift coefficient, in modules")
+        if "pressure_angle_deg" in values:
+            si["pressure_angle"] = math.radians(number(values["pressure_angle_deg"], f"{where}.pressure_angle_deg",
+                                                       above=0.0, below=45.0, unit="deg"))
+        for name, count in (("planet_angles", 3), ("disc_phases", 2)):
+            if f"{name}_deg" in values:
+                si[name] = tuple(np.radians(number_array(values[f"{name}_deg"], f"{where}.{name}_deg",
+                                                         (count,))).tolist())
+        base = cls._checked(si, where)
+        for name, limit, why in (("equidistant_modification", base.pin_radius, "the pin radius"),
+                                 ("radial_shift_modification", base.eccentricity, "the eccentricity")):
+            given = [key for key in (f"{name}_mm", f"{name}_um") if key in values]
+            if len(given) > 1:
+                raise ValueError(f"{where}.{given[1]}: {name} is already given as {given[0]}")
+            for key in given:
+                scale = 1e-3 if key.endswith("_mm") else 1e-6
+                bound = limit / scale
+                si[name] = scale * number(values[key], f"{where}.{key}", above=-bound, below=bound,
+                                          unit=key[-2:], why=f"{why}, {limit * 1e3:g} mm")
+        spacing = base.pin_circle_radius * math.sin(math.pi / base.pin_count)
+        if not base.pin_radius < spacing:
+            key = "pin_radius_mm" if "pin_radius_mm" in values else "pin_circle_radius_mm"
+            raise ValueError(f"{where}.{key}: expected < {spacing * 1e3:g} mm (half the pin spacing, or "
+                             f"neighbouring pins overlap), got {values[key]!r}")
+        geometry = cls._checked(si, where)
+        # the crank bores must lie inside the disc, within its tooth roots
+        root = geometry.pin_circle_radius - geometry.pin_radius - 2 * geometry.eccentricity
+        if not geometry.crank_axis_radius < root:
+            raise ValueError(f"{where}: the crank axes (radius {geometry.crank_axis_radius * 1e3:g} mm, from "
+                             f"module_mm and the tooth counts) must lie inside the disc's root circle "
+                             f"({root * 1e3:g} mm)")
+        return geometry
+
+    @classmethod
+    def _checked(cls, si: dict, where: str) -> "RVGeometry":
+        try:
+            return cls(**si)
+        except ValueError as error:  # the constructor's checks, which involve several fields
+            raise ValueError(str(error).replace("geometry.", f"{where}.", 1)) from None
+
     # -- first stage -----------------------------------------------------------------
     @cached_property
     def operating_pressure_angle(self) -> float:

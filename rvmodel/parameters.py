@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields, replace, asdict
 import math
 
 from .geometry import RVGeometry
+from .validation import choice, mapping, number
 
 __all__ = [
     "ContactStiffness", "BodyInertia", "MassEstimateAssumptions", "estimate_inertia",
@@ -28,6 +29,12 @@ STEEL_DENSITY = 7850.0  # kg/m^3
 #: Readings of the source's Palmgren stiffness k = C P^0.1, as the factor they put on C in
 #: P = (C delta)^(10/9): the secant (P = k delta, the default) or the slope (dP/ddelta = k).
 PALMGREN_READINGS = {"secant": 1.0, "slope": 0.9}
+
+#: Bounds of the operating point a config may ask for: the RV-80E's momentary maximum
+#: torque (5 x the rated 784 N m) and an output speed whose input speed (81 x) is far
+#: beyond the catalogue's.
+MOMENTARY_MAX_TORQUE_N_M = 3920.0
+MAX_OUTPUT_SPEED_RPM = 100.0
 
 
 @dataclass(frozen=True)
@@ -247,39 +254,62 @@ class ReducerParameters:
         return cls()
 
     @classmethod
-    def from_dict(cls, values: dict | None) -> "ReducerParameters":
-        """Build from a config mapping with optional sections ``geometry`` (mm, deg),
-        ``stiffness`` (source units), ``inertia`` (kg, kg m^2, or the string
-        ``spec_reference``) and the scalar fields.
+    def from_dict(cls, values: dict | None, where: str = "parameters") -> "ReducerParameters":
+        """Build from a config mapping with optional sections ``geometry`` (mm, deg;
+        :meth:`RVGeometry.from_config`), ``stiffness`` (source units), ``inertia``
+        (kg, kg m^2, or the string ``spec_reference``) and the scalar fields, every
+        value checked; ``where`` is the mapping's dotted path, for the messages.
 
         >>> ReducerParameters.from_dict({"damping_ratio": 0.02}).damping_ratio
         0.02
+        >>> ReducerParameters.from_dict({"damping_ratio": True})
+        Traceback (most recent call last):
+        ...
+        ValueError: parameters.damping_ratio: expected a number, got True
         """
-        values = dict(values or {})
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"parameters: unknown field(s) {sorted(unknown)}; expected some of {sorted(known)}")
-        geometry = RVGeometry.from_engineering(**values.pop("geometry", {}) or {})
-        stiffness_values = values.pop("stiffness", {}) or {}
-        unknown = set(stiffness_values) - {f.name for f in fields(ContactStiffness)}
-        if unknown:
-            raise ValueError(f"parameters.stiffness: unknown field(s) {sorted(unknown)}")
-        stiffness = ContactStiffness(**stiffness_values)
-        inertia_values = values.pop("inertia", None)
+        values = mapping(values, where, {f.name for f in fields(cls)})
+        geometry = RVGeometry.from_config(values.get("geometry"), f"{where}.geometry")
+        stiffness_values = mapping(values.get("stiffness"), f"{where}.stiffness",
+                                   {f.name for f in fields(ContactStiffness)})
+        stiffness = ContactStiffness(**{
+            name: number(value, f"{where}.stiffness.{name}", above=0.0, below=1e9,
+                         why="over a thousand times the source's stiffest element")
+            for name, value in stiffness_values.items()})
+        inertia_values = values.get("inertia")
         if inertia_values is None:
             inertia = estimate_inertia(geometry)
         elif inertia_values == "spec_reference":
             inertia = BodyInertia.spec_reference()
         elif isinstance(inertia_values, dict):
-            unknown = set(inertia_values) - {f.name for f in fields(BodyInertia)}
-            if unknown:
-                raise ValueError(f"parameters.inertia: unknown field(s) {sorted(unknown)}")
-            inertia = replace(estimate_inertia(geometry), **inertia_values)
+            inertia_values = mapping(inertia_values, f"{where}.inertia", {f.name for f in fields(BodyInertia)})
+            inertia = replace(estimate_inertia(geometry), **{
+                name: number(value, f"{where}.inertia.{name}", above=0.0, at_most=100.0,
+                             why="kg or kg m^2; the whole RV-80E weighs about 20 kg")
+                for name, value in inertia_values.items()})
         else:
-            raise ValueError("parameters.inertia: expected a mapping of masses and inertias or 'spec_reference', "
+            raise ValueError(f"{where}.inertia: expected a mapping of masses and inertias or 'spec_reference', "
                              f"got {inertia_values!r}")
-        return cls(geometry=geometry, stiffness=stiffness, inertia=inertia, **values)
+        scalars = {}
+        if "damping_ratio" in values:
+            scalars["damping_ratio"] = number(values["damping_ratio"], f"{where}.damping_ratio", at_least=0.0,
+                                              at_most=1.0, why="critical damping")
+        if "damping_ramp_depth" in values:
+            scalars["damping_ramp_depth"] = number(
+                values["damping_ramp_depth"], f"{where}.damping_ramp_depth", above=0.0, at_most=1e-5, unit="m",
+                why="10 um, more than any contact's deflection at the rated load")
+        # the regularisation springs must stay orders of magnitude below the contacts
+        linear = stiffness.sun_support_n_per_mm * 1e3
+        for name, bound, unit in (("regularisation_translation", 1e-3 * linear, "N/m"),
+                                  ("regularisation_rotation", 1e-3 * linear * geometry.pin_circle_radius ** 2,
+                                   "N m/rad")):
+            if name in values:
+                scalars[name] = number(values[name], f"{where}.{name}", above=0.0, below=bound, unit=unit,
+                                       why="1e-3 of the sun support's stiffness, at the pin circle for a rotation")
+        from .elements import CLEARANCE_SHAPES
+        for name, allowed in (("clearance_shape", CLEARANCE_SHAPES), ("palmgren_reading", PALMGREN_READINGS)):
+            if name in values:
+                scalars[name] = choice(values[name], f"{where}.{name}", allowed)
+        return cls(geometry=geometry, stiffness=stiffness, inertia=inertia, **scalars)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -303,6 +333,8 @@ class OperatingPoint:
     load_inertia: float = 0.0
 
     def __post_init__(self):
+        for name in ("load_torque", "output_speed_rpm", "load_inertia"):  # 784 and 784.0 are one load
+            object.__setattr__(self, name, float(getattr(self, name)))
         if not self.load_torque >= 0:
             raise ValueError(f"operating.load_torque: expected >= 0 N m, got {self.load_torque!r}")
         if not self.output_speed_rpm > 0:
@@ -316,11 +348,25 @@ class OperatingPoint:
         return self.output_speed_rpm * 2 * math.pi / 60
 
     @classmethod
-    def from_dict(cls, values: dict | None) -> "OperatingPoint":
-        aliases = {"load_torque_n_m": "load_torque", "load_inertia_kg_m2": "load_inertia"}
-        values = {aliases.get(k, k): v for k, v in (values or {}).items()}
-        unknown = set(values) - {f.name for f in fields(cls)}
-        if unknown:
-            raise ValueError(f"operating: unknown field(s) {sorted(unknown)}; "
-                             "expected load_torque_n_m, output_speed_rpm, load_inertia_kg_m2")
-        return cls(**values)
+    def from_dict(cls, values: dict | None, where: str = "operating") -> "OperatingPoint":
+        """Build from a config mapping (``load_torque_n_m``, ``output_speed_rpm``,
+        ``load_inertia_kg_m2``), every value checked and made a float.
+
+        >>> OperatingPoint.from_dict({"load_torque_n_m": 392}).load_torque
+        392.0
+        """
+        values = mapping(values, where, {"load_torque_n_m", "output_speed_rpm", "load_inertia_kg_m2"})
+        checked = {}
+        if "load_torque_n_m" in values:
+            checked["load_torque"] = number(values["load_torque_n_m"], f"{where}.load_torque_n_m", at_least=0.0,
+                                            at_most=MOMENTARY_MAX_TORQUE_N_M, unit="N m",
+                                            why="the RV-80E's momentary maximum, 5 x the rated 784 N m")
+        if "output_speed_rpm" in values:
+            checked["output_speed_rpm"] = number(values["output_speed_rpm"], f"{where}.output_speed_rpm",
+                                                 above=0.0, at_most=MAX_OUTPUT_SPEED_RPM, unit="rpm",
+                                                 why="8100 rpm at the input, beyond the catalogue's range")
+        if "load_inertia_kg_m2" in values:
+            checked["load_inertia"] = number(values["load_inertia_kg_m2"], f"{where}.load_inertia_kg_m2",
+                                             at_least=0.0, at_most=1e4, unit="kg m^2",
+                                             why="no load a reducer of this size could turn")
+        return cls(**checked)

@@ -12,8 +12,19 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .metrics import ARCSEC_PER_RAD, PIN_PASSING_ORDER, aliased_order  # noqa: E402
+from .tables import atomic_write  # noqa: E402
 
 __all__ = ["plot_te", "plot_stiffness"]
+
+
+def _save(fig, path) -> Path:
+    """The figure as a PNG at ``path``, written atomically (never a truncated file)."""
+    path = Path(path)
+    try:
+        atomic_write(path, lambda sink: fig.savefig(sink, format="png", dpi=120))
+    finally:
+        plt.close(fig)
+    return path
 
 
 def plot_te(output_angle_rad, te_rad, path, title: str = "") -> Path:
@@ -69,11 +80,7 @@ def plot_te(output_angle_rad, te_rad, path, title: str = "") -> Path:
                   "higher orders fold back below it", fontsize=9)
     if ax2.get_legend_handles_labels()[0]:
         ax2.legend(loc="upper right", fontsize=7)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_stiffness(load_torque_n_m, wind_up_arcmin, path, catalogue_stiffness=None) -> Path:
@@ -87,8 +94,4 @@ def plot_stiffness(load_torque_n_m, wind_up_arcmin, path, catalogue_stiffness=No
         title += f"\n50-100 % slope: {catalogue_stiffness:.0f} N m/arcmin"
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

@@ -9,15 +9,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
+import numbers
 
 from .errors import ErrorSet
 from .metrics import te_metrics
 from .model import build_model
 from .parameters import OperatingPoint, ReducerParameters
 from .solvers import ConvergenceError, SolverResult, solve_dynamic, solve_dynamic_batch, solve_quasistatic
+from .validation import choice, integer, mapping, number, read_yaml
 
-__all__ = ["SOLVERS", "simulate", "run_metrics", "run_metrics_batch", "SimulationConfig", "load_simulation_config"]
+__all__ = ["SOLVERS", "simulate", "run_metrics", "run_metrics_batch", "SimulationConfig", "load_simulation_config",
+           "normalised_config"]
 
 SOLVERS = {"quasistatic": solve_quasistatic, "dynamic": solve_dynamic}
 
@@ -94,39 +96,84 @@ class SimulationConfig:
     solver_options: dict = field(default_factory=dict)
 
     @classmethod
-    def from_dict(cls, config: dict | None) -> "SimulationConfig":
-        config = dict(config or {})
-        allowed = {"operating", "solver", "parameters", "errors"}
-        unknown = set(config) - allowed
-        if unknown:
-            raise ValueError(f"config: unknown section(s) {sorted(unknown)}; expected some of {sorted(allowed)}")
-        solver = dict(config.get("solver") or {})
-        name = solver.pop("name", "quasistatic")
-        if name not in SOLVERS:
-            raise ValueError(f"config.solver.name: expected one of {sorted(SOLVERS)}, got {name!r}")
-        allowed_options = set(SOLVERS[name].__kwdefaults__)
-        unknown = set(solver) - allowed_options
-        if unknown:
-            raise ValueError(f"config.solver: unknown option(s) {sorted(unknown)} for the {name} solver; "
-                             f"expected some of {sorted(allowed_options)}")
-        return cls(parameters=ReducerParameters.from_dict(config.get("parameters")),
-                   errors=ErrorSet.from_dict(config.get("errors")),
-                   operating=OperatingPoint.from_dict(config.get("operating")),
-                   solver=name, solver_options=solver)
+    def from_dict(cls, config: dict | None, where: str = "config") -> "SimulationConfig":
+        """Validate ``config`` completely (every key, type, range, and each error's
+        magnitude against the geometry it would use up) and build the configuration.
+        Raises ValueError naming the dotted field, e.g. ``config.solver.steps_per_crank_rev``.
+
+        >>> SimulationConfig.from_dict({"operating": {"load_torque_n_m": 784}}).operating.load_torque
+        784.0
+        >>> SimulationConfig.from_dict({"errors": {"cam_eccentricity": {"magnitude_um": 1e6}}})
+        Traceback (most recent call last):
+        ...
+        ValueError: config.errors.cam_eccentricity.magnitude_um: expected a magnitude < 1500 um (the eccentricity of the cams, 1.5 mm: the cycloid teeth are twice as deep), got 1e+06
+        """
+        config = mapping(config, where, {"operating", "solver", "parameters", "errors"})
+        name, options = _solver_options(config.get("solver"), f"{where}.solver")
+        parameters = ReducerParameters.from_dict(config.get("parameters"), f"{where}.parameters")
+        return cls(parameters=parameters,
+                   errors=ErrorSet.from_dict(config.get("errors"), f"{where}.errors", parameters.geometry),
+                   operating=OperatingPoint.from_dict(config.get("operating"), f"{where}.operating"),
+                   solver=name, solver_options=options)
 
     def run(self) -> SolverResult:
         return simulate(self.errors, self.parameters, self.operating, self.solver, **self.solver_options)
 
 
+#: Integer-valued fields of a simulation config; every other number is a float.
+_INTEGER_KEYS = frozenset({"steps_per_crank_rev", "max_iter", "load_ramp_steps", "max_refinements",
+                           "min_refinements", "sun_teeth", "planet_teeth", "disc_teeth", "pin_count", "order",
+                           "disc"})
+
+
+def _solver_options(solver, where: str) -> tuple[str, dict]:
+    """The solver's name and its options, each checked (the dynamic solver's by
+    :func:`~rvmodel.solvers.dynamic.check_dynamic_options`)."""
+    from .solvers.dynamic import check_dynamic_options
+    solver = dict(mapping(solver, where, {"name", *set().union(*(f.__kwdefaults__ for f in SOLVERS.values()))}))
+    name = choice(solver.pop("name", "quasistatic"), f"{where}.name", sorted(SOLVERS))
+    mapping(solver, where, SOLVERS[name].__kwdefaults__)  # options of the other solver are refused
+    options = {}
+    for key, value in solver.items():
+        here = f"{where}.{key}"
+        if key == "steps_per_crank_rev":
+            options[key] = integer(value, here, at_least=4, at_most=100_000)
+        elif key in ("max_iter", "load_ramp_steps"):
+            options[key] = integer(value, here, at_least=1, at_most=10_000)
+        elif key in ("xtol", "ftol"):
+            options[key] = number(value, here, above=0.0, below=1.0)
+        elif key == "predictor" or (key == "resolution_tolerance_arcsec" and value is None):
+            options[key] = value
+        elif key in ("max_refinements", "min_refinements"):
+            options[key] = integer(value, here, at_least=0, at_most=20)
+        else:
+            options[key] = number(value, here)
+    if name == "dynamic":
+        check_dynamic_options(f"{where}.", **{k: v for k, v in options.items()
+                                              if k not in ("steps_per_crank_rev", "xtol", "ftol", "max_iter")})
+    return name, options
+
+
+def normalised_config(config: dict) -> dict:
+    """A copy of a simulation config mapping with every number a float but the
+    integer fields, so that ``784`` and ``784.0`` give the same metadata and hash.
+
+    >>> normalised_config({"operating": {"load_torque_n_m": 784}, "solver": {"steps_per_crank_rev": 64}})
+    {'operating': {'load_torque_n_m': 784.0}, 'solver': {'steps_per_crank_rev': 64}}
+    """
+    def walk(value, key=None):
+        if isinstance(value, dict):
+            return {k: walk(v, k) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [walk(v, key) for v in value]
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            return value
+        return int(value) if key in _INTEGER_KEYS else float(value)
+    return walk(config)
+
+
 def load_simulation_config(path: str | Path | None) -> SimulationConfig:
-    """Read a YAML config file (or the defaults when ``path`` is None)."""
+    """Read and validate a YAML config file (or the defaults when ``path`` is None)."""
     if path is None:
         return SimulationConfig()
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"config: no such file {str(path)!r}")
-    with open(path) as handle:
-        data = yaml.safe_load(handle) or {}
-    if not isinstance(data, dict):
-        raise ValueError(f"config: {path} must hold a mapping at the top level")
-    return SimulationConfig.from_dict(data)
+    return SimulationConfig.from_dict(read_yaml(path, "config"))

@@ -364,7 +364,8 @@ def _column_array(column: pd.Series, field: pa.Field) -> pa.Array:
         raise ValueError(f"column {name!r} cannot be stored as {field.type}: {error}") from None
     if _kind(array.type) == "null":
         array = pa.nulls(len(array), type=field.type)
-    elif _kind(array.type) != _kind(field.type):
+    elif _kind(array.type) != _kind(field.type) and (_kind(array.type), _kind(field.type)) != ("integer", "floating"):
+        # integers are exact floats (the safe cast below refuses any beyond 2**53); the reverse is refused
         raise ValueError(f"column {name!r} has type {array.type}, but the schema expects {field.type}")
     try:
         array = array.cast(field.type, safe=True)

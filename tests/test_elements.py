@@ -71,15 +71,15 @@ def test_newton_failure_raises_instead_of_returning_nan():
 
 # -- error set ---------------------------------------------------------------------------------
 def test_error_set_rejects_unknown_names_wrong_shapes_and_negative_clearances():
-    with pytest.raises(ValueError, match="unknown error type.*cam_eccentricty"):
+    with pytest.raises(ValueError, match=r"errors\.cam_eccentricty: unknown key"):
         ErrorSet.from_dict({"cam_eccentricty": {"magnitude_um": 1}})
-    with pytest.raises(ValueError, match=r"pin_radial.deviation_um: expected a scalar or shape \(40,\)"):
+    with pytest.raises(ValueError, match=r"pin_radial.deviation_um: expected a number or shape \(40,\)"):
         ErrorSet.from_dict({"pin_radial": {"deviation_um": [1, 2, 3]}})
-    with pytest.raises(ValueError, match="cam_bore_clearance.*must be >= 0"):
+    with pytest.raises(ValueError, match=r"cam_bore_clearance.clearance_um: expected >= 0"):
         ErrorSet.from_dict({"cam_bore_clearance": {"clearance_um": -1}})
-    with pytest.raises(ValueError, match="unknown key.*magnitude"):
+    with pytest.raises(ValueError, match=r"carrier_clearance.magnitude_um: unknown key"):
         ErrorSet.from_dict({"carrier_clearance": {"magnitude_um": 1}})
-    with pytest.raises(ValueError, match="order: expected an integer"):
+    with pytest.raises(ValueError, match=r"order: expected <= 19"):
         ErrorSet.from_dict({"disc_pitch": {"harmonics": [{"order": 25, "amplitude_um": 1}]}})
 
 

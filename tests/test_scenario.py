@@ -50,7 +50,7 @@ def test_example_round_trips_and_hashes_stably():
     ("error_types.cam_bore_clearance.distribution.low", -1.0, "scenario.error_types.cam_bore_clearance.distribution.low"),
     ("error_types.gear_wobble", {"distribution": {"kind": "normal", "mean": 0, "sd": 1}}, "scenario.error_types.gear_wobble"),
     ("operating.load_torque_n_m", -5.0, "scenario.operating.load_torque_n_m"),
-    ("operating.speed", 3.0, "scenario.operating"),
+    ("operating.speed", 3.0, "scenario.operating.speed"),
     ("solver.name", "euler", "scenario.solver.name"),
     ("solver.steps_per_crank_rev", 2.5, "scenario.solver.steps_per_crank_rev"),
     ("solver.max_refinements", 2, "scenario.solver.max_refinements"),  # not for the quasi-static solver
@@ -58,7 +58,7 @@ def test_example_round_trips_and_hashes_stably():
     ("solver", {"name": "dynamic", "numerical_damping": 0.5}, "scenario.solver.numerical_damping"),
     ("solver", {"name": "dynamic", "max_refinements": 1.5}, "scenario.solver.max_refinements"),
     ("solver", {"name": "dynamic", "run_in_revolutions": -0.1}, "scenario.solver.run_in_revolutions"),
-    ("solver", {"name": "dynamic", "min_refinements": 1}, "scenario.solver"),
+    ("solver", {"name": "dynamic", "min_refinements": 1}, "scenario.solver.min_refinements"),
     ("seeds.sobol", -1, "scenario.seeds.sobol"),
     ("spec_limit_arcsec", "tight", "scenario.spec_limit_arcsec"),
     ("local.magnitudes_um", [1.0, 0.0], "scenario.local.magnitudes_um[1]"),

@@ -36,6 +36,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .local import NOMINAL_PREFIX  # noqa: E402
+from ..tables import atomic_write  # noqa: E402
 
 __all__ = ["plot_local_ranking", "plot_sensitivity_curves", "plot_sobol_ranking", "plot_te_distribution",
            "plot_assembly_comparison"]
@@ -45,10 +46,13 @@ _METRIC_TITLES = {"te_max_abs": "max |TE|", "te_p2p": "peak-to-peak TE"}
 
 def _save(figure, path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # no timestamp in the file, so reruns give identical bytes
-    figure.savefig(path, dpi=120, bbox_inches="tight", metadata={"Software": None} if path.suffix == ".png" else None)
-    plt.close(figure)
+    kind = path.suffix.lstrip(".").lower() or "png"
+    # no timestamp in the file, so reruns give identical bytes; written atomically
+    try:
+        atomic_write(path, lambda sink: figure.savefig(sink, format=kind, dpi=120, bbox_inches="tight",
+                                                       metadata={"Software": None} if kind == "png" else None))
+    finally:
+        plt.close(figure)
     return path
 
 

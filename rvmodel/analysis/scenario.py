@@ -79,16 +79,18 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, field
 import math
-import numbers
 from pathlib import Path
 
 import numpy as np
-import yaml
 from scipy import stats
 
+from ..errors import error_bound
+from ..geometry import RVGeometry
+from ..parameters import OperatingPoint
 from ..simulation import SOLVERS
 from ..solvers.dynamic import check_dynamic_options
 from ..tables import scenario_hash
+from ..validation import boolean, choice, integer, mapping, number, read_yaml
 from .catalogue import CLEARANCE_TYPES, DEFAULT_CAM_PHASE_READING, ERROR_TYPES, cam_phase_table
 from .runner import LIMIT_METRICS
 
@@ -143,38 +145,29 @@ EXAMPLE_SCENARIO: dict = {
 }
 
 
-# -- validation helpers: each raises ValueError naming the field ------------------------
-
-def _mapping(value, where: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
-    if not isinstance(value, dict):
-        raise ValueError(f"{where}: expected a mapping, got {value!r}")
-    unknown = set(value) - allowed
-    if unknown:
-        raise ValueError(f"{where}: unknown field(s) {sorted(map(str, unknown))}; expected some of {sorted(allowed)}")
-    missing = required - set(value)
-    if missing:
-        raise ValueError(f"{where}.{sorted(missing)[0]}: required field is missing")
-    return value
+#: Bounds of the study's sizes: beyond them a run would not end (or not fit in memory).
+MAX_SAMPLES = 10_000_000
+MAX_SEED = 2**32 - 1   # numpy's legacy seeding, which SALib uses, takes 32-bit seeds
 
 
-def _number(value, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ValueError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
-
-
-def _integer(value, where: str, minimum: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{where}: expected an integer, got {value!r}")
-    if minimum is not None and value < minimum:
-        raise ValueError(f"{where}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def _boolean(value, where: str) -> bool:
-    if not isinstance(value, bool):
-        raise ValueError(f"{where}: expected true or false, got {value!r}")
-    return value
+def _check_extent(type_id: str, distribution: "Distribution", where: str) -> None:
+    """The values a distribution gives (its bounds, or mean +- 6 sd for a normal) against the
+    bound of the error type in the reference geometry (:func:`rvmodel.errors.error_bound`)."""
+    limit, why = error_bound(type_id, RVGeometry())
+    limit_um = limit * 1e6
+    if distribution.kind == "normal":
+        extent = abs(distribution.mean) + 6 * distribution.sd
+        name = "mean" if abs(distribution.mean) >= 6 * distribution.sd else "sd"
+        shown = f"mean +- 6 sd reaches {extent:g} um"
+        if not extent < limit_um:
+            raise ValueError(f"{where}.{name}: expected values of magnitude < {limit_um:g} um ({why}); {shown}")
+        return
+    # truncnorm: its mean and sd too, or the cut normal degenerates to a bound
+    for name in ("high", "low", "mean", "sd"):
+        value = getattr(distribution, name)
+        if value is not None and not abs(value) < limit_um:
+            raise ValueError(f"{where}.{name}: expected values of magnitude < {limit_um:g} um ({why}); "
+                             f"got {value:g}")
 
 
 @dataclass(frozen=True)
@@ -192,12 +185,10 @@ class Distribution:
     def from_dict(cls, data, where: str) -> "Distribution":
         if not isinstance(data, dict):
             raise ValueError(f"{where}: expected a mapping such as {{kind: uniform, low: 0, high: 10}}, got {data!r}")
-        kind = data.get("kind")
-        if kind not in _DISTRIBUTION_FIELDS:
-            raise ValueError(f"{where}.kind: expected one of {sorted(_DISTRIBUTION_FIELDS)}, got {kind!r}")
+        kind = choice(data.get("kind"), f"{where}.kind", sorted(_DISTRIBUTION_FIELDS))
         names = _DISTRIBUTION_FIELDS[kind]
-        _mapping(data, where, {"kind", *names}, set(names))
-        values = {n: _number(data[n], f"{where}.{n}") for n in names}
+        mapping(data, where, {"kind", *names}, set(names))
+        values = {n: number(data[n], f"{where}.{n}") for n in names}
         if "high" in values and not values["high"] > values["low"]:
             raise ValueError(f"{where}.high: expected > low ({values['low']}), got {values['high']}")
         if "sd" in values and not values["sd"] > 0:
@@ -335,11 +326,11 @@ def _limits(raw, where: str) -> dict[str, Limit]:
         at = f"{where}.{metric}"
         if metric not in LIMIT_METRICS:
             raise ValueError(f"{at}: not a metric the runs produce; expected one of {list(LIMIT_METRICS)}")
-        bounds = _mapping(bounds, at, {"min", "max"})
+        bounds = mapping(bounds, at, {"min", "max"})
         if not bounds:
             raise ValueError(f"{at}: expected min and/or max")
-        lower = _number(bounds["min"], f"{at}.min") if "min" in bounds else None
-        upper = _number(bounds["max"], f"{at}.max") if "max" in bounds else None
+        lower = number(bounds["min"], f"{at}.min") if "min" in bounds else None
+        upper = number(bounds["max"], f"{at}.max") if "max" in bounds else None
         if lower is not None and upper is not None and not upper > lower:
             raise ValueError(f"{at}.max: expected > min ({lower}), got {upper}")
         limits[metric] = Limit(metric, lower, upper)
@@ -353,14 +344,14 @@ def _decide_section(raw, name: str, error_types, limits) -> dict | None:
     where = f"scenario.{name}"
     defaults = DECIDE_DEFAULTS[name]
     extra = {"target_yield", "target_ppm", "cost_weights", "metrics"} if name == "allocation" else set()
-    raw = _mapping(raw, where, set(defaults) | extra)
+    raw = mapping(raw, where, set(defaults) | extra)
     out = {}
     for key, default in defaults.items():
         value = raw.get(key, default)
         if key in _DECIDE_INTEGERS:
-            out[key] = _integer(value, f"{where}.{key}", _DECIDE_INTEGERS[key])
+            out[key] = integer(value, f"{where}.{key}", at_least=_DECIDE_INTEGERS[key])
         else:
-            out[key] = _number(value, f"{where}.{key}")
+            out[key] = number(value, f"{where}.{key}")
             if key in ("q_norm", "conf_level") and not 0 < out[key] <= (1 if key == "q_norm" else 1 - 1e-12):
                 raise ValueError(f"{where}.{key}: expected in (0, 1{']' if key == 'q_norm' else ')'}, got {value!r}")
     if name != "allocation":
@@ -371,20 +362,20 @@ def _decide_section(raw, name: str, error_types, limits) -> dict | None:
     targets = [k for k in ("target_yield", "target_ppm") if k in raw]
     if len(targets) != 1:
         raise ValueError(f"{where}: expected exactly one of target_yield, target_ppm, got {targets}")
-    target = _number(raw[targets[0]], f"{where}.{targets[0]}")
+    target = number(raw[targets[0]], f"{where}.{targets[0]}")
     probability = 1.0 - target if targets[0] == "target_yield" else 1e-6 * target
     if not 0 < probability < 1:
         raise ValueError(f"{where}.{targets[0]}: expected a yield in (0, 1) or a ppm in (0, 1e6), got {target!r}")
     out[targets[0]] = target
     out["target_failure_probability"] = probability
-    weights = _mapping(raw.get("cost_weights", {}), f"{where}.cost_weights", set(error_types))
+    weights = mapping(raw.get("cost_weights", {}), f"{where}.cost_weights", set(error_types))
     out["cost_weights"] = {t: 1.0 for t in error_types}
     for type_id, weight in weights.items():
-        out["cost_weights"][type_id] = _number(weight, f"{where}.cost_weights.{type_id}")
+        out["cost_weights"][type_id] = number(weight, f"{where}.cost_weights.{type_id}")
         if not out["cost_weights"][type_id] > 0:
             raise ValueError(f"{where}.cost_weights.{type_id}: expected > 0, got {weight!r}")
     metrics = raw.get("metrics", list(limits))
-    if not isinstance(metrics, list) or not metrics or any(m not in limits for m in metrics):
+    if not isinstance(metrics, list) or not metrics or any(not isinstance(m, str) or m not in limits for m in metrics):
         raise ValueError(f"{where}.metrics: expected a non-empty list of limited metric columns "
                          f"{list(limits)}, got {metrics!r}")
     out["metrics"] = list(metrics)
@@ -435,7 +426,7 @@ class Scenario:
                *DECIDE_DEFAULTS}
         # a limit is required: spec_limit_arcsec, or a limits section
         has_limits = isinstance(data, dict) and bool(data.get("limits"))
-        data = _mapping(data, "scenario", top, {"error_types"} | (set() if has_limits else {"spec_limit_arcsec"}))
+        data = mapping(data, "scenario", top, {"error_types"} | (set() if has_limits else {"spec_limit_arcsec"}))
         name = name if name is not None else data.get("name", "scenario")
         if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-." for c in name):
             raise ValueError(f"scenario.name: expected a non-empty name of letters, digits, '_', '-', '.', got {name!r}")
@@ -448,7 +439,7 @@ class Scenario:
             where = f"scenario.error_types.{type_id}"
             if type_id not in ERROR_TYPES:
                 raise ValueError(f"{where}: unknown error type; expected one of {sorted(ERROR_TYPES)}")
-            entry = _mapping(entry, where, {"mode", "distribution"}, {"distribution"})
+            entry = mapping(entry, where, {"mode", "distribution"}, {"distribution"})
             mode = entry.get("mode", "pattern")
             if mode not in MODES:
                 raise ValueError(f"{where}.mode: expected one of {list(MODES)}, got {mode!r}")
@@ -457,59 +448,59 @@ class Scenario:
                 field_name = "kind" if distribution.kind == "normal" else "low"
                 raise ValueError(f"{where}.distribution.{field_name}: a clearance cannot be negative; use uniform "
                                  f"or truncnorm with low >= 0")
+            _check_extent(type_id, distribution, f"{where}.distribution")
             error_types[type_id] = ErrorVariation(mode, distribution)
 
-        operating = _mapping(data.get("operating", {}), "scenario.operating", {"load_torque_n_m", "output_speed_rpm"})
-        load = _number(operating.get("load_torque_n_m", 784.0), "scenario.operating.load_torque_n_m")
-        if load < 0:
-            raise ValueError(f"scenario.operating.load_torque_n_m: expected >= 0, got {load}")
-        speed = _number(operating.get("output_speed_rpm", 15.0), "scenario.operating.output_speed_rpm")
-        if speed <= 0:
-            raise ValueError(f"scenario.operating.output_speed_rpm: expected > 0, got {speed}")
+        operating = mapping(data.get("operating", {}), "scenario.operating", {"load_torque_n_m", "output_speed_rpm"})
+        point = OperatingPoint.from_dict({"load_torque_n_m": 784.0, "output_speed_rpm": 15.0, **operating},
+                                         "scenario.operating")
+        load, speed = point.load_torque, point.output_speed_rpm
 
-        solver = _mapping(data.get("solver", {}), "scenario.solver",
+        solver = mapping(data.get("solver", {}), "scenario.solver",
                           {"name", "steps_per_crank_rev", *SCENARIO_DYNAMIC_OPTIONS})
-        solver_name = solver.get("name", "quasistatic")
-        if solver_name not in SOLVERS:
-            raise ValueError(f"scenario.solver.name: expected one of {sorted(SOLVERS)}, got {solver_name!r}")
-        steps = _integer(solver.get("steps_per_crank_rev", 64), "scenario.solver.steps_per_crank_rev", 4)
+        solver_name = choice(solver.get("name", "quasistatic"), "scenario.solver.name", sorted(SOLVERS))
+        steps = integer(solver.get("steps_per_crank_rev", 64), "scenario.solver.steps_per_crank_rev", at_least=4,
+                        at_most=100_000)
         solver_options = {k: v for k, v in solver.items() if k in SCENARIO_DYNAMIC_OPTIONS}
         if solver_options and solver_name != "dynamic":
             raise ValueError(f"scenario.solver.{sorted(solver_options)[0]}: an option of the dynamic solver, "
                              f"but scenario.solver.name is {solver_name!r}")
         check_dynamic_options("scenario.solver.", **solver_options)
 
-        seeds = _mapping(data.get("seeds", {}), "scenario.seeds", {"sobol", "montecarlo"})
-        seed_sobol = _integer(seeds.get("sobol", 0), "scenario.seeds.sobol", 0)
-        seed_montecarlo = _integer(seeds.get("montecarlo", 1), "scenario.seeds.montecarlo", 0)
+        seeds = mapping(data.get("seeds", {}), "scenario.seeds", {"sobol", "montecarlo"})
+        seed_sobol = integer(seeds.get("sobol", 0), "scenario.seeds.sobol", at_least=0, at_most=MAX_SEED)
+        seed_montecarlo = integer(seeds.get("montecarlo", 1), "scenario.seeds.montecarlo", at_least=0,
+                                  at_most=MAX_SEED)
 
         limit = None
         if "spec_limit_arcsec" in data:
-            limit = _number(data["spec_limit_arcsec"], "scenario.spec_limit_arcsec")
-            if limit <= 0:
-                raise ValueError(f"scenario.spec_limit_arcsec: expected > 0, got {limit}")
-        spec_metric = data.get("spec_metric", "te_max_abs")
-        if spec_metric not in METRICS:
-            raise ValueError(f"scenario.spec_metric: expected one of {list(METRICS)}, got {spec_metric!r}")
+            limit = number(data["spec_limit_arcsec"], "scenario.spec_limit_arcsec", above=0.0)
+        spec_metric = choice(data.get("spec_metric", "te_max_abs"), "scenario.spec_metric", METRICS)
         extra_limits = _limits(data.get("limits", {}), "scenario.limits")
         if limit is not None and f"{spec_metric}_arcsec" in extra_limits:
             raise ValueError(f"scenario.limits.{spec_metric}_arcsec: also set by spec_metric and "
                              "spec_limit_arcsec; give it once")
         all_limits = ({f"{spec_metric}_arcsec": None} if limit is not None else {}) | extra_limits
         decide = {name: _decide_section(data.get(name), name, error_types, all_limits) for name in DECIDE_DEFAULTS}
-        cam_phase = _number(data.get("cam_missing_phase_deg", 0.0), "scenario.cam_missing_phase_deg")
+        cam_phase = number(data.get("cam_missing_phase_deg", 0.0), "scenario.cam_missing_phase_deg")
         readings = cls._readings(data.get("readings", {}), cam_phase)
         compare = data.get("compare_readings")
         if compare is not None:
-            compare = _mapping(compare, "scenario.compare_readings", {"magnitude_um"}, {"magnitude_um"})
-            compare = _number(compare["magnitude_um"], "scenario.compare_readings.magnitude_um")
-            if not compare > 0:
-                raise ValueError(f"scenario.compare_readings.magnitude_um: expected > 0 um, got {compare}")
+            compare = mapping(compare, "scenario.compare_readings", {"magnitude_um"}, {"magnitude_um"})
+            compare = number(compare["magnitude_um"], "scenario.compare_readings.magnitude_um", above=0.0, unit="um")
 
         local = cls._local(data.get("local", {}))
         sobol = cls._sobol(data.get("sobol", {}))
-        montecarlo = _mapping(data.get("montecarlo", {}), "scenario.montecarlo", {"n_samples"})
-        n_montecarlo = _integer(montecarlo.get("n_samples", 1000), "scenario.montecarlo.n_samples", 2)
+        montecarlo = mapping(data.get("montecarlo", {}), "scenario.montecarlo", {"n_samples"})
+        n_montecarlo = integer(montecarlo.get("n_samples", 1000), "scenario.montecarlo.n_samples", at_least=2,
+                               at_most=MAX_SAMPLES)
+        # the local sweep runs every error type up to its largest stencil point
+        reach = max(local.magnitudes_um) * (1 + 2 * local.rel_step)
+        for type_id in error_types:
+            bound, why = error_bound(type_id, RVGeometry())
+            if not reach < bound * 1e6:
+                raise ValueError(f"scenario.local.magnitudes_um: the stencil reaches {reach:g} um, but "
+                                 f"{type_id} must stay below {bound * 1e6:g} um ({why})")
 
         return cls(name=name, error_types=error_types, load_torque_n_m=load, output_speed_rpm=speed,
                    solver=solver_name, steps_per_crank_rev=steps, solver_options=solver_options,
@@ -523,7 +514,7 @@ class Scenario:
     def _readings(data, cam_missing_phase_deg: float) -> dict:
         """The source's open readings (:data:`DEFAULT_READINGS`), validated and defaults filled in."""
         where = "scenario.readings"
-        data = {**DEFAULT_READINGS, **_mapping(data, where, set(DEFAULT_READINGS))}
+        data = {**DEFAULT_READINGS, **mapping(data, where, set(DEFAULT_READINGS))}
         cams = data["cam_phases"]
         cam_phase_table(cams, cam_missing_phase_deg, f"{where}.cam_phases")  # validates
         if cam_missing_phase_deg != 0.0 and cams != DEFAULT_CAM_PHASE_READING:
@@ -532,8 +523,7 @@ class Scenario:
         from ..elements import CLEARANCE_SHAPES
         from ..parameters import PALMGREN_READINGS
         for key, allowed in (("clearance_shape", CLEARANCE_SHAPES), ("palmgren_reading", PALMGREN_READINGS)):
-            if data[key] not in allowed:
-                raise ValueError(f"{where}.{key}: expected one of {list(allowed)}, got {data[key]!r}")
+            choice(data[key], f"{where}.{key}", allowed)
         if not isinstance(cams, str):
             cams = [[float(p) for p in row] for row in cams]
         return {**data, "cam_phases": cams}
@@ -546,20 +536,20 @@ class Scenario:
     @staticmethod
     def _local(data) -> LocalSettings:
         where = "scenario.local"
-        data = _mapping(data, where, {"magnitudes_um", "rel_step", "nominal", "steps_per_crank_rev"})
+        data = mapping(data, where, {"magnitudes_um", "rel_step", "nominal", "steps_per_crank_rev"})
         raw = data.get("magnitudes_um", {"start": 0.5, "stop": 15.0, "num": 30})
         grid = None
         if isinstance(raw, dict):
-            raw = _mapping(raw, f"{where}.magnitudes_um", {"start", "stop", "num"}, {"start", "stop", "num"})
-            start = _number(raw["start"], f"{where}.magnitudes_um.start")
-            stop = _number(raw["stop"], f"{where}.magnitudes_um.stop")
-            num = _integer(raw["num"], f"{where}.magnitudes_um.num", 1)
+            raw = mapping(raw, f"{where}.magnitudes_um", {"start", "stop", "num"}, {"start", "stop", "num"})
+            start = number(raw["start"], f"{where}.magnitudes_um.start", above=0.0, why="the step is relative")
+            stop = number(raw["stop"], f"{where}.magnitudes_um.stop", above=0.0)
+            num = integer(raw["num"], f"{where}.magnitudes_um.num", at_least=1, at_most=10_000)
             if not stop >= start:
                 raise ValueError(f"{where}.magnitudes_um.stop: expected >= start ({start}), got {stop}")
             grid = {"start": start, "stop": stop, "num": num}
             magnitudes = tuple(float(x) for x in np.linspace(start, stop, num))
         elif isinstance(raw, (list, tuple)) and raw:
-            magnitudes = tuple(_number(x, f"{where}.magnitudes_um[{i}]") for i, x in enumerate(raw))
+            magnitudes = tuple(number(x, f"{where}.magnitudes_um[{i}]") for i, x in enumerate(raw))
         else:
             raise ValueError(f"{where}.magnitudes_um: expected a non-empty list or {{start, stop, num}}, got {raw!r}")
         # the stencil's step is relative to e, so e = 0 has no stencil
@@ -568,32 +558,32 @@ class Scenario:
                 raise ValueError(f"{where}.magnitudes_um[{i}]: expected > 0 (the step is relative), got {e}")
         if len(set(magnitudes)) != len(magnitudes):
             raise ValueError(f"{where}.magnitudes_um: values must be distinct")
-        rel_step = _number(data.get("rel_step", 0.05), f"{where}.rel_step")
+        rel_step = number(data.get("rel_step", 0.05), f"{where}.rel_step")
         # x - 2h must stay positive, or clearances would go negative
         if not 0 < rel_step < 0.5:
             raise ValueError(f"{where}.rel_step: expected 0 < rel_step < 0.5, got {rel_step}")
-        nominal = _boolean(data.get("nominal", True), f"{where}.nominal")
+        nominal = boolean(data.get("nominal", True), f"{where}.nominal")
         steps = data.get("steps_per_crank_rev")
         if steps is not None:
-            steps = _integer(steps, f"{where}.steps_per_crank_rev", 4)
+            steps = integer(steps, f"{where}.steps_per_crank_rev", at_least=4, at_most=100_000)
         return LocalSettings(magnitudes, rel_step, nominal, grid, steps)
 
     @staticmethod
     def _sobol(data) -> SobolSettings:
         where = "scenario.sobol"
-        data = _mapping(data, where, {"n_base", "second_order", "n_resamples", "conf_level", "convergence_min_k"})
-        n_base = _integer(data.get("n_base", 256), f"{where}.n_base", 2)
+        data = mapping(data, where, {"n_base", "second_order", "n_resamples", "conf_level", "convergence_min_k"})
+        n_base = integer(data.get("n_base", 256), f"{where}.n_base", at_least=2, at_most=2**20)
         if n_base & (n_base - 1):
             raise ValueError(f"{where}.n_base: expected a power of two, got {n_base}")
-        second_order = _boolean(data.get("second_order", False), f"{where}.second_order")
-        n_resamples = _integer(data.get("n_resamples", 1000), f"{where}.n_resamples", 2)
-        conf_level = _number(data.get("conf_level", 0.95), f"{where}.conf_level")
+        second_order = boolean(data.get("second_order", False), f"{where}.second_order")
+        n_resamples = integer(data.get("n_resamples", 1000), f"{where}.n_resamples", at_least=2, at_most=10**6)
+        conf_level = number(data.get("conf_level", 0.95), f"{where}.conf_level")
         if not 0 < conf_level < 1:
             raise ValueError(f"{where}.conf_level: expected 0 < conf_level < 1, got {conf_level}")
         min_k = data.get("convergence_min_k")
         if min_k is not None:
             k_max = n_base.bit_length() - 1
-            min_k = _integer(min_k, f"{where}.convergence_min_k", 1)
+            min_k = integer(min_k, f"{where}.convergence_min_k", at_least=1)
             if min_k > k_max:
                 raise ValueError(f"{where}.convergence_min_k: expected <= log2(n_base) = {k_max}, got {min_k}")
         return SobolSettings(n_base, second_order, n_resamples, conf_level, min_k)
@@ -601,14 +591,8 @@ class Scenario:
     @classmethod
     def from_yaml(cls, path) -> "Scenario":
         """Read and validate a YAML scenario; its name defaults to the file's stem."""
-        path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"scenario: no such file {str(path)!r}")
-        with open(path) as handle:
-            data = yaml.safe_load(handle)
-        if not isinstance(data, dict):
-            raise ValueError(f"scenario: {path} must hold a mapping at the top level")
-        return cls.from_dict(data, name=data.get("name", path.stem))
+        data = read_yaml(path, "scenario")
+        return cls.from_dict(data, name=data.get("name", Path(path).stem))
 
     # -- writing and use -------------------------------------------------------------
     def to_dict(self) -> dict:

@@ -82,6 +82,7 @@ OPTIONAL_SECTIONS = ("surrogate", "rare_event", "allocation")
 
 def _load_scenarios():
     from rvmodel.analysis.scenario import Scenario
+    from rvmodel.validation import read_yaml
 
     scenarios = {}
     for name in config["scenarios"]:
@@ -92,13 +93,10 @@ def _load_scenarios():
                 f"scenarios: no scenario file for {name!r}: {path} does not exist "
                 f"(scenario_dir is {config['scenario_dir']!r})"
             )
-        with open(path) as handle:
-            try:
-                data = yaml.safe_load(handle)
-            except yaml.YAMLError as error:
-                raise WorkflowError(f"{where}: not valid YAML: {error}")
-        if not isinstance(data, dict):
-            raise WorkflowError(f"{where}: expected a mapping at the top level, got {type(data).__name__}")
+        try:
+            data = read_yaml(path, "scenario")  # names the line and column of a syntax error
+        except ValueError as error:
+            raise WorkflowError(str(error))
         # the decision sections run only where a scenario file has them: the overrides
         # (their sizes) do not create them elsewhere
         overrides = {

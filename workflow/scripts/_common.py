@@ -39,13 +39,10 @@ def start(snakemake) -> logging.Logger:
 
 def load_scenario(path, name):
     """The resolved scenario written by rule resolve_scenario."""
-    import yaml
-
     from rvmodel.analysis.scenario import Scenario
+    from rvmodel.validation import read_yaml
 
-    with open(path) as handle:
-        data = yaml.safe_load(handle)
-    return Scenario.from_dict(data, name=name)
+    return Scenario.from_dict(read_yaml(path, "scenario"), name=name)
 
 
 def schema(obj, scenario):

@@ -11,11 +11,11 @@ log = start(snakemake)  # noqa: F821
 import yaml  # noqa: E402
 
 from rvmodel.analysis.scenario import Scenario  # noqa: E402
+from rvmodel.tables import atomic_write  # noqa: E402
 
 name = snakemake.wildcards.scenario  # noqa: F821
 scenario = Scenario.from_dict(snakemake.params.scenario, name=name)  # noqa: F821  (validates again)
 text = f"# Resolved scenario {name!r} (hash {scenario.hash()}); written by the workflow, do not edit.\n"
 text += yaml.safe_dump(scenario.to_dict(), sort_keys=False, default_flow_style=False)
-with open(snakemake.output[0], "w") as handle:  # noqa: F821
-    handle.write(text)
+atomic_write(snakemake.output[0], lambda sink: sink.write(text), mode="w")  # noqa: F821
 log.info("scenario %s, hash %s", name, scenario.hash())
