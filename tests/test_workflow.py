@@ -290,3 +290,15 @@ def test_dry_run_with_the_slurm_profile(tmp_path):
     assert "Using profile" in text and "simulate_chunk" in text
     # the chunk jobs and the small jobs are bundled into group jobs
     assert "Group job chunks" in text and "Group job post" in text
+
+
+def test_a_scenario_yaml_error_names_its_file_line_and_column(tmp_path):
+    config = tiny_config(tmp_path)
+    scenario = tmp_path / "scenarios" / "tiny.yaml"
+    scenario.write_text(scenario.read_text().replace("spec_metric: te_p2p", "spec_metric: [te_p2p"))
+    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False, timeout=120)
+    line = next(i for i, text in enumerate(scenario.read_text().splitlines(), 1) if "[te_p2p" in text)
+    assert done.returncode != 0 and "not valid YAML" in done.stderr, done.stderr
+    assert f"{scenario}:{line + 1}:" in done.stderr or f"{scenario}:{line}:" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "results").exists()
