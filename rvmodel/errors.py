@@ -152,7 +152,7 @@ class ErrorSet:
         >>> ErrorSet.from_dict({"cam_eccentricity": {"magnitude_um": 2000}}, "config.errors", RVGeometry())
         Traceback (most recent call last):
         ...
-        ValueError: config.errors.cam_eccentricity.magnitude_um: expected a magnitude < 1500 um (the eccentricity of the cams, 1.5 mm: the cycloid teeth are twice as deep), got 2000
+        ValueError: config.errors.cam_eccentricity.magnitude_um: expected < 1500 um (the eccentricity of the cams, 1.5 mm: the cycloid teeth are twice as deep), got 2000
         """
         values = mapping(values, where, ERROR_FIELDS)
         kwargs: dict[str, object] = {}

@@ -106,7 +106,7 @@ class SimulationConfig:
         >>> SimulationConfig.from_dict({"errors": {"cam_eccentricity": {"magnitude_um": 1e6}}})
         Traceback (most recent call last):
         ...
-        ValueError: config.errors.cam_eccentricity.magnitude_um: expected a magnitude < 1500 um (the eccentricity of the cams, 1.5 mm: the cycloid teeth are twice as deep), got 1e+06
+        ValueError: config.errors.cam_eccentricity.magnitude_um: expected < 1500 um (the eccentricity of the cams, 1.5 mm: the cycloid teeth are twice as deep), got 1e+06
         """
         config = mapping(config, where, {"operating", "solver", "parameters", "errors"})
         name, options = _solver_options(config.get("solver"), f"{where}.solver")

@@ -31,7 +31,8 @@ SEED = 20250125
 VALID_CONFIG = {
     "operating": {"load_torque_n_m": 784, "output_speed_rpm": 15, "load_inertia_kg_m2": 0},
     "solver": {"name": "quasistatic", "steps_per_crank_rev": 64, "max_iter": 60},
-    "parameters": {"damping_ratio": 0.05, "inertia": {"disc_mass": 1.1},
+    "parameters": {"damping_ratio": 0.05, "inertia": {"disc_mass": 1.1}, "palmgren_reading": "slope",
+                   "clearance_shape": "per_axis",
                    "geometry": {"eccentricity_mm": 1.5, "pin_radius_mm": 3, "sun_teeth": 16,
                                 "equidistant_modification_um": 5},
                    "stiffness": {"pin_contact_palmgren": 1.93e5}},
@@ -48,8 +49,8 @@ VALID_CONFIG = {
 # Leaves where a negative value is valid (signed deviations, phases, a mirrored pattern),
 # where a huge finite one is (angles), and where None means "the default".
 SIGNED = {"phase_deg", "deviation_um", "amplitude_um", "load_torque_n_m", "equidistant_modification_um",
-          "low", "mean", "cam_missing_phase_deg"}
-UNBOUNDED = {"phase_deg", "cam_missing_phase_deg", "spec_limit_arcsec"}
+          "low", "mean", "cam_missing_phase_deg", "cam_phases"}
+UNBOUNDED = {"phase_deg", "cam_missing_phase_deg", "spec_limit_arcsec", "cam_phases"}
 NULLABLE = ("inertia", "convergence_min_k", "disc", "local.steps_per_crank_rev")  # path endings
 # Booleans that are options of their own: swapping true and false is valid.
 BOOLEANS = {"nominal", "second_order"}
@@ -160,6 +161,9 @@ def _small_scenario():
                      "convergence_min_k": 2}
     data["local"] = {"magnitudes_um": {"start": 0.5, "stop": 15.0, "num": 3}, "rel_step": 0.05, "nominal": True,
                      "steps_per_crank_rev": 16}
+    data["readings"] = {"cam_phases": [[90, 270, 0], [270, 180, 90]], "clearance_shape": "circular",
+                        "palmgren_reading": "secant"}
+    data["compare_readings"] = {"magnitude_um": 5}
     return data
 
 

@@ -77,7 +77,7 @@ def test_the_scenario_readings_reach_the_model_parameters():
     ({"cam_phases": [[1, 2, 3], [4, 5, math.nan]]}, "scenario.readings.cam_phases[1][2]: expected a finite phase"),
     ({"clearance_shape": "square"}, "scenario.readings.clearance_shape: expected one of ['circular', 'per_axis']"),
     ({"palmgren_reading": "tangent"}, "scenario.readings.palmgren_reading: expected one of ['secant', 'slope']"),
-    ({"palmgren": "slope"}, "scenario.readings: unknown field(s) ['palmgren']"),
+    ({"palmgren": "slope"}, "scenario.readings.palmgren: unknown key"),
 ])
 def test_bad_readings_name_the_field(readings, message):
     with pytest.raises(ValueError, match=re.escape(message)):

@@ -495,11 +495,13 @@ class Scenario:
         n_montecarlo = integer(montecarlo.get("n_samples", 1000), "scenario.montecarlo.n_samples", at_least=2,
                                at_most=MAX_SAMPLES)
         # the local sweep runs every error type up to its largest stencil point
-        reach = max(local.magnitudes_um) * (1 + 2 * local.rel_step)
+        reach = max(*local.magnitudes_um, compare or 0.0) * (1 + 2 * local.rel_step)
         for type_id in error_types:
             bound, why = error_bound(type_id, RVGeometry())
             if not reach < bound * 1e6:
-                raise ValueError(f"scenario.local.magnitudes_um: the stencil reaches {reach:g} um, but "
+                which = "compare_readings.magnitude_um" if compare and compare > max(local.magnitudes_um) \
+                    else "local.magnitudes_um"
+                raise ValueError(f"scenario.{which}: the stencil reaches {reach:g} um, but "
                                  f"{type_id} must stay below {bound * 1e6:g} um ({why})")
 
         return cls(name=name, error_types=error_types, load_torque_n_m=load, output_speed_rpm=speed,
