@@ -164,6 +164,8 @@ def _small_scenario():
     data["readings"] = {"cam_phases": [[90, 270, 0], [270, 180, 90]], "clearance_shape": "circular",
                         "palmgren_reading": "secant"}
     data["compare_readings"] = {"magnitude_um": 5}
+    data["limits"] = {"te_p2p_arcsec": {"max": 150.0}, "te_rms_arcsec": {"min": 0.5, "max": 60.0}}
+    data["rare_event"] = {"n_samples": 1000, "conf_level": 0.95, "seed": 0}
     return data
 
 

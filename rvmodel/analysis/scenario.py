@@ -329,8 +329,12 @@ def _limits(raw, where: str) -> dict[str, Limit]:
         bounds = mapping(bounds, at, {"min", "max"})
         if not bounds:
             raise ValueError(f"{at}: expected min and/or max")
-        lower = number(bounds["min"], f"{at}.min") if "min" in bounds else None
-        upper = number(bounds["max"], f"{at}.max") if "max" in bounds else None
+        # a TE beyond a full output turn is no limit; every metric but the mean TE is >= 0
+        turn = {"arcsec": 1_296_000.0, "urad": 2e6 * math.pi, "arcmin": 21_600.0}.get(metric.rsplit("_", 1)[-1])
+        sign = {} if metric.startswith("te_mean_") else {"at_least": 0.0}
+        span = {} if turn is None else {"below": turn, "why": "a full output turn"}
+        lower = number(bounds["min"], f"{at}.min", **sign, **span) if "min" in bounds else None
+        upper = number(bounds["max"], f"{at}.max", **sign, **span) if "max" in bounds else None
         if lower is not None and upper is not None and not upper > lower:
             raise ValueError(f"{at}.max: expected > min ({lower}), got {upper}")
         limits[metric] = Limit(metric, lower, upper)
@@ -349,7 +353,8 @@ def _decide_section(raw, name: str, error_types, limits) -> dict | None:
     for key, default in defaults.items():
         value = raw.get(key, default)
         if key in _DECIDE_INTEGERS:
-            out[key] = integer(value, f"{where}.{key}", at_least=_DECIDE_INTEGERS[key])
+            out[key] = integer(value, f"{where}.{key}", at_least=_DECIDE_INTEGERS[key],
+                               at_most={"seed": MAX_SEED, "max_degree": 10}.get(key, MAX_SAMPLES))
         else:
             out[key] = number(value, f"{where}.{key}")
             if key in ("q_norm", "conf_level") and not 0 < out[key] <= (1 if key == "q_norm" else 1 - 1e-12):
@@ -375,7 +380,8 @@ def _decide_section(raw, name: str, error_types, limits) -> dict | None:
         if not out["cost_weights"][type_id] > 0:
             raise ValueError(f"{where}.cost_weights.{type_id}: expected > 0, got {weight!r}")
     metrics = raw.get("metrics", list(limits))
-    if not isinstance(metrics, list) or not metrics or any(not isinstance(m, str) or m not in limits for m in metrics):
+    if (not isinstance(metrics, list) or not metrics
+            or any(not isinstance(m, str) or m not in limits for m in metrics)):
         raise ValueError(f"{where}.metrics: expected a non-empty list of limited metric columns "
                          f"{list(limits)}, got {metrics!r}")
     out["metrics"] = list(metrics)
