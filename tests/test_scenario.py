@@ -203,7 +203,7 @@ def test_limits_join_the_spec_limit_and_name_bad_fields():
     assert list(Scenario.from_dict(alone).limits)[0] == "te_p2p_arcsec"
     for bad, field in [({"te_p2p_deg": {"max": 1.0}}, "scenario.limits.te_p2p_deg:"),
                        ({"te_p2p_arcsec": {"max": 1.0, "min": 2.0}}, "scenario.limits.te_p2p_arcsec.max:"),
-                       ({"te_p2p_arcsec": {"below": 1.0}}, "scenario.limits.te_p2p_arcsec:"),
+                       ({"te_p2p_arcsec": {"below": 1.0}}, "scenario.limits.te_p2p_arcsec.below:"),
                        ({"te_max_abs_arcsec": {"max": 1.0}}, "scenario.limits.te_max_abs_arcsec:")]:
         with pytest.raises(ValueError) as info:
             Scenario.from_dict({**EXAMPLE_SCENARIO, "limits": bad})
