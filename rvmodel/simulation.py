@@ -132,7 +132,10 @@ def _solver_options(solver, where: str) -> tuple[str, dict]:
     from .solvers.dynamic import check_dynamic_options
     solver = dict(mapping(solver, where, {"name", *set().union(*(f.__kwdefaults__ for f in SOLVERS.values()))}))
     name = choice(solver.pop("name", "quasistatic"), f"{where}.name", sorted(SOLVERS))
-    mapping(solver, where, SOLVERS[name].__kwdefaults__)  # options of the other solver are refused
+    own = sorted(SOLVERS[name].__kwdefaults__)
+    for key in solver:  # options of the other solver are refused
+        if key not in own:
+            raise ValueError(f"{where}.{key}: not an option of the {name} solver; expected one of {own}")
     options = {}
     for key, value in solver.items():
         here = f"{where}.{key}"

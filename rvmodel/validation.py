@@ -107,6 +107,8 @@ def _check_bounds(value, where, above, at_least, below, at_most, unit, why, inde
     for bound, fails, sign in ((above, lambda b: not value > b, ">"), (at_least, lambda b: not value >= b, ">="),
                                (below, lambda b: not value < b, "<"), (at_most, lambda b: not value <= b, "<=")):
         if bound is not None and fails(bound):
+            # a sign (> 0, >= 0) explains itself; ``why`` is the reason of the other bounds
+            reason = "" if sign in (">", ">=") and bound == 0 else reason
             raise ValueError(f"{where}{index}: expected {what}{sign} {_bound_text(bound)}{unit}{reason}, "
                              f"got {_bound_text(value if given is None else given)}")
 

@@ -60,18 +60,21 @@ def test_small_parameters_must_be_positive(name):
 
 def test_parameters_from_dict_names_unknown_fields():
     known = sorted(f.name for f in fields(ReducerParameters))
-    with pytest.raises(ValueError, match=exactly(f"parameters: unknown field(s) ['dampnig_ratio']; "
-                                                 f"expected some of {known}")):
+    with pytest.raises(ValueError, match=exactly(f"parameters.dampnig_ratio: unknown key; expected one of {known}")):
         ReducerParameters.from_dict({"dampnig_ratio": 0.05})
-    with pytest.raises(ValueError, match=exactly("parameters.stiffness: unknown field(s) ['pin_palmgren']")):
+    stiffness = sorted(f.name for f in fields(ContactStiffness))
+    with pytest.raises(ValueError, match=exactly(f"parameters.stiffness.pin_palmgren: unknown key; expected one of "
+                                                 f"{stiffness}")):
         ReducerParameters.from_dict({"stiffness": {"pin_palmgren": 1.0}})
-    with pytest.raises(ValueError, match=exactly("parameters.inertia: unknown field(s) ['sun_inertia']")):
+    inertia = sorted(f.name for f in fields(BodyInertia))
+    with pytest.raises(ValueError, match=exactly(f"parameters.inertia.sun_inertia: unknown key; expected one of "
+                                                 f"{inertia}")):
         ReducerParameters.from_dict({"inertia": {"sun_inertia": 1.0}})
     with pytest.raises(ValueError, match=exactly("parameters.inertia: expected a mapping of masses and inertias or "
                                                  "'spec_reference', got 'spec'")):
         ReducerParameters.from_dict({"inertia": "spec"})
     # a bad value inside a section gets that section's message
-    with pytest.raises(ValueError, match=exactly("stiffness.cam_bearing_palmgren: expected a positive number, got -1")):
+    with pytest.raises(ValueError, match=exactly("parameters.stiffness.cam_bearing_palmgren: expected > 0, got -1")):
         ReducerParameters.from_dict({"stiffness": {"cam_bearing_palmgren": -1}})
 
 
@@ -86,11 +89,11 @@ def test_operating_point_bounds(name, value, message):
 
 
 def test_operating_point_from_dict_names_unknown_fields():
-    with pytest.raises(ValueError, match=exactly("operating: unknown field(s) ['load_torque_nm']; expected "
-                                                 "load_torque_n_m, output_speed_rpm, load_inertia_kg_m2")):
+    with pytest.raises(ValueError, match=exactly("operating.load_torque_nm: unknown key; expected one of "
+                                                 "['load_inertia_kg_m2', 'load_torque_n_m', 'output_speed_rpm']")):
         OperatingPoint.from_dict({"load_torque_nm": 784})
-    with pytest.raises(ValueError, match=exactly("operating.load_torque: expected >= 0 N m, got -784")):
-        OperatingPoint.from_dict({"load_torque_n_m": -784})  # the alias reaches the field's own check
+    with pytest.raises(ValueError, match=exactly("operating.load_torque_n_m: expected >= 0 N m, got -784")):
+        OperatingPoint.from_dict({"load_torque_n_m": -784})  # named as the config writes it
 
 
 # -- geometry.py -----------------------------------------------------------------------------
@@ -138,14 +141,14 @@ def test_simulate_and_batch_name_the_solver():
 
 
 def test_simulation_config_messages():
-    with pytest.raises(ValueError, match=exactly("config: unknown section(s) ['solvers']; expected some of "
+    with pytest.raises(ValueError, match=exactly("config.solvers: unknown key; expected one of "
                                                  "['errors', 'operating', 'parameters', 'solver']")):
         SimulationConfig.from_dict({"solvers": {}})
     with pytest.raises(ValueError, match=exactly("config.solver.name: expected one of ['dynamic', 'quasistatic'], "
                                                  "got 'newmark'")):
         SimulationConfig.from_dict({"solver": {"name": "newmark"}})
-    with pytest.raises(ValueError, match=exactly("config.solver: unknown option(s) ['numerical_damping'] for the "
-                                                 "quasistatic solver; expected some of ['ftol', "
+    with pytest.raises(ValueError, match=exactly("config.solver.numerical_damping: not an option of the quasistatic "
+                                                 "solver; expected one of ['ftol', "
                                                  "'load_ramp_steps', 'max_iter', 'steps_per_crank_rev', 'xtol']")):
         SimulationConfig.from_dict({"solver": {"numerical_damping": 0.05}})
 
@@ -156,6 +159,6 @@ def test_load_simulation_config_messages(tmp_path):
         load_simulation_config(missing)
     listed = tmp_path / "list.yaml"
     listed.write_text("- solver\n- errors\n")
-    with pytest.raises(ValueError, match=exactly(f"config: {listed} must hold a mapping at the top level")):
+    with pytest.raises(ValueError, match=exactly(f"config: {listed} must hold a mapping at the top level, got list")):
         load_simulation_config(listed)
     assert load_simulation_config(None).solver == "quasistatic"
