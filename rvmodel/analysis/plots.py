@@ -8,6 +8,10 @@
   unreliable points as open markers.
 * :func:`plot_sobol_ranking`: total indices with confidence bars, and S1,
   both metrics, ranked.
+* :func:`plot_surrogate_sobol`: total indices of the polynomial-chaos
+  surrogate (bootstrap interval) beside SALib's, both metrics.
+* :func:`plot_allocation_path`: relative cost against the predicted yield
+  along the allocation optimiser's iterates, with the target.
 * :func:`plot_te_distribution`: histogram of the Monte Carlo ``max |TE|``
   (the scenario's spec metric) with the spec limit.
 
@@ -38,8 +42,8 @@ import pandas as pd  # noqa: E402
 from .local import NOMINAL_PREFIX  # noqa: E402
 from ..tables import atomic_write  # noqa: E402
 
-__all__ = ["plot_local_ranking", "plot_sensitivity_curves", "plot_sobol_ranking", "plot_te_distribution",
-           "plot_assembly_comparison"]
+__all__ = ["plot_allocation_path", "plot_local_ranking", "plot_sensitivity_curves", "plot_sobol_ranking",
+           "plot_surrogate_sobol", "plot_te_distribution", "plot_assembly_comparison"]
 
 _METRIC_TITLES = {"te_max_abs": "max |TE|", "te_p2p": "peak-to-peak TE"}
 
@@ -182,4 +186,43 @@ def plot_assembly_comparison(comparison: pd.DataFrame, spec_limit_arcsec: float,
     left.legend(fontsize=7, loc="upper left")
     right.legend(fontsize=7, loc="upper right")
     figure.suptitle(f"Selective against random assembly of the same measured lots ({metric})")
+    return _save(figure, path)
+
+
+def plot_surrogate_sobol(surrogate_sobol: pd.DataFrame, path) -> Path:
+    """ST of the surrogate (bootstrap interval) beside SALib's ST (confidence bar), both metrics."""
+    figure, axes = plt.subplots(1, 2, figsize=(11, 0.45 * surrogate_sobol["error_type"].nunique() + 1.8),
+                                constrained_layout=True)
+    for axis, metric in zip(axes, _METRIC_TITLES):
+        table = surrogate_sobol[surrogate_sobol["metric"] == metric].sort_values("salib_st")
+        y = np.arange(len(table))
+        chaos_error = np.vstack([table["st"] - table["st_low"], table["st_high"] - table["st"]]).clip(min=0)
+        axis.barh(y + 0.2, table["st"], height=0.4, xerr=chaos_error, capsize=3, color="tab:green",
+                  label="ST, polynomial chaos")
+        axis.barh(y - 0.2, table["salib_st"], height=0.4, xerr=table["salib_st_conf"], capsize=3, color="tab:blue",
+                  label="ST, SALib (Saltelli)")
+        axis.set_yticks(y, table["label"])
+        axis.set_xlabel("total Sobol' index")
+        axis.set_title(_METRIC_TITLES[metric])
+        axis.grid(axis="x", alpha=0.3)
+    axes[0].legend(fontsize=8, loc="lower right")
+    figure.suptitle("Surrogate against SALib (bars: intervals)", fontsize=10)
+    return _save(figure, path)
+
+
+def plot_allocation_path(path_table: pd.DataFrame, target_yield: float, path) -> Path:
+    """Relative cost against predicted yield along the optimiser's iterates; the target as a line."""
+    figure, axis = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    failed = 100.0 - path_table["predicted_yield_pct"].to_numpy()
+    axis.plot(np.clip(failed, 1e-4, None), path_table["relative_cost"], "-o", ms=3, color="tab:blue")
+    axis.plot(max(failed[0], 1e-4), path_table["relative_cost"].iloc[0], "s", color="black", label="today's widths")
+    axis.plot(max(failed[-1], 1e-4), path_table["relative_cost"].iloc[-1], "*", ms=12, color="tab:red",
+              label="allocated")
+    axis.axvline(100.0 * (1.0 - target_yield), color="tab:red", lw=1, ls="--", label="target")
+    axis.set_xscale("log")
+    axis.set_xlabel("predicted out of spec (%)")
+    axis.set_ylabel("cost relative to today's widths")
+    axis.set_title("Tolerance allocation: the optimiser's path")
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
     return _save(figure, path)

@@ -20,6 +20,8 @@ from __future__ import annotations
 import pyarrow as pa
 
 from ..tables import write_table
+from .decide import (ALLOCATION_COLUMNS, ALLOCATION_PATH_COLUMNS, RARE_EVENT_COLUMNS, SURROGATE_COLUMNS,
+                     SURROGATE_SOBOL_COLUMNS)
 from .design import design_inputs
 from .globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS
 from .local import LOCAL_COLUMNS
@@ -29,7 +31,8 @@ from .runner import RESULT_METRICS, RUN_RECORD
 
 __all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "CONVERGENCE_SCHEMA",
            "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "LIMIT_YIELD_SCHEMA", "READINGS_SCHEMA",
-           "CLOSEST_READINGS_SCHEMA", "UNITLESS", "table_metadata", "write_analysis_table"]
+           "CLOSEST_READINGS_SCHEMA", "SURROGATE_SCHEMA", "SURROGATE_SOBOL_SCHEMA", "RARE_EVENT_SCHEMA",
+           "ALLOCATION_SCHEMA", "ALLOCATION_PATH_SCHEMA", "UNITLESS", "table_metadata", "write_analysis_table"]
 
 _F, _I, _S, _B = pa.float64(), pa.int64(), pa.string(), pa.bool_()
 
@@ -69,6 +72,21 @@ MONTE_CARLO_SCHEMA = _schema(MONTE_CARLO_COLUMNS, {"metric": _S, "spec_metric": 
 LIMIT_YIELD_SCHEMA = _schema(LIMIT_YIELD_COLUMNS, {"metric": _S, "n_samples": _I, "n_out_of_spec": _I}
                              | {c: _F for c in LIMIT_YIELD_COLUMNS if c not in ("metric", "n_samples", "n_out_of_spec")})
 
+# the decision analyses (rvmodel.analysis.decide)
+SURROGATE_SCHEMA = _schema(SURROGATE_COLUMNS, {"metric": _S, "degree": _I, "n_terms": _I, "n_train": _I, "n_test": _I}
+                           | {c: _F for c in ("q_norm", "loo_q2", "q2", "rmse", "max_abs_error")})
+SURROGATE_SOBOL_SCHEMA = _schema(SURROGATE_SOBOL_COLUMNS, {"error_type": _S, "label": _S, "metric": _S, "disagree": _B}
+                                 | {c: _F for c in SURROGATE_SOBOL_COLUMNS[3:-1]})
+RARE_EVENT_SCHEMA = _schema(RARE_EVENT_COLUMNS, {"metric": _S, "consistent": _B}
+                            | {c: _I for c in ("n_runs", "n_failed_runs", "n_out_of_spec", "crude_n_runs")}
+                            | {c: _F for c in RARE_EVENT_COLUMNS if c not in ("metric", "consistent", "n_runs",
+                                                                          "n_failed_runs", "n_out_of_spec",
+                                                                          "crude_n_runs")})
+ALLOCATION_SCHEMA = _schema(ALLOCATION_COLUMNS, {"error_type": _S, "label": _S}
+                            | {c: _F for c in ALLOCATION_COLUMNS[2:]})
+ALLOCATION_PATH_SCHEMA = _schema(ALLOCATION_PATH_COLUMNS, {"iteration": _I, "relative_cost": _F,
+                                                           "predicted_yield_pct": _F})
+
 # the source study under each of its open readings (rvmodel.analysis.readings); the source
 # states a sensitivity for some error types only: null elsewhere
 READINGS_SCHEMA = pa.schema(
@@ -85,7 +103,13 @@ UNITLESS = {"design": [], "results": [], "local": [], "sobol": ["s1", "s1_conf",
             "convergence": ["s1", "s1_conf", "st", "st_conf"], "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"],
             "readings": [], "closest_readings": ["relative_difference"],
             # limits in the unit the metric column's name ends in
-            "limit_yield": ["lower_limit", "upper_limit", "cpk", "cpk_low", "cpk_high"]}
+            "limit_yield": ["lower_limit", "upper_limit", "cpk", "cpk_low", "cpk_high"],
+            # errors in the unit the metric column's name ends in
+            "surrogate": ["q_norm", "loo_q2", "q2", "rmse", "max_abs_error"],
+            "surrogate_sobol": SURROGATE_SOBOL_COLUMNS[3:-1],
+            "rare_event": ["lower_limit", "upper_limit", "beta_form", "probability", "cov", "probability_low",
+                           "probability_high", "cpk_equivalent", "cpk_equivalent_low", "cpk_equivalent_high"],
+            "allocation": ["scale", "cost_weight"], "allocation_path": ["relative_cost"]}
 
 
 def table_metadata(scenario, kind: str | None = None) -> dict:

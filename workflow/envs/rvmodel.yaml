@@ -14,6 +14,7 @@ dependencies:
   - pandas>=2.1
   - pyarrow>=14
   - salib>=1.5
+  - openturns>=1.28
   - joblib>=1.3
   - matplotlib-base>=3.8
   - pyyaml>=6

@@ -1,0 +1,152 @@
+"""Tolerance allocation: the widths of least cost whose failure probability meets a target.
+
+Each error type ``i`` has a tolerance width ``W_i`` (the width of its
+distribution) and a scale factor ``s_i`` applied to it about zero (every
+value drawn from the type's distribution multiplied by ``s_i``).  The cost of
+a tolerance grows as it tightens, ``cost_i = w_i / (s_i W_i)`` (the classical
+reciprocal cost model), so the cost relative to today's widths is
+
+    C(s) = sum_i w_i / s_i / sum_i w_i,      C(1) = 1.
+
+:func:`allocate` minimises ``C(s)`` subject to ``P_f(s) <= P_target`` with
+SLSQP on ``log s`` within bounds, ``P_f`` a smooth estimate of the failure
+probability (:func:`smoothed_probability` of a fixed-seed sample, so that the
+optimiser sees a differentiable function).  An infeasible target (``P_f`` at
+the tightest widths still above it) is reported as such, with the best
+probability reached.
+
+For a linear stack ``y = sum_i a_i x_i`` with normal ``x_i`` of standard
+deviation ``s_i sigma_i``, an upper limit ``U`` and ``z = Phi^-1(1 - P_target)``,
+the optimum has the closed form ``s_i = c (w_i / (a_i sigma_i)**2)**(1/3)``
+with ``c`` such that ``sum_i (a_i sigma_i s_i)**2 = (U / z)**2`` (Lagrange's
+condition ``w_i / s_i**2 = 2 lambda a_i**2 sigma_i**2 s_i``); the tests check
+:func:`allocate` against it.
+
+Reference: Chase, K. W., Greenwood, W. H., Loosli, B. G., Hauglund, L. F.
+(1990). Least cost tolerance allocation for mechanical assemblies with
+automated process selection. Manufacturing Review 3(1), 49-59; Spotts,
+M. F. (1973). Allocation of tolerances to minimize cost of assembly. J. Eng.
+Ind. 95(3), 762-764 (the reciprocal cost model).
+
+Example
+-------
+>>> from scipy.stats import norm
+>>> sigma = np.array([1.0, 2.0])
+>>> p_f = lambda s: norm.sf(10.0 / np.sqrt(np.sum((sigma * s) ** 2)))
+>>> result = allocate(p_f, [1.0, 1.0], target_probability=1e-3, bounds=(0.1, 10.0))
+>>> result.feasible, round(float(p_f(result.scales)) / 1e-3, 3)
+(True, 1.0)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize
+from scipy.stats import norm
+
+__all__ = ["AllocationResult", "allocate", "relative_cost", "smoothed_probability"]
+
+
+def relative_cost(scales, weights) -> float:
+    """``sum_i w_i / s_i / sum_i w_i``: the reciprocal cost relative to the current widths.
+
+    >>> relative_cost([2.0, 1.0], [1.0, 1.0])
+    0.75
+    """
+    scales = np.asarray(scales, dtype=float)
+    weights = np.asarray(weights, dtype=float)
+    return float(np.sum(weights / scales) / np.sum(weights))
+
+
+def smoothed_probability(margins, bandwidth: float) -> float:
+    """``mean Phi(max_k margin_k / bandwidth)``: the fraction of a sample failing any limit
+    (margin > 0), each indicator smoothed over ``bandwidth`` so that it moves continuously
+    with the widths.  ``bandwidth -> 0`` gives the plain fraction.
+
+    >>> smoothed_probability(np.array([[-1.0], [1.0]]), 1e-6)
+    0.5
+    """
+    margins = np.asarray(margins, dtype=float)
+    worst = margins.max(axis=1) if margins.ndim == 2 else margins
+    return float(np.mean(norm.cdf(worst / bandwidth)))
+
+
+@dataclass
+class AllocationResult:
+    """Result of :func:`allocate`.
+
+    ``scales`` the allocated scale factors; ``cost`` their :func:`relative_cost`;
+    ``probability`` the failure probability there; ``feasible`` whether it meets the
+    target; ``message`` what happened; ``path`` the optimiser's iterates, rows
+    ``(cost, probability, *scales)``, starting with the current widths."""
+
+    scales: np.ndarray
+    cost: float
+    probability: float
+    feasible: bool
+    message: str
+    path: np.ndarray = field(repr=False, default_factory=lambda: np.empty((0, 0)))
+
+
+def allocate(failure_probability, weights, target_probability: float, bounds=(0.25, 2.0),
+             start=None, max_iterations: int = 100) -> AllocationResult:
+    """Least-cost scale factors with ``failure_probability(s) <= target_probability``.
+
+    Parameters
+    ----------
+    failure_probability : callable
+        ``s (k,) -> P_f``, smooth in ``s`` (e.g. :func:`smoothed_probability` of a
+        fixed sample through a surrogate).
+    weights : array_like, shape (k,)
+        Cost weights ``w_i > 0``.
+    target_probability : float
+        The largest acceptable failure probability (1 - target yield).
+    bounds : (float, float)
+        The range of every scale factor.
+    start : array_like, optional
+        Starting scales (default: 1, today's widths, clipped to the bounds).
+
+    Reference: Chase et al. (1990); Spotts (1973).
+    """
+    weights = np.asarray(weights, dtype=float)
+    low, high = float(bounds[0]), float(bounds[1])
+    if not (0 < low < high) or weights.ndim != 1 or np.any(weights <= 0):
+        raise ValueError("bounds must be 0 < low < high and weights positive")
+    if not 0 < target_probability < 1:
+        raise ValueError(f"target_probability must lie in (0, 1), got {target_probability!r}")
+    start = np.clip(np.ones_like(weights) if start is None else np.asarray(start, dtype=float), low, high)
+    log_target = np.log(target_probability)
+    path = []
+
+    def record(t):
+        scales = np.exp(t)
+        path.append([relative_cost(scales, weights), float(failure_probability(scales)), *scales])
+
+    def margin(t):   # >= 0 where the target is met, in decades of probability
+        return (log_target - np.log(max(float(failure_probability(np.exp(t))), 1e-300))) / np.log(10.0)
+
+    record(np.log(start))
+    tightest = np.full_like(weights, low)
+    p_tightest = float(failure_probability(tightest))
+    if p_tightest > target_probability:
+        record(np.log(tightest))
+        return AllocationResult(tightest, relative_cost(tightest, weights), p_tightest, False,
+                                f"infeasible: even every tolerance at {low:g} x its width fails "
+                                f"{p_tightest:.3g} > {target_probability:.3g}; best yield {1 - p_tightest:.6g}",
+                                np.array(path))
+    solution = optimize.minimize(
+        lambda t: relative_cost(np.exp(t), weights), np.log(start),
+        jac=lambda t: -weights * np.exp(-t) / weights.sum(), method="SLSQP",
+        bounds=[(np.log(low), np.log(high))] * weights.size,
+        constraints=[{"type": "ineq", "fun": margin}], callback=record,
+        options={"maxiter": int(max_iterations), "ftol": 1e-9, "eps": 1e-4})
+    scales = np.exp(solution.x)
+    probability = float(failure_probability(scales))
+    feasible = probability <= target_probability * (1 + 1e-3)
+    if not feasible:   # fall back on the tightest, which is feasible
+        scales, probability = tightest, p_tightest
+    record(np.log(scales))
+    message = "optimum found" if solution.success and feasible else f"SLSQP: {solution.message}"
+    return AllocationResult(scales, relative_cost(scales, weights), probability, True, message, np.array(path))

@@ -1,0 +1,273 @@
+"""Polynomial-chaos surrogates: least-squares fit, validation, and Sobol' indices from the coefficients.
+
+A polynomial chaos expansion (PCE) of a model ``y = f(x)`` whose inputs are
+independent, ``x_i`` with marginal ``F_i``, is
+
+    y ~ sum_a c_a Psi_a(x),    Psi_a(x) = prod_i psi_(a_i)^(i)(x_i),
+
+with ``psi_k^(i)`` the polynomial of degree ``k`` orthonormal under ``F_i``
+(Legendre for a uniform, Hermite for a normal, built by the Stieltjes
+procedure for a truncated normal) and ``a`` running over the multi-indices
+of a hyperbolic truncation: ``(sum_i a_i**q)**(1/q) <= p`` for total degree
+``p`` and q-norm ``0 < q <= 1`` (``q = 1``: all terms of total degree ``<= p``;
+smaller ``q`` drops high-order interactions first).  OpenTURNS supplies the
+orthonormal families (``OrthogonalProductPolynomialFactory``) and the
+truncation (``HyperbolicAnisotropicEnumerateFunction``); this module fits the
+coefficients by ordinary least squares on a design of model runs and chooses
+the degree by the leave-one-out error, which least squares gives in closed
+form, ``e_i / (1 - h_ii)`` with ``h`` the diagonal of the hat matrix.
+
+Sobol' indices are read off the coefficients (Sudret 2008): with
+``D = sum_(a != 0) c_a**2`` the variance, the first-order index of a group
+of inputs ``G`` (one error type's per-element inputs, say) sums ``c_a**2``
+over the terms that involve inputs of ``G`` only, the total index over the
+terms that involve any input of ``G``, each divided by ``D``.  Their
+interval comes from the bootstrap of the fit: the design's rows resampled
+with replacement, the same basis refitted, the percentile interval of the
+indices.
+
+Validation on runs the fit did not see: ``Q2 = 1 - sum (y - y_hat)**2 /
+sum (y - mean y)**2`` and the largest absolute error.
+
+References
+----------
+Sudret, B. (2008). Global sensitivity analysis using polynomial chaos
+expansions. Reliability Engineering & System Safety 93(7), 964-979.
+Blatman, G., Sudret, B. (2011). Adaptive sparse polynomial chaos expansion
+based on least angle regression. J. Comput. Phys. 230(6), 2345-2367
+(hyperbolic truncation, leave-one-out error).
+Baudin, M., Dutfoy, A., Iooss, B., Popelin, A.-L. (2017). OpenTURNS: an
+industrial software for uncertainty quantification in simulation. In
+Handbook of Uncertainty Quantification, Springer, 2001-2038.
+
+Example
+-------
+>>> import openturns as ot
+>>> marginals = [ot.Uniform(-1.0, 1.0), ot.Normal(0.0, 2.0)]
+>>> x = np.column_stack([np.linspace(-1, 1, 50), np.tile([-2.0, 0.0, 2.0, 1.0, -1.0], 10)])
+>>> chaos = fit_chaos(x, 3.0 + x[:, 0] + 0.5 * x[:, 1] ** 2, marginals, degree=2)
+>>> round(float(evaluate_chaos(chaos, np.array([[0.5, 2.0]]))[0]), 6)
+5.5
+>>> s1, st = chaos_sobol(chaos, [[0], [1]])
+>>> np.round(st, 3).tolist()    # Var = 1/3 (x0) + 0.25 Var(x1**2) = 8 (x1)
+[0.04, 0.96]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Chaos", "chaos_sobol", "bootstrap_sobol", "evaluate_chaos", "fit_chaos", "select_chaos",
+           "univariate_bases", "validate"]
+
+
+@dataclass(frozen=True)
+class Chaos:
+    """A fitted polynomial chaos expansion.
+
+    Attributes
+    ----------
+    multi_indices : ndarray of int, shape (P, d)
+        Degree of each input in each term (row 0 is the constant).
+    coefficients : ndarray, shape (P,)
+    bases : tuple of ndarray
+        Per input, the monomial coefficients of its orthonormal polynomials,
+        shape (degree + 1, degree + 1), row k the polynomial of degree k.
+    degree, q_norm : the truncation.
+    loo_q2 : float
+        ``1 - (leave-one-out mean squared error) / Var y`` of the fit.
+    """
+
+    multi_indices: np.ndarray
+    coefficients: np.ndarray
+    bases: tuple
+    degree: int
+    q_norm: float
+    loo_q2: float
+
+    @property
+    def mean(self) -> float:
+        return float(self.coefficients[0])
+
+    @property
+    def variance(self) -> float:
+        return float(np.sum(self.coefficients[1:] ** 2))
+
+
+def univariate_bases(marginals, degree: int) -> tuple:
+    """Monomial coefficients of the polynomials orthonormal under each OpenTURNS marginal,
+    degrees 0..``degree`` (:class:`Chaos` ``bases``)."""
+    import openturns as ot
+    families = ot.OrthogonalProductPolynomialFactory(list(marginals)).getPolynomialFamilyCollection()
+    bases = []
+    for family in families:
+        table = np.zeros((degree + 1, degree + 1))
+        for k in range(degree + 1):
+            coefficients = np.asarray(family.build(k).getCoefficients(), dtype=float)
+            table[k, :coefficients.size] = coefficients
+        bases.append(table)
+    return tuple(bases)
+
+
+def _multi_indices(dimension: int, degree: int, q_norm: float) -> np.ndarray:
+    """The multi-indices of the hyperbolic truncation, in OpenTURNS' order (constant first)."""
+    import openturns as ot
+    enumerate_function = ot.HyperbolicAnisotropicEnumerateFunction(dimension, q_norm)
+    size = enumerate_function.getBasisSizeFromTotalDegree(degree)
+    return np.array([list(enumerate_function(k)) for k in range(size)], dtype=np.int64).reshape(size, dimension)
+
+
+def _design_matrix(multi_indices: np.ndarray, bases: tuple, x: np.ndarray) -> np.ndarray:
+    """Psi_a(x) for every row of x and term a: shape (n, P)."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 2 or x.shape[1] != multi_indices.shape[1]:
+        raise ValueError(f"x must have shape (n, {multi_indices.shape[1]}), got {x.shape}")
+    matrix = np.ones((x.shape[0], multi_indices.shape[0]))
+    for i, table in enumerate(bases):
+        used = multi_indices[:, i]
+        if not used.any():
+            continue
+        # values of psi_0..psi_p at x_i, Horner on each polynomial: shape (n, p + 1)
+        values = np.polynomial.polynomial.polyval(x[:, i], table[: used.max() + 1].T).T
+        matrix *= values[:, used]
+    return matrix
+
+
+def _least_squares(matrix: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
+    """Coefficients and the leave-one-out Q2 (closed form through the hat matrix)."""
+    q, r = np.linalg.qr(matrix)
+    coefficients = np.linalg.solve(r, q.T @ y)
+    leverage = np.sum(q * q, axis=1)
+    residuals = y - matrix @ coefficients
+    loo = residuals / np.clip(1.0 - leverage, 1e-12, None)
+    return coefficients, float(1.0 - np.mean(loo**2) / np.var(y))
+
+
+def _checked(x, y, marginals) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.ndim != 2 or y.shape != (x.shape[0],) or x.shape[1] != len(marginals):
+        raise ValueError(f"x must be (n, {len(marginals)}) and y (n,), got {x.shape} and {y.shape}")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError("x and y must be finite (failed model runs must be handled first)")
+    if np.ptp(y) == 0.0:
+        raise ValueError("y is constant: nothing to expand")
+    return x, y
+
+
+def fit_chaos(x, y, marginals, degree: int, q_norm: float = 1.0) -> Chaos:
+    """Least-squares PCE of total degree ``degree`` and q-norm ``q_norm`` on the design ``(x, y)``.
+
+    ``marginals`` are the inputs' OpenTURNS distributions (``ot.Uniform``,
+    ``ot.Normal``, ``ot.TruncatedNormal``...), one per column of ``x``.
+
+    Reference: Blatman & Sudret (2011), J. Comput. Phys. 230, 2345-2367.
+    """
+    x, y = _checked(x, y, marginals)
+    multi_indices = _multi_indices(x.shape[1], degree, q_norm)
+    if multi_indices.shape[0] > x.shape[0]:
+        raise ValueError(f"degree {degree}: {multi_indices.shape[0]} terms for {x.shape[0]} runs; "
+                         "lower the degree or q_norm, or give more runs")
+    bases = univariate_bases(marginals, degree)
+    coefficients, loo_q2 = _least_squares(_design_matrix(multi_indices, bases, x), y)
+    return Chaos(multi_indices, coefficients, bases, int(degree), float(q_norm), loo_q2)
+
+
+def select_chaos(x, y, marginals, max_degree: int, q_norm: float = 1.0, max_terms_ratio: float = 0.5) -> Chaos:
+    """The :func:`fit_chaos` of degree 1..``max_degree`` with the best leave-one-out Q2, among
+    those with at most ``max_terms_ratio`` terms per run (over-fitted bases are not tried).
+
+    Example
+    -------
+    >>> import openturns as ot
+    >>> x = np.random.default_rng(1).uniform(-1, 1, size=(40, 2))
+    >>> select_chaos(x, x[:, 0] ** 2 + x[:, 1], [ot.Uniform(-1, 1)] * 2, max_degree=4).degree
+    2
+    """
+    x, y = _checked(x, y, marginals)
+    best = None
+    for degree in range(1, int(max_degree) + 1):
+        if _multi_indices(x.shape[1], degree, q_norm).shape[0] > max_terms_ratio * x.shape[0]:
+            break
+        chaos = fit_chaos(x, y, marginals, degree, q_norm)
+        # a higher degree must earn its terms: 1e-4 of Q2 at least
+        if best is None or chaos.loo_q2 > best.loo_q2 + 1e-4:
+            best = chaos
+    if best is None:
+        raise ValueError(f"{x.shape[0]} runs are too few for even a linear chaos in {x.shape[1]} inputs")
+    return best
+
+
+def evaluate_chaos(chaos: Chaos, x) -> np.ndarray:
+    """The surrogate's values at the rows of ``x`` (n, d)."""
+    return _design_matrix(chaos.multi_indices, chaos.bases, np.atleast_2d(x)) @ chaos.coefficients
+
+
+def chaos_sobol(chaos: Chaos, groups) -> tuple[np.ndarray, np.ndarray]:
+    """First-order and total Sobol' indices of groups of inputs, from the coefficients.
+
+    ``groups`` is a list of lists of input columns (``[[0], [1], [2]]`` for
+    single inputs).  Returns ``(s1, st)``, arrays of one index per group.
+
+    Reference: Sudret (2008), Reliab. Eng. Syst. Saf. 93, 964-979, eq. (47)-(49).
+    """
+    squares = chaos.coefficients**2
+    squares[0] = 0.0
+    variance = squares.sum()
+    if variance == 0.0:
+        raise ValueError("the chaos has no variance")
+    active = chaos.multi_indices > 0
+    s1, st = [], []
+    for group in groups:
+        inside = np.zeros(active.shape[1], dtype=bool)
+        inside[list(group)] = True
+        touches = active[:, inside].any(axis=1)
+        only = touches & ~active[:, ~inside].any(axis=1)
+        s1.append(squares[only].sum() / variance)
+        st.append(squares[touches].sum() / variance)
+    return np.array(s1), np.array(st)
+
+
+def bootstrap_sobol(chaos: Chaos, x, y, groups, n_bootstrap: int, seed: int,
+                    conf_level: float = 0.95) -> dict[str, np.ndarray]:
+    """Percentile intervals of :func:`chaos_sobol` by the bootstrap of the fit.
+
+    The rows of the design ``(x, y)`` (those ``chaos`` was fitted on) are
+    resampled with replacement ``n_bootstrap`` times, the same basis is refitted
+    by least squares, and the indices recomputed.  Returns arrays per group:
+    ``s1_low, s1_high, st_low, st_high``.
+
+    Reference: Efron, B., Tibshirani, R. J. (1993). An Introduction to the
+    Bootstrap, chapter 13 (percentile interval); Sudret (2008).
+    """
+    x, y = _checked(x, y, chaos.bases)
+    matrix = _design_matrix(chaos.multi_indices, chaos.bases, x)
+    rng = np.random.default_rng(seed)
+    s1_all, st_all = [], []
+    for _ in range(int(n_bootstrap)):
+        rows = rng.integers(0, x.shape[0], size=x.shape[0])
+        coefficients = np.linalg.lstsq(matrix[rows], y[rows], rcond=None)[0]
+        replica = Chaos(chaos.multi_indices, coefficients, chaos.bases, chaos.degree, chaos.q_norm, np.nan)
+        s1, st = chaos_sobol(replica, groups)
+        s1_all.append(s1)
+        st_all.append(st)
+    tail = 100.0 * (1.0 - conf_level) / 2.0
+    s1_low, s1_high = np.percentile(np.array(s1_all), [tail, 100.0 - tail], axis=0)
+    st_low, st_high = np.percentile(np.array(st_all), [tail, 100.0 - tail], axis=0)
+    return {"s1_low": s1_low, "s1_high": s1_high, "st_low": st_low, "st_high": st_high}
+
+
+def validate(y_true, y_predicted) -> dict[str, float]:
+    """``q2``, ``rmse`` and ``max_abs_error`` of predictions on runs the fit did not see.
+
+    >>> validate([1.0, 2.0, 3.0], [1.0, 2.5, 3.0])["max_abs_error"]
+    0.5
+    """
+    y_true = np.asarray(y_true, dtype=float)
+    y_predicted = np.asarray(y_predicted, dtype=float)
+    errors = y_predicted - y_true
+    spread = np.sum((y_true - y_true.mean()) ** 2)
+    return {"q2": float(1.0 - np.sum(errors**2) / spread) if spread > 0 else float("nan"),
+            "rmse": float(np.sqrt(np.mean(errors**2))), "max_abs_error": float(np.max(np.abs(errors)))}

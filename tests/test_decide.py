@@ -1,0 +1,74 @@
+"""The decision glue on a tiny coarse scenario: surrogate tables, yield at ppm, allocation."""
+
+import doctest
+
+import numpy as np
+import pytest
+
+from _analysis_helpers import PATTERN_TYPES, small_scenario
+from rvmodel.analysis import decide, schemas
+from rvmodel.analysis.design import sample_design
+from rvmodel.analysis.globalsa import sobol_indices
+from rvmodel.analysis.runner import evaluate_design
+from rvmodel.tables import check_unit_suffixes
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return small_scenario(error_types=PATTERN_TYPES, sobol={"n_base": 32, "n_resamples": 50},
+                          montecarlo={"n_samples": 40}, limits={"te_p2p_arcsec": {"max": 30.0}},
+                          surrogate={"max_degree": 3, "n_bootstrap": 20}, rare_event={"n_samples": 60},
+                          allocation={"target_yield": 0.99, "n_train": 60, "n_test": 20, "n_samples": 4000,
+                                      "n_verify": 40, "metrics": ["te_p2p_arcsec"]})
+
+
+@pytest.fixture(scope="module")
+def runs(scenario):
+    sobol_design, mc_design = sample_design(scenario, "sobol"), sample_design(scenario, "montecarlo")
+    return sobol_design, evaluate_design(scenario, sobol_design), mc_design, evaluate_design(scenario, mc_design)
+
+
+def test_docstring_examples_run():
+    failures, attempted = doctest.testmod(decide)
+    assert attempted > 0 and failures == 0
+
+
+def test_surrogate_tables(scenario, runs):
+    chaoses, table = decide.fit_surrogates(scenario, *runs)
+    assert list(table.columns) == decide.SURROGATE_COLUMNS
+    assert table["metric"].tolist() == ["te_max_abs_arcsec", "te_p2p_arcsec"]
+    assert (table["q2"] > 0.9).all() and (table["n_test"] == 40).all()
+    indices, _ = sobol_indices(scenario, runs[0], runs[1])
+    sobol = decide.surrogate_tables(scenario, chaoses, runs[0], runs[1], indices)
+    assert list(sobol.columns) == decide.SURROGATE_SOBOL_COLUMNS and len(sobol) == 6
+    assert np.all(sobol["st_low"] <= sobol["st"] + 1e-12) and np.all(sobol["st"] <= sobol["st_high"] + 1e-12)
+    for name in ("surrogate", "surrogate_sobol", "rare_event", "allocation", "allocation_path"):
+        check_unit_suffixes(getattr(schemas, name.upper() + "_SCHEMA"), schemas.UNITLESS[name])
+
+
+def test_rare_event_yield_beside_the_crude_estimate(scenario, runs):
+    chaoses, _ = decide.fit_surrogates(scenario, *runs)
+    table = decide.rare_event_yield(scenario, chaoses, runs[3])
+    assert list(table.columns) == decide.RARE_EVENT_COLUMNS
+    assert table["metric"].tolist() == ["te_max_abs_arcsec", "te_p2p_arcsec", "all"]
+    joint = table.iloc[-1]
+    assert joint["probability"] >= table["probability"].iloc[:-1].max() - 1e-12
+    assert (table["out_of_spec_low_ppm"] <= table["out_of_spec_ppm"]).all()
+    assert (table["crude_n_runs"] == 40).all()
+
+
+def test_allocation_meets_its_target_on_the_surrogate(scenario):
+    design = decide.allocation_design(scenario)
+    widths = np.array(decide.current_widths_um(scenario))
+    assert len(design) == 80
+    results = evaluate_design(scenario, design)
+    table, path, surrogate_table, summary = decide.allocate_tolerances(scenario, design, results)
+    assert list(table.columns) == decide.ALLOCATION_COLUMNS
+    np.testing.assert_allclose(table["current_width_um"], widths)
+    assert np.all((table["scale"] >= 0.25 - 1e-9) & (table["scale"] <= 2.0 + 1e-9))
+    assert summary["feasible"] and summary["predicted_yield_smoothed"] >= 0.99 - 1e-4
+    assert path["relative_cost"].iloc[0] == 1.0 and len(path) >= 2
+    assert summary["verified_yield_low"] <= summary["verified_yield"] <= summary["verified_yield_high"]
+    sections = decide.report_sections(scenario, surrogate_table, None, None, table, summary)
+    assert [s.splitlines()[0] for s in sections] == ["## Surrogate (polynomial chaos)", "## Tolerance allocation"]
+    assert f"Target yield {summary['target_yield']:.6g}" in sections[1]

@@ -1,0 +1,114 @@
+"""Rare-event yield and tolerance allocation on problems with closed forms."""
+
+import doctest
+
+import numpy as np
+import pytest
+from scipy.stats import norm, truncnorm, uniform
+
+from rvmodel.analysis import allocation, rare_event
+from rvmodel.analysis.allocation import allocate, relative_cost, smoothed_probability
+from rvmodel.analysis.rare_event import (equivalent_cpk, form, importance_sampling, probability_interval,
+                                         to_physical, to_standard)
+
+
+def test_docstring_examples_run():
+    for module in (rare_event, allocation):
+        failures, attempted = doctest.testmod(module)
+        assert attempted > 0 and failures == 0
+
+
+def test_gaussian_tail_at_1e_5_within_its_interval():
+    level = norm.isf(1e-5)
+    direction = np.array([0.6, 0.8, 0.0])          # a plane at distance `level` from the origin
+
+    def margin(u):
+        return (u @ direction - level)[:, None]
+
+    u_star, beta = form(lambda u: margin(u)[:, 0], start=np.array([1.0, 1.0, 1.0]))
+    assert beta == pytest.approx(level, rel=1e-6)
+    np.testing.assert_allclose(u_star, level * direction, atol=1e-4)
+    result = importance_sampling(margin, [u_star], n_samples=2000, seed=3)
+    low, high = probability_interval(result.probability, result.cov, 0.95)
+    assert low[0] <= 1e-5 <= high[0]
+    assert result.cov[0] < 0.1
+    assert result.probability[1] == result.probability[0]   # the joint of one limit is that limit
+
+
+def test_joint_probability_of_two_limits_from_one_sample():
+    a, b = norm.isf(1e-4), norm.isf(2e-4)
+
+    def margins(u):
+        return np.column_stack([u[:, 0] - a, -u[:, 1] - b])
+
+    result = importance_sampling(margins, [[a, 0.0], [0.0, -b]], n_samples=4000, seed=5)
+    exact = [1e-4, 2e-4, 1 - (1 - 1e-4) * (1 - 2e-4)]
+    low, high = probability_interval(result.probability, result.cov, 0.99)
+    assert np.all(low <= exact) and np.all(np.asarray(exact) <= high)
+
+
+def test_bounded_inputs_through_the_isoprobabilistic_transform():
+    marginals = [uniform(0, 15), truncnorm(-1.0, 7.0 / 3.0, loc=3.0, scale=3.0), norm(0.0, 1.5)]
+    u = np.clip(np.random.default_rng(0).standard_normal((1000, 3)) * 3, -6, 6)
+    x = to_physical(u, marginals)
+    assert x[:, 0].min() >= 0 and x[:, 0].max() <= 15 and x[:, 1].min() >= 0 and x[:, 1].max() <= 10
+    np.testing.assert_allclose(to_standard(x, marginals), u, atol=1e-6)
+    # P(x0 > 14.9) for uniform(0, 15) = 1/150, by importance sampling in standard space
+    level = norm.isf(0.1 / 15)
+    result = importance_sampling(lambda v: to_physical(v, marginals)[:, :1] - 14.9, [[level, 0, 0]], 2000, seed=2)
+    assert abs(result.probability[0] * 150 - 1) < 3 * result.cov[0]
+    assert equivalent_cpk(0.1 / 15) == pytest.approx(level / 3)
+
+
+def test_form_without_a_failure_point():
+    u_star, beta = form(lambda u: -1.0 - np.sum(u**2, axis=1), start=np.zeros(2))
+    assert u_star is None and beta == np.inf
+
+
+# -- allocation --------------------------------------------------------------------------
+
+A = np.array([2.0, 1.0, 0.5, 1.5])
+SIGMA = np.array([1.0, 2.0, 1.0, 0.5])
+W = np.array([1.0, 2.0, 1.0, 3.0])
+LIMIT = 12.0
+
+
+def closed_form_scales(target):
+    """s_i = c (w_i / (a_i sigma_i)**2)**(1/3), sum (a_i sigma_i s_i)**2 = (U / z)**2."""
+    shape = (W / (A * SIGMA) ** 2) ** (1 / 3)
+    c = LIMIT / norm.isf(target) / np.sqrt(np.sum((A * SIGMA * shape) ** 2))
+    return c * shape
+
+
+def linear_probability(scales):
+    return norm.sf(LIMIT / np.sqrt(np.sum((A * SIGMA * scales) ** 2)))
+
+
+@pytest.mark.parametrize("target", [2.7e-3, 1e-4])
+def test_allocation_of_a_linear_stack_matches_the_closed_form(target):
+    result = allocate(linear_probability, W, target, bounds=(0.05, 20.0))
+    assert result.feasible
+    np.testing.assert_allclose(result.scales, closed_form_scales(target), rtol=0.01)
+    assert result.probability == pytest.approx(target, rel=0.01)
+    assert result.cost == pytest.approx(relative_cost(closed_form_scales(target), W), rel=1e-3)
+    assert result.path.shape[1] == 2 + len(W) and result.path[0, 0] == 1.0
+
+
+def test_allocation_on_a_fixed_sample_within_a_few_per_cent():
+    """The workflow's estimator: a fixed-seed sample, smoothed indicator."""
+    z = np.random.default_rng(11).standard_normal((50_000, len(W))) * SIGMA
+
+    def sampled(scales):
+        return smoothed_probability(((z * scales) @ A - LIMIT)[:, None] / LIMIT, 0.01)
+
+    target = 2.7e-3
+    result = allocate(sampled, W, target, bounds=(0.05, 20.0))
+    np.testing.assert_allclose(result.scales, closed_form_scales(target), rtol=0.04)
+    # and its ppm, checked in closed form
+    assert linear_probability(result.scales) == pytest.approx(target, rel=0.1)
+
+
+def test_infeasible_target_says_so():
+    result = allocate(linear_probability, W, 1e-9, bounds=(0.9, 2.0))   # P_f(0.9) = 3.5e-6
+    assert not result.feasible and "infeasible" in result.message
+    assert result.probability == pytest.approx(linear_probability(np.full(4, 0.9)))

@@ -1,0 +1,89 @@
+"""Polynomial-chaos surrogate: Ishigami's Sobol' indices, OpenTURNS' own indices, validation."""
+
+import doctest
+
+import numpy as np
+import openturns as ot
+import pytest
+from scipy.stats import qmc
+
+from rvmodel.analysis import surrogate
+from rvmodel.analysis.surrogate import bootstrap_sobol, chaos_sobol, evaluate_chaos, fit_chaos, select_chaos, validate
+
+A, B = 7.0, 0.1
+
+
+def ishigami(x):
+    return np.sin(x[:, 0]) + A * np.sin(x[:, 1]) ** 2 + B * x[:, 2] ** 4 * np.sin(x[:, 0])
+
+
+def ishigami_indices():
+    """Analytic S1 and ST (Ishigami & Homma 1990; Sobol' & Levitan 1999)."""
+    v1 = 0.5 * (1 + B * np.pi**4 / 5) ** 2
+    v2 = A**2 / 8
+    v13 = 8 * B**2 * np.pi**8 / 225
+    variance = v1 + v2 + v13
+    return np.array([v1, v2, 0.0]) / variance, np.array([v1 + v13, v2, v13]) / variance
+
+
+@pytest.fixture(scope="module")
+def ishigami_fit():
+    x = qmc.Sobol(3, seed=5).random(1024) * 2 * np.pi - np.pi
+    marginals = [ot.Uniform(-np.pi, np.pi)] * 3
+    return x, marginals, select_chaos(x, ishigami(x), marginals, max_degree=14, q_norm=1.0)
+
+
+def test_docstring_examples_run():
+    failures, attempted = doctest.testmod(surrogate)
+    assert attempted > 0 and failures == 0
+
+
+def test_ishigami_sobol_indices_within_0_02(ishigami_fit):
+    x, marginals, chaos = ishigami_fit
+    s1, st = chaos_sobol(chaos, [[0], [1], [2]])
+    s1_exact, st_exact = ishigami_indices()
+    np.testing.assert_allclose(s1, s1_exact, atol=0.02)
+    np.testing.assert_allclose(st, st_exact, atol=0.02)
+    assert chaos.loo_q2 > 0.99
+    # a grouped index: inputs 0 and 1 together hold S1_0 + S1_1 + S_01 (= S1_0 + S1_1 here)
+    s1_group, _ = chaos_sobol(chaos, [[0, 1]])
+    assert s1_group[0] == pytest.approx(s1_exact[0] + s1_exact[1], abs=0.02)
+    # on runs it did not see
+    test = np.random.default_rng(3).uniform(-np.pi, np.pi, size=(500, 3))
+    assert validate(ishigami(test), evaluate_chaos(chaos, test))["q2"] > 0.99
+
+
+def test_bootstrap_interval_covers_the_exact_indices(ishigami_fit):
+    x, _, chaos = ishigami_fit
+    bands = bootstrap_sobol(chaos, x, ishigami(x), [[0], [1], [2]], n_bootstrap=40, seed=1)
+    s1, st = chaos_sobol(chaos, [[0], [1], [2]])
+    assert np.all(bands["st_low"] <= st + 1e-12) and np.all(st <= bands["st_high"] + 1e-12)
+    assert np.all(bands["st_high"] - bands["st_low"] < 0.05)
+
+
+def test_same_indices_as_openturns_on_the_same_basis():
+    marginals = [ot.Uniform(0.0, 15.0), ot.TruncatedNormal(3.0, 3.0, 0.0, 10.0), ot.Normal(0.0, 1.5)]
+    x = np.asarray(ot.JointDistribution(marginals).getSample(300))
+    y = np.abs(x[:, 0] - 5.0) + 0.2 * x[:, 1] ** 2 + x[:, 0] * x[:, 2] / 10
+    chaos = fit_chaos(x, y, marginals, degree=3)
+    enumerate_function = ot.LinearEnumerateFunction(3)
+    basis = ot.OrthogonalProductPolynomialFactory(marginals, enumerate_function)
+    algo = ot.FunctionalChaosAlgorithm(x, y[:, None], ot.JointDistribution(marginals),
+                                       ot.FixedStrategy(basis, enumerate_function.getBasisSizeFromTotalDegree(3)),
+                                       ot.LeastSquaresStrategy())
+    algo.run()
+    indices = ot.FunctionalChaosSobolIndices(algo.getResult())
+    s1, st = chaos_sobol(chaos, [[0], [1], [2]])
+    np.testing.assert_allclose(s1, [indices.getSobolIndex(i) for i in range(3)], atol=1e-8)
+    np.testing.assert_allclose(st, [indices.getSobolTotalIndex(i) for i in range(3)], atol=1e-8)
+    new = np.asarray(ot.JointDistribution(marginals).getSample(20))
+    np.testing.assert_allclose(evaluate_chaos(chaos, new), np.asarray(algo.getResult().getMetaModel()(new))[:, 0],
+                               rtol=1e-8, atol=1e-8)
+
+
+def test_bad_designs_are_refused():
+    marginals = [ot.Uniform(0.0, 1.0)] * 2
+    with pytest.raises(ValueError, match="terms"):
+        fit_chaos(np.random.default_rng(0).uniform(size=(5, 2)), np.arange(5.0), marginals, degree=3)
+    with pytest.raises(ValueError, match="finite"):
+        fit_chaos(np.full((10, 2), np.nan), np.arange(10.0), marginals, degree=1)
