@@ -19,7 +19,7 @@ if MEASURED:
         log:
             f"{LOGS}/measured/units.log",
         message:
-            "measured units: TE of every unit of the assembly table of config.measured.dir"
+            f"Simulating every unit of the measured data set {MEASURED['dir']}"
         conda:
             "../envs/rvmodel.yaml"
         script:
@@ -40,7 +40,7 @@ if MEASURED:
         log:
             f"{LOGS}/measured/assemble.log",
         message:
-            "measured lots of config.measured.dir: selective against random assembly"
+            f"Selective assembly of the measured lots of {MEASURED['dir']}, against random assembly"
         conda:
             "../envs/rvmodel.yaml"
         script:
