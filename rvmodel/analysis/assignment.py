@@ -181,8 +181,8 @@ def block_assignment(base, slot_kinds, metric, objective="yield", limit=None, st
     start : an assignment (list of index arrays, one per slot kind) to start from, e.g.
         the as-built assembly; ``n_starts`` random starts (seeded) are tried too.
     n_kicks : then, as an iterated local search, this many times: the best assembly so
-        far with two slot kinds' parts shuffled among the units (and their lots' spare
-        parts), descended again, kept if better.
+        far with two slot kinds dealt anew (each with another slot kind of its lot, so that
+        parts move between crank positions), descended again, kept if better.
 
     Returns the best :class:`AssignmentResult` found.
     """
@@ -205,15 +205,20 @@ def block_assignment(base, slot_kinds, metric, objective="yield", limit=None, st
 
 
 def _kicked(parts, slot_kinds, rng) -> list:
-    """``parts`` with the parts of two random slot kinds (one if there is one) drawn anew
-    from those their lots have free (their own and the spares), in random order."""
+    """``parts`` with two random slot kinds (one if there is one) dealt anew: each with a
+    partner slot kind of its lot, if the lot has another (the crank positions), so that
+    parts also move between positions, which no single step can do; the kind, its partner
+    and the lot's spares are pooled and dealt in random order."""
     parts = [p.copy() for p in parts]
-    chosen = rng.choice(len(slot_kinds), size=min(2, len(slot_kinds)), replace=False)
-    for s in chosen:
+    for s in rng.choice(len(slot_kinds), size=min(2, len(slot_kinds)), replace=False):
         lot = slot_kinds[s][0]
-        used = {int(p) for t, (other, _) in enumerate(slot_kinds) if t != s and other == lot for p in parts[t]}
-        free = np.array([p for p in range(np.asarray(slot_kinds[s][1]).shape[0]) if p not in used])
-        parts[s] = rng.permutation(free)[:parts[s].size]
+        partners = [t for t, (other, _) in enumerate(slot_kinds) if other == lot and t != s]
+        group = [int(s)] + ([int(rng.choice(partners))] if partners else [])
+        held = {int(p) for t, (other, _) in enumerate(slot_kinds) if other == lot and t not in group
+                for p in parts[t]}
+        pool = rng.permutation([p for p in range(np.asarray(slot_kinds[s][1]).shape[0]) if p not in held])
+        for k, t in enumerate(group):
+            parts[t] = pool[k * parts[t].size:(k + 1) * parts[t].size]
     return parts
 
 
