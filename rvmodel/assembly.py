@@ -27,8 +27,8 @@ import numpy as np
 
 from ._jit import kernel, FAST, high_word, from_high_word, unsigned_index
 
-from .elements import (SCALAR, LINEAR, PALMGREN_PER_AXIS, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING, CRANK_BEARING0,
-                       N_DISCS, N_CRANKS, MESH0, SUN_SUPPORT)
+from .elements import (SCALAR, LINEAR, PALMGREN_PER_AXIS, SERIES0, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING,
+                       CRANK_BEARING0, N_DISCS, N_CRANKS, N_MESHES, MESH0, SUN_SUPPORT)
 
 __all__ = ["inverse_root18", "root18_guess", "ROOT18_GUESS_ERROR", "force_law", "internal_force", "residual",
            "reduced_masses", "solve_dense", "newton_solve", "newton_workspace", "NEWTON_CONVERGED", "NEWTON_MAX_ITER",
@@ -145,6 +145,48 @@ def palmgren_from_root(constant, p, y, m_eq, zeta, ramp_depth, damping):
     c = 2.0 * zeta * root * s
     dc = 2.0 * zeta * ((constant * scale / 18.0) * y17 * s + root * ds)
     return f, fp, c, dc
+
+
+@kernel(fastmath=FAST, inline="always")
+def series_palmgren(constant, series, p, m_eq, zeta, ramp_depth, damping):
+    """A Palmgren contact in series with a linear spring of stiffness ``series`` (N/m), at
+    total penetration p > 0: (f, slope df/dp, c, dc/dp, elastic energy), the damper as
+    :func:`palmgren_contact`'s on the series law's slope.
+
+    The contact's own penetration x solves h(x) = x + (C x)^(10/9) / k - p = 0, h convex
+    and increasing: Newton from an upper bound, min(p, (k p)^0.9 / C), stays above the
+    root and converges to it monotonically and quadratically.  Then f = (C x)^(10/9), the
+    slope is the two stiffnesses in series, f_x k / (f_x + k), and the energy the two
+    springs' (9/19) f x + f^2 / (2 k).  No closed form exists; this is exact to rounding.
+    """
+    k = series
+    x = min(p, (k * p) ** 0.9 / constant)
+    for _ in range(40):
+        u = constant * x
+        ninth = u * _power16(inverse_root18(u))
+        step = (x + u * ninth / k - p) / (1.0 + (10.0 / 9.0) * constant * ninth / k)
+        x = x - step
+        if step <= 1e-15 * x:
+            break
+    u = constant * x
+    y16 = _power16(inverse_root18(u))
+    ninth = u * y16
+    f = u * ninth
+    fx = (10.0 / 9.0) * constant * ninth
+    share = k / (fx + k)  # dx/dp
+    slope = fx * share
+    energy = (9.0 / 19.0) * f * x + 0.5 * f * f / k
+    if not damping:
+        return f, slope, 0.0, 0.0, energy
+    ramp = p / ramp_depth
+    inside = ramp < 1.0
+    s = ramp * ramp * (3.0 - 2.0 * ramp) if inside else 1.0
+    ds = 6.0 * ramp * (1.0 - ramp) / ramp_depth if inside else 0.0
+    root = math.sqrt(slope * m_eq)
+    dslope = share * share * share * (10.0 / 81.0) * constant * constant * y16  # d slope / dp
+    c = 2.0 * zeta * root * s
+    dc = 2.0 * zeta * (0.5 * m_eq * dslope / root * s + root * ds)
+    return f, slope, c, dc, energy
 
 
 @kernel(fastmath=FAST)
@@ -377,7 +419,24 @@ def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_ta
 
 @kernel(fastmath=FAST, inline="always")
 def bearing_law(dx, dy, wx, wy, clearance, constant, m_eq, zeta, ramp_depth, damping, per_axis):
-    """The force of a Palmgren bearing with a dead zone of half-width the clearance, from
+    """The force of a Palmgren bearing with a dead zone (:func:`_bearing_law`)."""
+    return _bearing_law(dx, dy, wx, wy, clearance, constant, 0.0, m_eq, zeta, ramp_depth, damping, per_axis, False)
+
+
+@kernel(fastmath=FAST, inline="always")
+def bearing_series_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_depth, damping, per_axis):
+    """:func:`bearing_law` for a bearing in series with a linear spring of stiffness
+    ``series`` (N/m, along the force; :func:`series_palmgren`)."""
+    return _bearing_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_depth, damping, per_axis, True)
+
+
+@kernel(fastmath=FAST, inline="always")
+def _bearing_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_depth, damping, per_axis,
+                 with_series):
+    """The body of :func:`bearing_law` and :func:`bearing_series_law` (``with_series`` a
+    constant at each call, so the compiler drops the other's law).
+
+    The force of a Palmgren bearing with a dead zone of half-width the clearance, from
     its gap vector d (rate w): (phi, nx, ny, j00, j01, j10, j11, c, energy).
 
     The dead zone is circular (the physics: the bearing is free while |d| <= delta), or,
@@ -410,10 +469,15 @@ def bearing_law(dx, dy, wx, wy, clearance, constant, m_eq, zeta, ramp_depth, dam
     reach = radius if touching else 1.0
     nx = dx / reach
     ny = dy / reach
-    f, fp, c, dc = palmgren_contact(constant, p, m_eq, zeta, ramp_depth, damping)
     energy = 0.0
-    if not damping:
-        energy = (9.0 / 19.0) * f * p if touching else 0.0
+    if with_series:
+        f, fp, c, dc, elastic = series_palmgren(constant, series, p, m_eq, zeta, ramp_depth, damping)
+        if not damping:
+            energy = elastic if touching else 0.0
+    else:
+        f, fp, c, dc = palmgren_contact(constant, p, m_eq, zeta, ramp_depth, damping)
+        if not damping:
+            energy = (9.0 / 19.0) * f * p if touching else 0.0
     phi = f
     pdot = 0.0
     if damping:
@@ -467,13 +531,14 @@ def mesh_law(g, gdot, k, m_eq, zeta, ramp_depth, damping):
 def _meshes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K, work):
     """Add the sun-planet meshes to F (and K); returns their elastic energy (0 with damping).
 
-    Each is a linear, compression-only spring along its line of action, on five DOFs
-    (the sun's x, y, the crank's x, y, u), with its damper (:func:`mesh_law`).
+    Each flank (drive and back, elements.py) is a linear, compression-only spring along
+    its line of action, on five DOFs (the sun's x, y, the crank's x, y, u), with its
+    damper (:func:`mesh_law`).
     """
     kind, law, constant, clearance, compression_only, dofs, n_local = table
     energy = 0.0
     G = work[_G0]
-    for e in range(MESH0, MESH0 + N_CRANKS):
+    for e in range(MESH0, MESH0 + N_MESHES):
         g = b[e, 0]
         gdot = bdot[e, 0]
         for m in range(5):
@@ -504,7 +569,7 @@ BEARINGS = np.array(list(range(CRANK_BEARING0, PIN0)) + [CARRIER_BEARING])
 # rows of the assembly's work array: the bearings' quantities (_bearings), one per
 # bearing, then an element's two tangent rows G (up to 6 local DOFs); the pins' gaps and
 # roots use the first two rows first (_pin_contacts)
-_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _G0 = range(13)
+_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _ENERGY, _G0 = range(14)
 _WORK_ROWS, _WORK_COLUMNS = _G0 + 2, max(BEARINGS.shape[0], 6, N_PIN_CONTACTS)
 
 
@@ -540,6 +605,7 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
             work[_DX, i], work[_DY, i], work[_WX, i], work[_WY, i], clearance[e], constant[e], m_eq[e], zeta,
             ramp_depth, damping, law[e] == PALMGREN_PER_AXIS)
         energy += elastic
+        work[_ENERGY, i] = elastic
         work[_PHI, i] = phi
         work[_NX, i] = nx
         work[_NY, i] = ny
@@ -549,6 +615,24 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
             work[_J10, i] = j10
             work[_J11, i] = j11
             work[_C, i] = c
+    # the bearings in series with a linear spring (the crank shafts' bending): their law again,
+    # apart, so that the loop above stays the same branch-free loop for every parameter set
+    for i in range(nb):
+        e = BEARINGS[i]
+        if not constant[SERIES0 + e] > 0.0:
+            continue
+        phi, nx, ny, j00, j01, j10, j11, c, elastic = bearing_series_law(
+            work[_DX, i], work[_DY, i], work[_WX, i], work[_WY, i], clearance[e], constant[e],
+            constant[SERIES0 + e], m_eq[e], zeta, ramp_depth, damping, law[e] == PALMGREN_PER_AXIS)
+        energy += elastic - work[_ENERGY, i]
+        work[_PHI, i] = phi
+        work[_NX, i] = nx
+        work[_NY, i] = ny
+        work[_J00, i] = j00
+        work[_J01, i] = j01
+        work[_J10, i] = j10
+        work[_J11, i] = j11
+        work[_C, i] = c
     G = work[_G0:_G0 + 2]
     for i in range(nb):
         phi = work[_PHI, i]

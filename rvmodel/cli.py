@@ -1,4 +1,4 @@
-"""Command line: ``rvmodel simulate``, ``rvmodel assemble`` and ``rvmodel stiffness``."""
+"""Command line: ``rvmodel simulate``, ``rvmodel assemble``, ``rvmodel stiffness`` and ``rvmodel torsion``."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def validate_config(data, solver: str | None = None, steps: int | None = None):
     {'operating': {'load_torque_n_m': 784.0}, 'solver': {'steps_per_crank_rev': 16}}
     """
     from .simulation import SimulationConfig, normalised_config
-    data = dict(mapping(data, "config", {"operating", "solver", "parameters", "errors"}))
+    data = dict(mapping(data, "config", {"operating", "solver", "parameters", "errors", "torsion"}))
     if solver is not None:
         given = mapping(data.get("solver"), "config.solver", set(data.get("solver") or {}))
         if given.get("name", "quasistatic") != solver:
@@ -145,6 +145,22 @@ def _assemble(args) -> int:
     return 0
 
 
+def _torsion(args) -> int:
+    from .model import build_model
+    from .outputs import write_torsion
+    from .solvers.torsion import solve_torsion, torsion_load_path
+    config, data = _simulation_config(args)
+    settings = config.torsion
+    rated = settings.rated_torque(config.operating)
+    torques = torsion_load_path(rated, settings.points_per_quarter)
+    model = build_model(config.parameters, config.errors, config.operating)
+    result = solve_torsion(model, torques, settings.angles_deg())
+    row, paths = write_torsion(result, rated, args.out, data)
+    print(json.dumps({**{k: round(v, 6) if isinstance(v, float) else v for k, v in row.items()},
+                      "outputs": {k: str(v) for k, v in paths.items()}}, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rvmodel", description="RV reducer transmission-error model")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -177,6 +193,14 @@ def build_parser() -> argparse.ArgumentParser:
     stiff.add_argument("--steps", type=int, help="steps per crank revolution (default 16)")
     stiff.add_argument("--out", required=True, help="output directory")
     stiff.set_defaults(func=_stiffness)
+    torsion = sub.add_parser("torsion", help="the catalogue's torsion test, input locked: lost motion, torsional "
+                                             "rigidity, hysteresis loss (torsion.parquet, metrics.parquet, "
+                                             "torsion.png)")
+    torsion.add_argument("--config", help="YAML as for simulate, with an optional torsion section "
+                                          "(rated_torque_n_m, points_per_quarter, output_angle_deg, "
+                                          "angles_per_revolution)")
+    torsion.add_argument("--out", required=True, help="output directory")
+    torsion.set_defaults(func=_torsion)
     return parser
 
 

@@ -17,13 +17,15 @@ u_pi is the deviation of the crank's absolute angle (theta_c + theta_p);
 with it the mesh gap needs no carrier term, and the rigid motion of the
 mechanism (carrier +1, discs +1, cranks -39, sun +81) changes no gap (a test).
 
-Elements, in this order (94 in all):
+Elements, in this order (97 in all):
 
 * sun support (vector, linear, no clearance)
-* 3 sun-planet meshes (scalar, linear, compression only)
+* 3 sun-planet meshes, drive flank (scalar, linear, compression only)
+* 3 sun-planet meshes, back flank, index 4 + i (scalar, linear, compression only;
+  open by the backlash j_i at the nominal motion)
 * 3 crank-carrier bearings (vector, Palmgren, clearance delta_xi)
-* 6 cam-disc-bore bearings, index 7 + 3 j + i (vector, Palmgren, clearance delta_bji)
-* 80 disc-pin contacts, index 13 + 40 j + k (scalar, Palmgren, compression only)
+* 6 cam-disc-bore bearings, index 10 + 3 j + i (vector, Palmgren, clearance delta_bji)
+* 80 disc-pin contacts, index 16 + 40 j + k (scalar, Palmgren, compression only)
 * carrier-housing bearing (vector, Palmgren, clearance delta_ca)
 
 A vector element has a 2-vector gap d = A q + b and a circular dead zone:
@@ -43,8 +45,9 @@ import numpy as np
 from ._jit import kernel, unsigned_index
 
 __all__ = [
-    "N_DOF", "N_ELEMENTS", "ElementTable", "element_table", "element_geometry", "element_geometry_and_rates", "element_geometry_lanes",
-    "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "PALMGREN_PER_AXIS", "CLEARANCE_SHAPES", "DOF_NAMES", "ELEMENT_GROUPS",
+    "N_DOF", "N_ELEMENTS", "N_MESHES", "BACK_FLANK0", "BACKLASH_ROW", "N_ERROR_VECTORS", "ElementTable", "element_table",
+    "element_geometry", "element_geometry_and_rates", "element_geometry_lanes",
+    "SCALAR", "VECTOR", "LINEAR", "PALMGREN", "PALMGREN_PER_AXIS", "CLEARANCE_SHAPES", "SERIES0", "DOF_NAMES", "ELEMENT_GROUPS",
     "rigid_mechanism_motion", "nominal_acceleration", "scatter_pin_rows", "gather_pin_rows", "N_PIN_CONTACTS", "pin_column",
 ]
 
@@ -52,13 +55,19 @@ N_DOF = 20
 N_CRANKS, N_DISCS, N_PINS = 3, 2, 40
 SUN_SUPPORT = 0
 MESH0 = 1
-CRANK_BEARING0 = 4
-CAM_BEARING0 = 7
-PIN0 = 13
+#: The back flanks follow the drive flanks: the meshes are elements MESH0 .. MESH0 + N_MESHES - 1.
+BACK_FLANK0 = MESH0 + N_CRANKS
+N_MESHES = 2 * N_CRANKS
+CRANK_BEARING0 = MESH0 + N_MESHES
+CAM_BEARING0 = CRANK_BEARING0 + N_CRANKS
+PIN0 = CAM_BEARING0 + N_DISCS * N_CRANKS
 CARRIER_BEARING = PIN0 + N_DISCS * N_PINS
 N_ELEMENTS = CARRIER_BEARING + 1
 N_PIN_CONTACTS = N_DISCS * N_PINS
 MAX_LOCAL_DOF = 6
+#: Rows of the error vectors (:func:`element_geometry`); mesh i's backlash is row BACKLASH_ROW + i.
+BACKLASH_ROW = 21
+N_ERROR_VECTORS = BACKLASH_ROW + N_CRANKS
 
 SCALAR, VECTOR = 0, 1
 #: Force laws: linear; Palmgren (a vector element's dead zone circular); Palmgren with the
@@ -66,10 +75,15 @@ SCALAR, VECTOR = 0, 1
 LINEAR, PALMGREN, PALMGREN_PER_AXIS = 0, 1, 2
 #: Shapes of a bearing's clearance dead zone (``ReducerParameters.clearance_shape``).
 CLEARANCE_SHAPES = ("circular", "per_axis")
+#: The kernels' constant array (ElementTable.arrays) holds each element's law constant in
+#: its first N_ELEMENTS entries and, from SERIES0 on, the stiffness (N/m) of a linear spring
+#: in series with the element (the crank shafts' bending at the cams; 0: none).
+SERIES0 = N_ELEMENTS
 
 ELEMENT_GROUPS = {
     "sun_support": slice(SUN_SUPPORT, SUN_SUPPORT + 1),
     "sun_planet_mesh": slice(MESH0, MESH0 + N_CRANKS),
+    "sun_planet_back_flank": slice(BACK_FLANK0, BACK_FLANK0 + N_CRANKS),
     "crank_bearing": slice(CRANK_BEARING0, CRANK_BEARING0 + N_CRANKS),
     "cam_bearing": slice(CAM_BEARING0, CAM_BEARING0 + N_DISCS * N_CRANKS),
     "pin_contact": slice(PIN0, PIN0 + N_DISCS * N_PINS),
@@ -109,7 +123,8 @@ class ElementTable:
     """The time-independent description of the elements: kind, law, stiffness
     constant, clearance and the DOFs each joins.  Plain arrays, for numba."""
 
-    def __init__(self, kind, law, constant, clearance, compression_only, dofs, n_local):
+    def __init__(self, kind, law, constant, clearance, compression_only, dofs, n_local, series=None):
+        self.series = np.zeros(kind.shape[0]) if series is None else series
         self.kind = kind
         self.law = law
         self.constant = constant
@@ -120,15 +135,19 @@ class ElementTable:
 
     def arrays(self) -> tuple:
         """The arrays as the kernels take them: (kind, law, constant, clearance,
-        compression_only, dofs, n_local)."""
-        return (self.kind, self.law, self.constant, self.clearance, self.compression_only, self.dofs, self.n_local)
+        compression_only, dofs, n_local); their constant array is the law constants
+        followed by the series stiffnesses (from SERIES0)."""
+        return (self.kind, self.law, np.concatenate([self.constant, self.series]), self.clearance,
+                self.compression_only, self.dofs, self.n_local)
 
 
-def element_table(stiffness_si: dict, errors, clearance_shape: str = "circular") -> ElementTable:
+def element_table(stiffness_si: dict, errors, clearance_shape: str = "circular",
+                  cam_series_stiffness: float = 0.0) -> ElementTable:
     """Build the element table from SI stiffnesses (:meth:`ContactStiffness.si`)
     and the clearances of an :class:`~rvmodel.errors.ErrorSet`; ``clearance_shape``
     ('circular' or 'per_axis', :data:`CLEARANCE_SHAPES`) is the dead zone of every
-    bearing with a clearance."""
+    bearing with a clearance.  A positive ``cam_series_stiffness`` (N/m) puts a linear
+    spring in series with every cam bearing: the crank shaft's bending at the cam."""
     if clearance_shape not in CLEARANCE_SHAPES:
         raise ValueError(f"parameters.clearance_shape: expected one of {list(CLEARANCE_SHAPES)}, "
                          f"got {clearance_shape!r}")
@@ -140,6 +159,7 @@ def element_table(stiffness_si: dict, errors, clearance_shape: str = "circular")
     compression_only = np.zeros(N_ELEMENTS, np.bool_)
     dofs = np.full((N_ELEMENTS, MAX_LOCAL_DOF), -1, np.int64)
     n_local = np.zeros(N_ELEMENTS, np.int64)
+    series = np.zeros(N_ELEMENTS)
 
     def put(e, k, l, c, dof_list, gap=0.0, compression=False):
         kind[e], law[e], constant[e], clearance[e], compression_only[e] = k, l, c, gap, compression
@@ -149,18 +169,21 @@ def element_table(stiffness_si: dict, errors, clearance_shape: str = "circular")
     put(SUN_SUPPORT, VECTOR, LINEAR, stiffness_si["sun_support"], [0, 1])
     for i in range(N_CRANKS):
         put(MESH0 + i, SCALAR, LINEAR, stiffness_si["sun_planet_mesh"], [0, 1, *crank_dofs(i)], compression=True)
+        put(BACK_FLANK0 + i, SCALAR, LINEAR, stiffness_si["sun_planet_mesh"], [0, 1, *crank_dofs(i)],
+            compression=True)
         put(CRANK_BEARING0 + i, VECTOR, bearing, stiffness_si["crank_bearing"],
             [*crank_dofs(i)[:2], *CARRIER_DOFS], gap=errors.crank_hole_clearance[i])
     for j in range(N_DISCS):
         for i in range(N_CRANKS):
             put(CAM_BEARING0 + 3 * j + i, VECTOR, bearing, stiffness_si["cam_bearing"],
                 [*crank_dofs(i), *disc_dofs(j)], gap=errors.cam_bore_clearance[j, i])
+            series[CAM_BEARING0 + 3 * j + i] = cam_series_stiffness
         for k in range(N_PINS):
             put(PIN0 + N_PINS * j + k, SCALAR, PALMGREN, stiffness_si["pin_contact"], list(disc_dofs(j)),
                 compression=True)
     put(CARRIER_BEARING, VECTOR, bearing, stiffness_si["carrier_bearing"], list(CARRIER_DOFS[:2]),
         gap=errors.carrier_clearance)
-    return ElementTable(kind, law, constant, clearance, compression_only, dofs, n_local)
+    return ElementTable(kind, law, constant, clearance, compression_only, dofs, n_local, series)
 
 
 @kernel()
@@ -177,9 +200,10 @@ def element_geometry(theta_c, geo, planet_directions, disc_directions, pin_direc
     phi_i and the disc phases psi_j; pin_directions (2, 40): the rows cos, sin of the pin
     angles (rows over the pins, as err_pins, so that the loops over the pins read them
     as vectors).
-    err_vectors (21, 2): E (cos beta, sin beta) of every eccentricity-like error, in the
+    err_vectors (24, 2): E (cos beta, sin beta) of every eccentricity-like error, in the
     frame it is measured in; rows 0 sun ecc., 1 sun assembly, 2-4 planet ecc. i,
-    5-10 cam ecc. (j, i), 11-16 disc bore (j, i), 17-19 carrier hole i, 20 carrier assembly.
+    5-10 cam ecc. (j, i), 11-16 disc bore (j, i), 17-19 carrier hole i, 20 carrier assembly;
+    rows 21-23 (``BACKLASH_ROW`` + i) hold mesh i's backlash j_i as (j_i, 0).
     err_pins (3, 40): the rows radial, tangential, radius error of the pins.
     profile (2 discs, 4, orders): radial cos, radial sin, pitch cos, pitch sin.
 
@@ -269,35 +293,48 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
         cr = cos_c * planet_directions[i, 0] - sin_c * planet_directions[i, 1]
         sr = sin_c * planet_directions[i, 0] + cos_c * planet_directions[i, 1]
         # sun-planet mesh along the line of action A_i (at radial + pi/2 - alpha_op);
-        # t_i is the force direction on planet i
-        tx = cr * sin_a - sr * cos_a
-        ty = sr * sin_a + cr * cos_a
-        e = 1 + i
-        A[e, 0, 0] = tx
-        A[e, 0, 1] = ty
-        A[e, 0, 2] = -tx
-        A[e, 0, 3] = -ty
-        A[e, 0, 4] = r_bp
-        if rates:  # cr_ = -sr, sr_ = cr, so tx_ = -ty, ty_ = tx
-            Adot[e, 0, 0] = -w * ty
-            Adot[e, 0, 1] = w * tx
-            Adot[e, 0, 2] = w * ty
-            Adot[e, 0, 3] = -w * tx
-        for l in range(lanes):
-            # the sun's eccentricity, turned with the sun
-            sun_x = cos_s * err_vectors[l, 0, 0] - sin_s * err_vectors[l, 0, 1]
-            sun_y = sin_s * err_vectors[l, 0, 0] + cos_s * err_vectors[l, 0, 1]
-            # E_s cos(theta_s + beta_s - line) - E_p cos(theta_crank + beta_p - line)
-            planet_x = cos_k * err_vectors[l, 2 + i, 0] - sin_k * err_vectors[l, 2 + i, 1]
-            planet_y = sin_k * err_vectors[l, 2 + i, 0] + cos_k * err_vectors[l, 2 + i, 1]
-            b[l, e, 0] = (sun_x - planet_x) * tx + (sun_y - planet_y) * ty
-            if rates:
-                sun_x_, sun_y_ = -ratio * sun_y, ratio * sun_x
-                planet_x_, planet_y_ = -ecc_ratio * planet_y, ecc_ratio * planet_x
-                bdot[l, e, 0] = w * ((sun_x_ - planet_x_) * tx - (sun_x - planet_x) * ty
-                                     + (sun_y_ - planet_y_) * ty + (sun_y - planet_y) * tx)
+        # t_i is the force direction on planet i.  The back flank's line A'_i is its mirror
+        # image about the line of centres (radial - pi/2 + alpha_op): its contact is on the
+        # other side of each base circle, so the rotation terms change sign; the nominal
+        # motion leaves it open by the backlash j_i.
+        for flank in range(2):
+            if flank == 0:
+                tx = cr * sin_a - sr * cos_a
+                ty = sr * sin_a + cr * cos_a
+                e = MESH0 + i
+                lever = r_bp
+            else:
+                tx = cr * sin_a + sr * cos_a
+                ty = sr * sin_a - cr * cos_a
+                e = BACK_FLANK0 + i
+                lever = -r_bp
+            A[e, 0, 0] = tx
+            A[e, 0, 1] = ty
+            A[e, 0, 2] = -tx
+            A[e, 0, 3] = -ty
+            A[e, 0, 4] = lever
+            if rates:  # cr_ = -sr, sr_ = cr, so tx_ = -ty, ty_ = tx (either flank)
+                Adot[e, 0, 0] = -w * ty
+                Adot[e, 0, 1] = w * tx
+                Adot[e, 0, 2] = w * ty
+                Adot[e, 0, 3] = -w * tx
+            for l in range(lanes):
+                # the sun's eccentricity, turned with the sun
+                sun_x = cos_s * err_vectors[l, 0, 0] - sin_s * err_vectors[l, 0, 1]
+                sun_y = sin_s * err_vectors[l, 0, 0] + cos_s * err_vectors[l, 0, 1]
+                # E_s cos(theta_s + beta_s - line) - E_p cos(theta_crank + beta_p - line)
+                planet_x = cos_k * err_vectors[l, 2 + i, 0] - sin_k * err_vectors[l, 2 + i, 1]
+                planet_y = sin_k * err_vectors[l, 2 + i, 0] + cos_k * err_vectors[l, 2 + i, 1]
+                b[l, e, 0] = (sun_x - planet_x) * tx + (sun_y - planet_y) * ty
+                if flank == 1:
+                    b[l, e, 0] -= err_vectors[l, BACKLASH_ROW + i, 0]
+                if rates:
+                    sun_x_, sun_y_ = -ratio * sun_y, ratio * sun_x
+                    planet_x_, planet_y_ = -ecc_ratio * planet_y, ecc_ratio * planet_x
+                    bdot[l, e, 0] = w * ((sun_x_ - planet_x_) * tx - (sun_x - planet_x) * ty
+                                         + (sun_y_ - planet_y_) * ty + (sun_y - planet_y) * tx)
         # crank bearing: d = d_pi - d_ca - R_dc u_ca e_perp(radial) - E_ca e(radial + beta)
-        e = 4 + i
+        e = CRANK_BEARING0 + i
         A[e, 0, 0] = 1.0
         A[e, 1, 1] = 1.0
         A[e, 0, 2] = -1.0
@@ -331,7 +368,7 @@ def _geometry(theta_c, omega, rates, geo, planet_directions, disc_directions, pi
             sr = sin_c * planet_directions[i, 0] + cos_c * planet_directions[i, 1]
             # cam bearing: d = [d_pi + R_e u_pi e_perp(chi) + E_c e(chi + beta_c)]
             #                - [d_j + R_dc u_dj e_perp(radial) + E_h e(radial + beta_h)]
-            e = 7 + 3 * j + i
+            e = CAM_BEARING0 + 3 * j + i
             A[e, 0, 0] = 1.0
             A[e, 1, 1] = 1.0
             A[e, 0, 2] = -r_e * sc

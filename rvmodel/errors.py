@@ -24,6 +24,8 @@ docs/model.md):
   counter-clockwise tangent).  Per-tooth values are turned into the
   band-limited trigonometric interpolant through them (tooth space m of
   disc j at theta = psi_j + 2 pi m / z_c, psi = 0, 180 deg).
+* The first-stage backlash j_i of mesh i is circumferential, measured along the
+  line of action: the back flank's gap at the nominal motion (``clearance_um``).
 * Array axes: ``[disc j, crank i]`` for per-cam and per-bore errors.
 """
 
@@ -58,6 +60,7 @@ ERROR_FIELDS: dict[str, tuple[str, tuple[int, ...]]] = {
     "crank_hole_clearance": ("clearance", (N_CRANKS,)),
     "carrier_clearance": ("clearance", ()),
     "cam_bore_clearance": ("clearance", (N_DISCS, N_CRANKS)),
+    "sun_planet_backlash": ("clearance", (N_CRANKS,)),
     "pin_radial": ("deviation", (N_PINS,)),
     "pin_pitch": ("deviation", (N_PINS,)),
     "pin_radius": ("deviation", (N_PINS,)),
@@ -100,6 +103,7 @@ class ErrorSet:
     crank_hole_clearance: np.ndarray = _zeros(N_CRANKS)
     carrier_clearance: float = 0.0
     cam_bore_clearance: np.ndarray = _zeros((N_DISCS, N_CRANKS))
+    sun_planet_backlash: np.ndarray = _zeros(N_CRANKS)
     pin_radial: np.ndarray = _zeros(N_PINS)
     pin_pitch: np.ndarray = _zeros(N_PINS)
     pin_radius: np.ndarray = _zeros(N_PINS)
@@ -246,7 +250,7 @@ class ErrorSet:
 #: added to ERROR_FIELDS needs its entry here.
 ERROR_BOUNDS: dict[str, str] = {
     "sun_eccentricity": "module", "sun_assembly": "module", "planet_eccentricity": "module",
-    "pin_radius": "pin_radius",
+    "sun_planet_backlash": "module", "pin_radius": "pin_radius",
     **{name: "eccentricity" for name in ("cam_eccentricity", "disc_bore", "carrier_hole", "carrier_assembly",
                                          "crank_hole_clearance", "carrier_clearance", "cam_bore_clearance",
                                          "pin_radial", "pin_pitch", "disc_profile_radial", "disc_pitch")},

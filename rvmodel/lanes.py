@@ -47,8 +47,10 @@ from numba.np.unsafe.ndarray import to_fixed_tuple
 from ._jit import kernel, FAST
 from .assembly import (BEARINGS, CHORD_CONTRACTION, CRANK_PIVOT_RATIO, GROUP_FIRST, GROUP_SIZE, N_CRANK_DOFS,
                        CRANK_DOF0, NEWTON_CONVERGED, _GROUP_COLUMNS, _INV, _MCG, _W, _pin_contacts, bearing_law,
+                       bearing_series_law,
                        mesh_law, newton_solve)
-from .elements import (PALMGREN_PER_AXIS, CARRIER_BEARING, DISC_DOF0, MESH0, N_CRANKS, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0,
+from .elements import (PALMGREN_PER_AXIS, SERIES0, CARRIER_BEARING, DISC_DOF0, MESH0, N_MESHES, N_DISCS, N_PIN_CONTACTS, N_PINS,
+                       PIN0,
                        SUN_SUPPORT, pin_column)
 
 __all__ = ["LANES", "lanes_workspace", "residual_lanes", "factor_tangent_lanes", "solve_factored_tangent_lanes",
@@ -169,6 +171,22 @@ def _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ra
             work[_J10, c] = j10
             work[_J11, c] = j11
             work[_C, c] = damper
+    for i in range(nb):  # the bearings in series with a linear spring, apart (assembly._bearings)
+        e = BEARINGS[i]
+        if not constant[SERIES0 + e] > 0.0:
+            continue
+        for c in range(i * LANES, (i + 1) * LANES):
+            phi, nx, ny, j00, j01, j10, j11, damper, _ = bearing_series_law(
+                work[_DX, c], work[_DY, c], work[_WX, c], work[_WY, c], work[_CLEARANCE, c], constant[e],
+                constant[SERIES0 + e], work[_MASS, c], zeta, ramp_depth, True, work[_PER_AXIS, c] > 0.0)
+            work[_PHI, c] = phi
+            work[_NX, c] = nx
+            work[_NY, c] = ny
+            work[_J00, c] = j00
+            work[_J01, c] = j01
+            work[_J10, c] = j10
+            work[_J11, c] = j11
+            work[_C, c] = damper
     for i in range(nb):
         e = BEARINGS[i]
         nl = n_local[e]
@@ -224,22 +242,22 @@ def _sun_support_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, want_tange
 
 @kernel(fastmath=FAST, inline="always")
 def _meshes_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G):
-    """The damped sun-planet meshes (:func:`rvmodel.assembly._meshes`) of every lane, their
-    laws as one loop over (mesh, lane)."""
+    """The damped sun-planet meshes, both flanks (:func:`rvmodel.assembly._meshes`), of every
+    lane, their laws as one loop over (mesh, lane)."""
     kind, law, constant, clearance, compression_only, dofs, n_local = table
-    for i in range(N_CRANKS):
+    for i in range(N_MESHES):
         e = MESH0 + i
         _gather_gap(work, i * LANES, e, 5, q, v, A, b, Adot, bdot, dofs, 1)
         for l in range(LANES):
             work[_CONSTANT, i * LANES + l] = constant[e]
             work[_MASS, i * LANES + l] = m_eq[e]
-    for c in range(N_CRANKS * LANES):
+    for c in range(N_MESHES * LANES):
         _, phi, slope, damper, _ = mesh_law(work[_DX, c], work[_WX, c], work[_CONSTANT, c], work[_MASS, c], zeta,
                                             ramp_depth, True)
         work[_PHI, c] = phi
         work[_NX, c] = slope
         work[_C, c] = damper
-    for i in range(N_CRANKS):
+    for i in range(N_MESHES):
         e = MESH0 + i
         c0 = i * LANES
         phi, slope, c = (lanes_of(work[_PHI, c0:c0 + LANES]), lanes_of(work[_NX, c0:c0 + LANES]),

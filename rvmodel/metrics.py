@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ARCSEC_PER_RAD", "URAD_PER_RAD", "te_metrics", "harmonic_amplitudes", "leading_orders",
-           "aliased_order", "METRIC_NAMES", "DEFAULT_ORDERS", "PIN_PASSING_ORDER"]
+__all__ = ["ARCSEC_PER_RAD", "ARCMIN_PER_RAD", "URAD_PER_RAD", "te_metrics", "harmonic_amplitudes",
+           "leading_orders", "aliased_order", "METRIC_NAMES", "DEFAULT_ORDERS", "PIN_PASSING_ORDER"]
 
 ARCSEC_PER_RAD = 180.0 / np.pi * 3600.0
+ARCMIN_PER_RAD = ARCSEC_PER_RAD / 60.0
 URAD_PER_RAD = 1e6
 METRIC_NAMES = ("te_max_abs", "te_p2p", "te_mean", "te_rms")
 # orders per output revolution: carrier, crank (40), its harmonics, eccentric (39), pin passing (40 x 39)

@@ -14,10 +14,11 @@ import math
 
 import numpy as np
 
-from .elements import (PALMGREN_PER_AXIS, N_DOF, N_ELEMENTS, MESH0, N_CRANKS, ElementTable, element_table, element_geometry,
+from .elements import (PALMGREN_PER_AXIS, N_DOF, N_ELEMENTS, MESH0, BACK_FLANK0, BACKLASH_ROW,
+                       N_ERROR_VECTORS, N_CRANKS, ElementTable, element_table, element_geometry,
                        crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration,
                        N_PIN_CONTACTS, scatter_pin_rows, gather_pin_rows)
-from .assembly import residual, reduced_masses, force_law, element_workspace
+from .assembly import residual, reduced_masses, force_law, element_workspace, series_palmgren
 from ._jit_cache import ensure_kernels_cached
 from .errors import ErrorSet
 from .parameters import ReducerParameters, OperatingPoint
@@ -47,13 +48,17 @@ class ReducerModel:
     load: np.ndarray
     length_scale: np.ndarray
     sun_rotation_coefficient: np.ndarray
+    #: the carrier's torsional compliance (rad per N m) between the crank holes, where u_ca
+    #: is, and the output flange, where the load acts: the flange turns T_L times this less
+    #: (0: a rigid carrier; ReducerParameters.compliance)
+    output_compliance: float = 0.0
 
     @property
     def carrier_speed(self) -> float:
         return self.operating.carrier_speed
 
     def geometry_at(self, theta_c: float) -> tuple[np.ndarray, np.ndarray]:
-        """A (94, 2, 6) and b (94, 2) of every element at carrier angle theta_c."""
+        """A (97, 2, 6) and b (97, 2) of every element at carrier angle theta_c."""
         A = np.empty((N_ELEMENTS, 2, 6))
         b = np.empty((N_ELEMENTS, 2))
         self.fill_geometry(theta_c, A, b)
@@ -89,9 +94,17 @@ class ReducerModel:
         t = self.table
         forces = np.zeros(N_ELEMENTS)
         for e, penetration in enumerate(self.gaps(q, theta_c)):
-            if penetration > 0:
+            if penetration > 0 and t.series[e] > 0:
+                forces[e] = series_palmgren(t.constant[e], t.series[e], penetration, 0.0, 0.0, 1.0, False)[0]
+            elif penetration > 0:
                 forces[e] = force_law(t.law[e], t.constant[e], penetration)[0]
         return forces
+
+    def output_twist(self, carrier_rotation, load_torque=None):
+        """The output flange's rotation (rad) from the carrier's u_ca under ``load_torque``
+        (N m; the operating load by default): u_ca less the carrier's torsion."""
+        load = self.operating.load_torque if load_torque is None else load_torque
+        return carrier_rotation - load * self.output_compliance
 
     def input_torque(self, q: np.ndarray, theta_c: float) -> float:
         """Torque (N m) the prescribed input applies to the sun: sum of mesh forces x r_bs."""
@@ -154,11 +167,12 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
     errors = errors or ErrorSet()
     operating = operating or OperatingPoint()
     g = parameters.geometry
+    compliance = parameters.compliance
     geo = np.array([g.crank_axis_radius, g.eccentricity, g.sun_base_radius, g.planet_base_radius,
                     g.operating_pressure_angle, g.pin_circle_radius, g.pin_radius, float(g.pin_count),
                     float(g.disc_teeth), g.ratio, g.eccentric_ratio, g.equidistant_modification,
                     g.radial_shift_modification])
-    err_polar = np.zeros((21, 2))
+    err_polar = np.zeros((N_ERROR_VECTORS, 2))
     err_polar[0] = errors.sun_eccentricity, errors.sun_eccentricity_phase
     err_polar[1] = errors.sun_assembly, errors.sun_assembly_phase
     err_polar[2:5, 0] = errors.planet_eccentricity
@@ -170,6 +184,7 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
     err_polar[17:20, 0] = errors.carrier_hole
     err_polar[17:20, 1] = errors.carrier_hole_phase
     err_polar[20] = errors.carrier_assembly, errors.carrier_assembly_phase
+    err_polar[BACKLASH_ROW:BACKLASH_ROW + N_CRANKS, 0] = errors.sun_planet_backlash  # phase 0: (j_i, 0)
     # rows over the pins (3, 40) for the geometry's loops over the pins, as pin_directions
     err_pins = np.ascontiguousarray(np.vstack([errors.pin_radial, errors.pin_pitch, errors.pin_radius]))
     profile = np.stack([np.stack([errors.disc_profile_radial_cos[j], errors.disc_profile_radial_sin[j],
@@ -199,6 +214,8 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
     length_scale = np.where(ROTATION_DOFS, LENGTH_SCALE, 1.0)
     sun_rotation_coefficient = np.zeros(N_ELEMENTS)
     sun_rotation_coefficient[MESH0:MESH0 + N_CRANKS] = g.sun_base_radius
+    # the back flank touches the other side of the sun's base circle: its force turns the sun the other way
+    sun_rotation_coefficient[BACK_FLANK0:BACK_FLANK0 + N_CRANKS] = -g.sun_base_radius
 
     return ReducerModel(
         parameters=parameters, errors=errors, operating=operating, geo=geo,
@@ -207,5 +224,8 @@ def build_model(parameters: ReducerParameters | None = None, errors: ErrorSet | 
         err_vectors=err_polar[:, :1] * _directions(err_polar[:, 1]), err_pins=err_pins,
         profile=np.ascontiguousarray(profile), profile_orders=profile_orders,
         table=element_table(parameters.stiffness.si(parameters.palmgren_reading), errors,
-                            parameters.clearance_shape), mass=mass, regularisation=regularisation,
-        load=load, length_scale=length_scale, sun_rotation_coefficient=sun_rotation_coefficient)
+                            parameters.clearance_shape,
+                            compliance.crank_bending_si if compliance is not None else 0.0),
+        mass=mass, regularisation=regularisation, load=load, length_scale=length_scale,
+        sun_rotation_coefficient=sun_rotation_coefficient,
+        output_compliance=compliance.carrier_torsion_compliance_si if compliance is not None else 0.0)

@@ -21,7 +21,8 @@ from .validation import choice, mapping, number
 
 __all__ = [
     "ContactStiffness", "BodyInertia", "MassEstimateAssumptions", "estimate_inertia",
-    "ReducerParameters", "OperatingPoint", "STEEL_DENSITY", "PALMGREN_READINGS",
+    "ReducerParameters", "OperatingPoint", "STEEL_DENSITY", "PALMGREN_READINGS", "OutsideCompliance",
+    "COMPLIANCE_SETS",
 ]
 
 STEEL_DENSITY = 7850.0  # kg/m^3
@@ -199,11 +200,61 @@ def estimate_inertia(geometry: RVGeometry, assumptions: MassEstimateAssumptions 
 
 
 @dataclass(frozen=True)
+class OutsideCompliance:
+    """Compliance outside the contacts (:mod:`rvmodel.compliance`): a parameter set of its
+    own beside the source study's contact-only stiffnesses.
+
+    crank_bending_n_per_mm
+        the crank shaft's bending stiffness at each cam, for both cams loaded alike
+        (:func:`rvmodel.compliance.crank_bending_stiffness`), in series with the cam bearing.
+    carrier_torsion_n_m_per_arcmin
+        the carrier's torsional stiffness between the crank holes and the output flange
+        (:func:`rvmodel.compliance.carrier_torsional_stiffness`), in series at the output.
+    """
+
+    crank_bending_n_per_mm: float
+    carrier_torsion_n_m_per_arcmin: float
+
+    def __post_init__(self):
+        for f in fields(self):
+            if not getattr(self, f.name) > 0:
+                raise ValueError(f"parameters.compliance.{f.name}: expected a positive number, "
+                                 f"got {getattr(self, f.name)!r}")
+
+    @classmethod
+    def rv80e_estimate(cls) -> "OutsideCompliance":
+        """The beam-formula estimate from the RV-80E dimensions of
+        :class:`rvmodel.compliance.ComplianceDimensions` (nothing calibrated)."""
+        from .compliance import ARCMIN_PER_RAD, carrier_torsional_stiffness, crank_bending_stiffness
+        return cls(crank_bending_n_per_mm=crank_bending_stiffness() * 1e-3,
+                   carrier_torsion_n_m_per_arcmin=carrier_torsional_stiffness() / ARCMIN_PER_RAD)
+
+    @property
+    def crank_bending_si(self) -> float:
+        """N/m."""
+        return self.crank_bending_n_per_mm * 1e3
+
+    @property
+    def carrier_torsion_compliance_si(self) -> float:
+        """rad per N m."""
+        from .compliance import ARCMIN_PER_RAD
+        return 1.0 / (self.carrier_torsion_n_m_per_arcmin * ARCMIN_PER_RAD)
+
+
+#: The named compliance sets of ``parameters: {compliance: NAME}``: the source study's
+#: rigid parts (None, the default) and the RV-80E beam estimate.
+COMPLIANCE_SETS = {"contact_only": None, "rv80e_estimate": OutsideCompliance.rv80e_estimate}
+
+
+@dataclass(frozen=True)
 class ReducerParameters:
     """Everything about the machine that is not an error or an operating condition.
 
     damping_ratio
         zeta of every element's contact damper, c = 2 zeta sqrt(k_t m_eq).
+    compliance
+        compliance outside the contacts (:class:`OutsideCompliance`), or None: every
+        part between the contacts rigid, as in the source study (the default).
     damping_ramp_depth
         penetration (m) over which the damper is ramped in (smoothstep), so
         that damping does not jump at first contact, where the Palmgren tangent
@@ -225,6 +276,7 @@ class ReducerParameters:
     geometry: RVGeometry = field(default_factory=RVGeometry)
     stiffness: ContactStiffness = field(default_factory=ContactStiffness)
     inertia: BodyInertia | None = None
+    compliance: OutsideCompliance | None = None
     damping_ratio: float = 0.05
     damping_ramp_depth: float = 0.1e-6
     regularisation_translation: float = 0.1
@@ -257,7 +309,9 @@ class ReducerParameters:
     def from_dict(cls, values: dict | None, where: str = "parameters") -> "ReducerParameters":
         """Build from a config mapping with optional sections ``geometry`` (mm, deg;
         :meth:`RVGeometry.from_config`), ``stiffness`` (source units), ``inertia``
-        (kg, kg m^2, or the string ``spec_reference``) and the scalar fields, every
+        (kg, kg m^2, or the string ``spec_reference``), ``compliance`` (a set's name,
+        ``contact_only`` or ``rv80e_estimate``, or a mapping of :class:`OutsideCompliance`'s
+        fields, each defaulting to the estimate) and the scalar fields, every
         value checked; ``where`` is the mapping's dotted path, for the messages.
 
         >>> ReducerParameters.from_dict({"damping_ratio": 0.02}).damping_ratio
@@ -309,10 +363,27 @@ class ReducerParameters:
         for name, allowed in (("clearance_shape", CLEARANCE_SHAPES), ("palmgren_reading", PALMGREN_READINGS)):
             if name in values:
                 scalars[name] = choice(values[name], f"{where}.{name}", allowed)
-        return cls(geometry=geometry, stiffness=stiffness, inertia=inertia, **scalars)
+        compliance = _compliance(values.get("compliance"), f"{where}.compliance")
+        return cls(geometry=geometry, stiffness=stiffness, inertia=inertia, compliance=compliance, **scalars)
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def _compliance(value, where: str) -> OutsideCompliance | None:
+    """The ``compliance`` entry: None, a set's name (:data:`COMPLIANCE_SETS`) or a mapping of
+    :class:`OutsideCompliance`'s fields over the estimate."""
+    if value is None:
+        return None
+    if isinstance(value, str):
+        make = COMPLIANCE_SETS[choice(value, where, sorted(COMPLIANCE_SETS))]
+        return None if make is None else make()
+    if isinstance(value, dict):
+        value = mapping(value, where, {f.name for f in fields(OutsideCompliance)})
+        return replace(OutsideCompliance.rv80e_estimate(), **{
+            name: number(v, f"{where}.{name}", above=0.0) for name, v in value.items()})
+    raise ValueError(f"{where}: expected a set's name ({', '.join(sorted(COMPLIANCE_SETS))}) or a mapping of "
+                     f"crank_bending_n_per_mm, carrier_torsion_n_m_per_arcmin, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -320,10 +391,13 @@ class OperatingPoint:
     """Load and speed.
 
     load_torque
-        T_L (N m) on the carrier, resisting its counter-clockwise motion.
-        Default 784 N m, the rated torque of the RV-80E.
+        T_L (N m) on the carrier, clockwise: it resists a counter-clockwise motion and
+        loads the sun-planet meshes' drive flanks.  Negative: counter-clockwise, carried
+        by the back flanks (and the other half of the pins).  Default 784 N m, the rated
+        torque of the RV-80E.
     output_speed_rpm
-        carrier speed; the input (sun) turns ``ratio`` times faster.  Default 15 rpm.
+        carrier speed, counter-clockwise positive; the input (sun) turns ``ratio`` times
+        faster the same way.  Negative: the input turns clockwise.  Default 15 rpm.
     load_inertia
         extra polar inertia (kg m^2) rigidly attached to the carrier (default 0).
     """
@@ -335,16 +409,18 @@ class OperatingPoint:
     def __post_init__(self):
         for name in ("load_torque", "output_speed_rpm", "load_inertia"):  # 784 and 784.0 are one load
             object.__setattr__(self, name, float(getattr(self, name)))
-        if not self.load_torque >= 0:
-            raise ValueError(f"operating.load_torque: expected >= 0 N m, got {self.load_torque!r}")
-        if not self.output_speed_rpm > 0:
-            raise ValueError(f"operating.output_speed_rpm: expected > 0 rpm, got {self.output_speed_rpm!r}")
+        if not math.isfinite(self.load_torque):
+            raise ValueError(f"operating.load_torque: expected a finite torque (N m, either sign), "
+                             f"got {self.load_torque!r}")
+        if not (math.isfinite(self.output_speed_rpm) and self.output_speed_rpm != 0):
+            raise ValueError(f"operating.output_speed_rpm: expected a finite non-zero speed (rpm, either sign), "
+                             f"got {self.output_speed_rpm!r}")
         if not self.load_inertia >= 0:
             raise ValueError(f"operating.load_inertia: expected >= 0 kg m^2, got {self.load_inertia!r}")
 
     @property
     def carrier_speed(self) -> float:
-        """omega_c in rad/s."""
+        """omega_c in rad/s (signed: counter-clockwise positive)."""
         return self.output_speed_rpm * 2 * math.pi / 60
 
     @classmethod
@@ -358,13 +434,17 @@ class OperatingPoint:
         values = mapping(values, where, {"load_torque_n_m", "output_speed_rpm", "load_inertia_kg_m2"})
         checked = {}
         if "load_torque_n_m" in values:
-            checked["load_torque"] = number(values["load_torque_n_m"], f"{where}.load_torque_n_m", at_least=0.0,
-                                            at_most=MOMENTARY_MAX_TORQUE_N_M, unit="N m",
-                                            why="the RV-80E's momentary maximum, 5 x the rated 784 N m")
+            # either sign: a negative load is carried by the back flanks
+            checked["load_torque"] = number(values["load_torque_n_m"], f"{where}.load_torque_n_m",
+                                            at_least=-MOMENTARY_MAX_TORQUE_N_M, at_most=MOMENTARY_MAX_TORQUE_N_M,
+                                            unit="N m", why="the RV-80E's momentary maximum, 5 x the rated 784 N m")
         if "output_speed_rpm" in values:
+            # either sign: a negative speed turns the input the other way
             checked["output_speed_rpm"] = number(values["output_speed_rpm"], f"{where}.output_speed_rpm",
-                                                 above=0.0, at_most=MAX_OUTPUT_SPEED_RPM, unit="rpm",
-                                                 why="8100 rpm at the input, beyond the catalogue's range")
+                                                 at_least=-MAX_OUTPUT_SPEED_RPM, at_most=MAX_OUTPUT_SPEED_RPM,
+                                                 unit="rpm", why="8100 rpm at the input, beyond the catalogue's range")
+            if checked["output_speed_rpm"] == 0:
+                raise ValueError(f"{where}.output_speed_rpm: expected a non-zero speed (rpm, either sign), got 0")
         if "load_inertia_kg_m2" in values:
             checked["load_inertia"] = number(values["load_inertia_kg_m2"], f"{where}.load_inertia_kg_m2",
                                              at_least=0.0, at_most=1e4, unit="kg m^2",

@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from .metrics import ARCSEC_PER_RAD, PIN_PASSING_ORDER, aliased_order  # noqa: E402
 from .tables import atomic_write  # noqa: E402
 
-__all__ = ["plot_te", "plot_stiffness"]
+__all__ = ["plot_te", "plot_stiffness", "plot_torsion"]
 
 
 def _save(fig, path) -> Path:
@@ -47,8 +47,9 @@ def plot_te(output_angle_rad, te_rad, path, title: str = "") -> Path:
     >>> plot_te(theta, 1e-6 * np.sin(40 * theta), "/tmp/te_example.png").name
     'te_example.png'
     """
-    te = np.asarray(te_rad) * ARCSEC_PER_RAD
-    angle = np.degrees(output_angle_rad)
+    angle = np.degrees(np.mod(output_angle_rad, 2 * np.pi))
+    order = np.argsort(angle, kind="stable")  # a run at negative speed records decreasing angles
+    te, angle = np.asarray(te_rad)[order] * ARCSEC_PER_RAD, angle[order]
     samples = te.size
     spectrum = 2 * np.abs(np.fft.rfft(te) / samples)
     nyquist = samples / 2
@@ -93,5 +94,46 @@ def plot_stiffness(load_torque_n_m, wind_up_arcmin, path, catalogue_stiffness=No
     if catalogue_stiffness is not None:
         title += f"\n50-100 % slope: {catalogue_stiffness:.0f} N m/arcmin"
     ax.set_title(title)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_torsion(torque_n_m, twist_rad, rated_torque, figures, path, angles_deg=None) -> Path:
+    """The torsion test's hysteresis curve, twist (arcmin) against torque (N m), with the
+    catalogue's construction drawn on it: the mid-points at +-3 % of the rated torque and
+    the lost motion between them, the 50-100 % chord of the rigidity, the width at zero
+    torque (``figures``: :func:`rvmodel.torsion.torsion_figures`)."""
+    from .torsion import LOST_MOTION_FRACTION, branch_labels, mid_line_twist
+
+    torque = np.asarray(torque_n_m, float)
+    twist = np.asarray(twist_rad, float) * ARCSEC_PER_RAD / 60.0
+    labels = np.array(branch_labels(torque))
+    fig, ax = plt.subplots(figsize=(7.5, 5.2), constrained_layout=True)
+    styles = {"initial": ("0.6", ":"), "unloading": ("C0", "-"), "loading": ("C1", "--")}
+    for branch, (colour, line) in styles.items():
+        where = np.nonzero(labels == branch)[0]
+        if where.size:
+            span = np.arange(max(where[0] - 1, 0), where[-1] + 1)  # from the turning point before it
+            ax.plot(torque[span], twist[span], color=colour, ls=line, lw=1.2, marker="o", ms=2.5, label=branch)
+    small = LOST_MOTION_FRACTION * rated_torque
+    plus, minus = mid_line_twist(torque, twist, [small, -small])
+    ax.plot([small, -small], [plus, minus], "kD", ms=5)
+    ax.annotate("", xy=(0, plus), xytext=(0, minus), arrowprops=dict(arrowstyle="<->", color="k", lw=1))
+    ax.text(0.04 * rated_torque, 0.5 * (plus + minus),
+            f"lost motion {figures['lost_motion_arcmin']:.3g} arcmin\n(mid-line at +-{LOST_MOTION_FRACTION:.0%} T_r)",
+            fontsize=8, va="center")
+    full, half = mid_line_twist(torque, twist, [rated_torque, 0.5 * rated_torque])
+    ax.plot([0.5 * rated_torque, rated_torque], [half, full], "r-", lw=2.2, alpha=0.6,
+            label=f"50-100 % chord: {figures['torsional_rigidity_n_m_per_arcmin']:.0f} N m/arcmin")
+    ax.axvline(0, color="0.7", lw=0.6)
+    ax.axhline(0, color="0.7", lw=0.6)
+    ax.set_xlabel("output torque, input locked (N m)")
+    ax.set_ylabel("twist (arcmin)")
+    where = "" if angles_deg is None or len(angles_deg) != 1 else f" at output angle {angles_deg[0]:g} deg"
+    if angles_deg is not None and len(angles_deg) > 1:
+        where = f", mean over {len(angles_deg)} output angles"
+    ax.set_title(f"Torsion test{where}\nhysteresis loss {figures['hysteresis_loss_arcmin']:.3g} arcmin "
+                 "(no friction: the branches coincide)", fontsize=10)
+    ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     return _save(fig, path)

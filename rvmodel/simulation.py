@@ -15,6 +15,7 @@ from .errors import ErrorSet
 from .metrics import te_metrics
 from .model import build_model
 from .parameters import OperatingPoint, ReducerParameters
+from .torsion import TorsionSettings
 from .solvers import ConvergenceError, SolverResult, solve_dynamic, solve_dynamic_batch, solve_quasistatic
 from .validation import choice, integer, mapping, number, read_yaml
 
@@ -87,6 +88,10 @@ class SimulationConfig:
         solver: {name: quasistatic, steps_per_crank_rev: 64}
         parameters: {damping_ratio: 0.05, inertia: spec_reference}
         errors: {cam_eccentricity: {magnitude_um: 5, phase_deg: 90}}
+        torsion: {points_per_quarter: 16, output_angle_deg: 0}   # rvmodel torsion only
+
+    The operating load and speed may have either sign (a negative load is carried by the
+    back flanks; a negative speed turns the input the other way).
     """
 
     parameters: ReducerParameters = field(default_factory=ReducerParameters)
@@ -94,6 +99,7 @@ class SimulationConfig:
     operating: OperatingPoint = field(default_factory=OperatingPoint)
     solver: str = "quasistatic"
     solver_options: dict = field(default_factory=dict)
+    torsion: TorsionSettings = field(default_factory=TorsionSettings)
 
     @classmethod
     def from_dict(cls, config: dict | None, where: str = "config") -> "SimulationConfig":
@@ -108,13 +114,14 @@ class SimulationConfig:
         ...
         ValueError: config.errors.cam_eccentricity.magnitude_um: expected < 1500 um (the eccentricity of the cams, 1.5 mm: the cycloid teeth are twice as deep), got 1e+06
         """
-        config = mapping(config, where, {"operating", "solver", "parameters", "errors"})
+        config = mapping(config, where, {"operating", "solver", "parameters", "errors", "torsion"})
         name, options = _solver_options(config.get("solver"), f"{where}.solver")
         parameters = ReducerParameters.from_dict(config.get("parameters"), f"{where}.parameters")
         return cls(parameters=parameters,
                    errors=ErrorSet.from_dict(config.get("errors"), f"{where}.errors", parameters.geometry),
                    operating=OperatingPoint.from_dict(config.get("operating"), f"{where}.operating"),
-                   solver=name, solver_options=options)
+                   solver=name, solver_options=options,
+                   torsion=TorsionSettings.from_dict(config.get("torsion"), f"{where}.torsion"))
 
     def run(self) -> SolverResult:
         return simulate(self.errors, self.parameters, self.operating, self.solver, **self.solver_options)
@@ -123,7 +130,7 @@ class SimulationConfig:
 #: Integer-valued fields of a simulation config; every other number is a float.
 _INTEGER_KEYS = frozenset({"steps_per_crank_rev", "max_iter", "load_ramp_steps", "max_refinements",
                            "min_refinements", "sun_teeth", "planet_teeth", "disc_teeth", "pin_count", "order",
-                           "disc"})
+                           "disc", "points_per_quarter", "angles_per_revolution"})
 
 
 def _solver_options(solver, where: str) -> tuple[str, dict]:

@@ -12,7 +12,8 @@ from rvmodel.errors import ERROR_FIELDS
 
 SPEC_IDS = ["pin_radial", "pin_pitch", "pin_radius", "disc_profile_radial", "disc_pitch", "disc_bore",
             "cam_eccentricity", "carrier_hole", "carrier_assembly", "carrier_clearance", "cam_bore_clearance",
-            "crank_hole_clearance", "sun_eccentricity", "sun_assembly", "planet_eccentricity"]
+            "crank_hole_clearance", "sun_eccentricity", "sun_assembly", "planet_eccentricity",
+            "sun_planet_backlash"]
 UM = 1e-6
 E = 3.7
 
@@ -81,6 +82,7 @@ def test_missing_cam_phase_is_configurable_and_touches_only_that_cam():
 @pytest.mark.parametrize("type_id, factors", [
     ("cam_bore_clearance", [[1, 1, 0], [1, 0, 1]]),
     ("crank_hole_clearance", [1, 1, 1]),
+    ("sun_planet_backlash", [1, 1, 1]),
     ("carrier_clearance", 1),
 ])
 def test_clearance_patterns(type_id, factors):

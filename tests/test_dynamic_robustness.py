@@ -33,8 +33,15 @@ SETS = json.loads((Path(__file__).parent / "data" / "rattling_crank_error_sets.j
 STEPS = 400  # the dynamic default, at which both sets rattle
 
 
+# The sets rattle in the mesh's backlash: the drive-flank-only mesh of the source study,
+# here a backlash of 10 mm, which no crank closes before the solver's 5 mm limit on any
+# deviation (with the default backlash of zero the back flank holds the unloaded crank,
+# and nothing rattles).
+NO_BACK_FLANK = {"sun_planet_backlash": {"clearance_um": 1e4}}
+
+
 def _model(name):
-    return build_model(None, ErrorSet.from_dict(SETS[name]))
+    return build_model(None, ErrorSet.from_dict({**SETS[name], **NO_BACK_FLANK}))
 
 
 @pytest.fixture(scope="module")

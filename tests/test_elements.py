@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, build_model, solve_quasistatic, ConvergenceError, te_metrics
-from rvmodel.elements import N_DOF, N_ELEMENTS, ELEMENT_GROUPS
+from rvmodel.elements import N_DOF, N_ELEMENTS, ELEMENT_GROUPS, PIN0
 from rvmodel.metrics import harmonic_amplitudes, leading_orders, ARCSEC_PER_RAD
 from rvmodel.parameters import ContactStiffness
 
@@ -55,12 +55,20 @@ def test_compression_only_contacts_carry_no_tension():
 
 
 @pytest.mark.parametrize("damping", [False, True])
-def test_tangent_is_the_derivative_of_the_force(damping):
+@pytest.mark.parametrize("load", [784.0, -784.0], ids=["drive-flank", "back-flank"])
+def test_tangent_is_the_derivative_of_the_force(damping, load):
     """Newton's quadratic convergence (and the tight tolerances the finite-difference
-    sensitivities need) rest on an exact tangent, damping terms included."""
+    sensitivities need) rest on an exact tangent, damping terms included; at a negative
+    load the back flanks carry it."""
+    from rvmodel import OperatingPoint
     errors = ErrorSet.from_dict({"cam_bore_clearance": {"clearance_um": 1.0},
-                                 "carrier_hole": {"magnitude_um": 2.0, "phase_deg": [60, 300, 180]}})
-    assert_tangent_is_the_derivative(build_model(errors=errors), 0.21, damping)
+                                 "carrier_hole": {"magnitude_um": 2.0, "phase_deg": [60, 300, 180]},
+                                 "sun_planet_backlash": {"clearance_um": [0.0, 1.0, 2.0]}})
+    model = build_model(errors=errors, operating=OperatingPoint(load_torque=load))
+    theta = 0.21
+    q = assert_tangent_is_the_derivative(model, theta, damping)
+    flank = ELEMENT_GROUPS["sun_planet_mesh" if load > 0 else "sun_planet_back_flank"]
+    assert np.all(model.element_forces(q, theta)[flank] > 0)  # the loaded flank is the one tested
 
 
 def test_newton_failure_raises_instead_of_returning_nan():
@@ -77,6 +85,8 @@ def test_error_set_rejects_unknown_names_wrong_shapes_and_negative_clearances():
         ErrorSet.from_dict({"pin_radial": {"deviation_um": [1, 2, 3]}})
     with pytest.raises(ValueError, match=r"cam_bore_clearance.clearance_um: expected >= 0"):
         ErrorSet.from_dict({"cam_bore_clearance": {"clearance_um": -1}})
+    with pytest.raises(ValueError, match="sun_planet_backlash"):
+        ErrorSet.from_dict({"sun_planet_backlash": {"clearance_um": [0, -0.5, 1]}})
     with pytest.raises(ValueError, match=r"carrier_clearance.magnitude_um: unknown key"):
         ErrorSet.from_dict({"carrier_clearance": {"magnitude_um": 1}})
     with pytest.raises(ValueError, match=r"order: expected <= 19"):
@@ -209,7 +219,7 @@ def test_disc_profile_error_enters_the_pin_gap_at_the_contacts_body_angle():
                 pitch = errors.disc_pitch_cos[j] @ np.cos(orders * body) + errors.disc_pitch_sin[j] @ np.sin(orders * body)
                 e_r = np.array([np.cos(body + theta), np.sin(body + theta)])
                 e_t = np.array([-e_r[1], e_r[0]])
-                assert b[13 + 40 * j + k, 0] == pytest.approx(n @ (radial * e_r + pitch * e_t), abs=1e-18)
+                assert b[PIN0 + 40 * j + k, 0] == pytest.approx(n @ (radial * e_r + pitch * e_t), abs=1e-18)
 
 
 def test_geometry_rates_are_the_derivative_of_the_geometry():
@@ -226,7 +236,8 @@ def test_geometry_rates_are_the_derivative_of_the_geometry():
     errors = data["loose_montecarlo_84"] | {"sun_eccentricity": {"magnitude_um": 3.0, "phase_deg": 20.0},
                                              "sun_assembly": {"magnitude_um": 2.0, "phase_deg": 70.0},
                                              "planet_eccentricity": {"magnitude_um": [1.0, 2.0, 3.0],
-                                                                     "phase_deg": [10.0, 50.0, 250.0]}}
+                                                                     "phase_deg": [10.0, 50.0, 250.0]},
+                                             "sun_planet_backlash": {"clearance_um": [1.0, 2.0, 3.0]}}
     parameters = ReducerParameters(geometry=RVGeometry(equidistant_modification=2e-6, radial_shift_modification=-3e-6))
     model = build_model(parameters, ErrorSet.from_dict(errors))
     args = (model.geo, model.planet_directions, model.disc_directions, model.pin_directions, model.err_vectors,
@@ -256,7 +267,7 @@ def test_geometry_rates_are_the_derivative_of_the_geometry():
 def test_element_groups_are_laid_out_as_the_kernels_take_them():
     """internal_force reads the elements by group (elements.py's order): the sun support (a
     linear spring without clearance on the sun's x, y, its gap rows the unit rows), the meshes (linear, scalar,
-    compression-only, on five DOFs), the Palmgren bearings with a dead zone
+    compression-only, on five DOFs: the drive flanks, then the back flanks), the Palmgren bearings with a dead zone
     (assembly.BEARINGS), the pins."""
     from rvmodel.assembly import BEARINGS
     from rvmodel.elements import (CRANK_BEARING0, ELEMENT_GROUPS, LINEAR, MESH0, PALMGREN, SCALAR, SUN_SUPPORT,
@@ -265,7 +276,8 @@ def test_element_groups_are_laid_out_as_the_kernels_take_them():
     e = SUN_SUPPORT
     assert (table.kind[e], table.law[e], table.clearance[e], table.n_local[e]) == (VECTOR, LINEAR, 0.0, 2)
     assert list(table.dofs[e, :2]) == [0, 1] and not table.compression_only[e]
-    meshes = list(range(N_ELEMENTS)[ELEMENT_GROUPS["sun_planet_mesh"]])
+    meshes = [e for group in ("sun_planet_mesh", "sun_planet_back_flank")
+              for e in range(N_ELEMENTS)[ELEMENT_GROUPS[group]]]
     assert meshes == list(range(MESH0, CRANK_BEARING0)) and SUN_SUPPORT < MESH0
     for e in meshes:
         assert (table.kind[e], table.law[e], table.n_local[e]) == (SCALAR, LINEAR, 5) and table.compression_only[e]

@@ -48,7 +48,7 @@ VALID_CONFIG = {
 
 # Leaves where a negative value is valid (signed deviations, phases, a mirrored pattern),
 # where a huge finite one is (angles), and where None means "the default".
-SIGNED = {"phase_deg", "deviation_um", "amplitude_um", "load_torque_n_m", "equidistant_modification_um",
+SIGNED = {"phase_deg", "deviation_um", "amplitude_um", "load_torque_n_m", "output_speed_rpm", "equidistant_modification_um",
           "low", "mean", "cam_missing_phase_deg", "cam_phases"}
 UNBOUNDED = {"phase_deg", "cam_missing_phase_deg", "spec_limit_arcsec", "cam_phases"}
 NULLABLE = ("inertia", "convergence_min_k", "disc", "local.steps_per_crank_rev")  # path endings

@@ -62,14 +62,16 @@ def test_theoretical_motion_changes_no_gap(theta):
 
 
 def test_rigid_motion_moves_gaps_when_the_sun_is_held():
-    """The check above is not vacuous: holding the sun, the same motion loads the meshes."""
+    """The check above is not vacuous: holding the sun, the same motion loads the meshes'
+    drive flanks and opens their back flanks at the same rate."""
     model = build_model()
     A, _ = model.geometry_at(0.3)
     v, _ = rigid_mechanism_motion(model.parameters.geometry, 0.3)
-    mesh = ELEMENT_GROUPS["sun_planet_mesh"]
-    rates = [A[e, 0, :5] @ v[model.table.dofs[e, :5]] for e in range(mesh.start, mesh.stop)]
     r_bs = model.parameters.geometry.sun_base_radius
-    assert np.allclose(rates, -81 * r_bs, rtol=1e-12)
+    for group, sign in (("sun_planet_mesh", -1), ("sun_planet_back_flank", 1)):
+        mesh = ELEMENT_GROUPS[group]
+        rates = [A[e, 0, :5] @ v[model.table.dofs[e, :5]] for e in range(mesh.start, mesh.stop)]
+        assert np.allclose(rates, sign * 81 * r_bs, rtol=1e-12)
 
 
 # -- 2. no errors, no load -------------------------------------------------------------------
@@ -106,6 +108,55 @@ def test_input_torque_times_ratio_equals_load(errors):
     result = quasistatic_te(errors=errors)
     input_torque = result.input_torque()
     assert np.allclose(input_torque * 81, 784.0, rtol=1e-6)
+
+
+def test_input_torque_times_ratio_equals_a_negative_load():
+    """Driven the other way, the back flanks carry the load, and the sun's torque turns sign."""
+    result = quasistatic_te(errors=asymmetric_errors(), load=-784.0)
+    assert np.allclose(result.input_torque() * 81, -784.0, rtol=1e-6)
+    assert result.element_forces("sun_planet_mesh").max() == 0.0  # the drive flanks are open
+
+
+# -- both directions -------------------------------------------------------------------------
+def test_te_of_a_reversed_load_is_the_mirror_image():
+    """No errors: the reducer is its own mirror image about the x axis (the pins, planets and
+    discs sit symmetrically, the back flank mirrors the drive flank), which maps carrier
+    angle theta to -theta and a load T to -T.  So TE(-T) at theta is -TE(T) at -theta; and
+    turning the input the other way records the revolution at -theta, so that
+    TE(-T, -w) = -TE(T, w) sample by sample (the grid of a negative speed is the mirrored one)."""
+    forward = quasistatic_te(load=784.0)
+    reverse = quasistatic_te(load=-784.0)
+    mirrored = np.roll(forward.te[::-1], 1)  # TE(T) at -theta_k = theta_{n - k}
+    scale = np.abs(forward.te).max()
+    assert np.max(np.abs(reverse.te + mirrored)) < 1e-9 * scale
+    backwards = solve_quasistatic(build_model(operating=OperatingPoint(load_torque=-784.0, output_speed_rpm=-15.0)),
+                                  steps_per_crank_rev=STEPS)
+    assert np.allclose(backwards.output_angle, -forward.output_angle)
+    assert np.max(np.abs(backwards.te + forward.te)) < 1e-9 * scale
+    assert np.all(backwards.time >= 0) and backwards.time[1] > 0
+
+
+def test_dynamic_te_driven_backwards_is_the_mirror_image():
+    """The mirror symmetry holds for the dynamics too: inertia, dampers and the run-in are
+    mirrored with the motion."""
+    n = 0.02
+    forward = solve_dynamic(build_model(), steps_per_crank_rev=STEPS, run_in_revolutions=n)
+    backwards = solve_dynamic(build_model(operating=OperatingPoint(load_torque=-784.0, output_speed_rpm=-15.0)),
+                              steps_per_crank_rev=STEPS, run_in_revolutions=n)
+    assert np.max(np.abs(backwards.te + forward.te)) < 1e-6 * np.abs(forward.te).max()
+
+
+def test_backlash_shifts_a_reversed_load_by_its_kinematic_angle_and_leaves_the_forward_one():
+    """Equal backlash j on the three meshes: under a forward load the back flanks stay open
+    and nothing changes; under a reversed load the carrier turns on by j / (81 r_bs) before
+    they close (holding the sun, a carrier rotation moves every back-flank gap by
+    81 r_bs, the check above), and nothing else changes."""
+    backlash = ErrorSet.from_dict({"sun_planet_backlash": {"clearance_um": 10.0}})
+    r_bs = RVGeometry().sun_base_radius
+    for load, shift in ((784.0, 0.0), (-784.0, 10e-6 / (81 * r_bs))):
+        free = quasistatic_te(load=load, steps=4).te
+        loose = quasistatic_te(errors=backlash, load=load, steps=4).te
+        assert np.max(np.abs(loose - free - shift)) < 1e-6 * np.abs(free).max()
 
 
 def test_results_do_not_depend_on_the_regularisation():

@@ -14,7 +14,7 @@ import pytest
 
 import _reference_model as reference
 from rvmodel import ARCSEC_PER_RAD, ContactStiffness, OperatingPoint, ReducerParameters, RVGeometry, build_model
-from rvmodel.elements import N_DOF, N_ELEMENTS
+from rvmodel.elements import ELEMENT_GROUPS, N_DOF, N_ELEMENTS
 from rvmodel.parameters import BodyInertia, MassEstimateAssumptions, estimate_inertia, STEEL_DENSITY
 from rvmodel.solvers import solve_quasistatic, static_equilibrium
 from rvmodel.stiffness import catalogue_stiffness, load_sweep
@@ -73,10 +73,10 @@ def test_tangent_stiffness_equals_the_hand_hessian(model, reference_state):
 
 def model_element_index(key):
     """The model's element number of a reference element (its order: sun support, three
-    meshes, three crank bearings, cam bearings disc by disc, 40 pins per disc, carrier)."""
+    meshes, three crank bearings, cam bearings disc by disc, 40 pins per disc, carrier; the
+    model's back flanks, which the hand solution has not, follow its meshes)."""
     name, *at = key
-    first = {"sun_support": 0, "sun_planet_mesh": 1, "crank_bearing": 4, "cam_bearing": 7, "pin_contact": 13,
-             "carrier_bearing": 93}[name]
+    first = ELEMENT_GROUPS[name].start
     if name == "cam_bearing":
         return first + 3 * at[1] + at[0]
     if name == "pin_contact":
@@ -94,10 +94,11 @@ def test_hand_mechanism_shares_the_load_as_the_model_does(model, reference_state
     for key, law, rows, constant in reference.elements(0.0):
         by_hand[model_element_index(key)] = np.linalg.norm(reference.element_force(law, rows, constant,
                                                                                  reference_state))
-    assert np.max(np.abs(forces - by_hand)) < 1e-8 * forces.max()
-    assert 15 < np.count_nonzero(by_hand[13:53]) < 25  # about half of each disc's pins carry
+    assert np.max(np.abs(forces - by_hand)) < 1e-8 * forces.max()  # the back flanks open: 0 in both
+    pins = ELEMENT_GROUPS["pin_contact"].start
+    assert 15 < np.count_nonzero(by_hand[pins:pins + 40]) < 25  # about half of each disc's pins carry
     sun_base_radius = reference.MODULE * reference.Z_SUN / 2 * math.cos(reference.PRESSURE_ANGLE)
-    assert by_hand[1:4].sum() * sun_base_radius * 81 == pytest.approx(RATED, rel=1e-6)
+    assert by_hand[ELEMENT_GROUPS["sun_planet_mesh"]].sum() * sun_base_radius * 81 == pytest.approx(RATED, rel=1e-6)
 
 
 # -- the catalogue's torsional rigidity ------------------------------------------------------

@@ -79,8 +79,9 @@ def test_parameters_from_dict_names_unknown_fields():
 
 
 @pytest.mark.parametrize("name, value, message", [
-    ("load_torque", -1.0, "operating.load_torque: expected >= 0 N m, got -1.0"),
-    ("output_speed_rpm", 0.0, "operating.output_speed_rpm: expected > 0 rpm, got 0.0"),
+    ("load_torque", float("nan"), "operating.load_torque: expected a finite torque (N m, either sign), got nan"),
+    ("output_speed_rpm", 0.0, "operating.output_speed_rpm: expected a finite non-zero speed (rpm, either sign), "
+                              "got 0.0"),
     ("load_inertia", -0.5, "operating.load_inertia: expected >= 0 kg m^2, got -0.5"),
 ])
 def test_operating_point_bounds(name, value, message):
@@ -92,8 +93,13 @@ def test_operating_point_from_dict_names_unknown_fields():
     with pytest.raises(ValueError, match=exactly("operating.load_torque_nm: unknown key; expected one of "
                                                  "['load_inertia_kg_m2', 'load_torque_n_m', 'output_speed_rpm']")):
         OperatingPoint.from_dict({"load_torque_nm": 784})
-    with pytest.raises(ValueError, match=exactly("operating.load_torque_n_m: expected >= 0 N m, got -784")):
-        OperatingPoint.from_dict({"load_torque_n_m": -784})  # named as the config writes it
+    with pytest.raises(ValueError, match=exactly("operating.load_torque_n_m: expected >= -3920 N m (the RV-80E's "
+                                                 "momentary maximum, 5 x the rated 784 N m), got -5000")):
+        OperatingPoint.from_dict({"load_torque_n_m": -5000})  # named as the config writes it
+    with pytest.raises(ValueError, match=exactly("operating.output_speed_rpm: expected a non-zero speed (rpm, either "
+                                                 "sign), got 0")):
+        OperatingPoint.from_dict({"output_speed_rpm": 0})
+    assert OperatingPoint.from_dict({"load_torque_n_m": -784, "output_speed_rpm": -15}).load_torque == -784.0
 
 
 # -- geometry.py -----------------------------------------------------------------------------
@@ -142,7 +148,7 @@ def test_simulate_and_batch_name_the_solver():
 
 def test_simulation_config_messages():
     with pytest.raises(ValueError, match=exactly("config.solvers: unknown key; expected one of "
-                                                 "['errors', 'operating', 'parameters', 'solver']")):
+                                                 "['errors', 'operating', 'parameters', 'solver', 'torsion']")):
         SimulationConfig.from_dict({"solvers": {}})
     with pytest.raises(ValueError, match=exactly("config.solver.name: expected one of ['dynamic', 'quasistatic'], "
                                                  "got 'newmark'")):

@@ -36,6 +36,8 @@ documents: rotating errors from the element's own nominal direction)
 ``sun_eccentricity``   (E_s, beta_s) = (e, 0) (our choice)
 ``sun_assembly``       (A_s, gamma_s) = (e, 0) (our choice)
 ``planet_eccentricity`` E_pi = e, beta_pi = 0 on every planet (our choice)
+``sun_planet_backlash`` j_i = e on all three sun-planet meshes (our choice; the
+                       first-stage backlash, along the line of action)
 =====================  ==========================================================
 
 Signs.  Pin and profile patterns are signed amplitudes, so a negative ``e``
@@ -109,6 +111,9 @@ ERROR_TYPES: dict[str, ErrorType] = {t.id: t for t in [
     ErrorType("sun_assembly", "Sun assembly error", "Sun centre offset (A_s, gamma_s), fixed."),
     ErrorType("planet_eccentricity", "Planet eccentricity",
               "Planet base-circle eccentricity (E_pi, beta_pi), rotating with the planet."),
+    ErrorType("sun_planet_backlash", "Sun-planet backlash",
+              "First-stage backlash j_i of each sun-planet mesh, along the line of action: the back "
+              "flank's gap at the nominal motion."),
 ]}
 
 #: The ten error types of the source's sensitivity study (spec section 6).
@@ -208,7 +213,7 @@ def pattern_errors(type_id: str, magnitude_um: float, cam_phases_deg=None) -> di
         return {type_id: _polar(e, 0.0)}
     if type_id == "cam_bore_clearance":
         return {type_id: {"clearance_um": (e * np.array(_CAM_BORE_CLEARANCE_FACTORS)).tolist()}}
-    if type_id == "crank_hole_clearance":
+    if type_id in ("crank_hole_clearance", "sun_planet_backlash"):
         return {type_id: {"clearance_um": [e] * N_CRANKS}}
     if type_id == "carrier_clearance":
         return {type_id: {"clearance_um": e}}

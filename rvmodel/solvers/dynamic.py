@@ -48,6 +48,8 @@ solved on its own.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._jit import kernel, slp_vectorization
@@ -547,7 +549,8 @@ def _lockstep_key(model: ReducerModel) -> bytes:
     t = model.table
     p = model.parameters
     parts = [model.geo, model.pin_directions, model.planet_directions, model.disc_directions, model.mass,
-             model.load, model.regularisation, model.length_scale, t.kind, t.law, t.constant, t.compression_only,
+             model.load, model.regularisation, model.length_scale, t.kind, t.law, t.constant, t.series,
+             t.compression_only,
              t.dofs, t.n_local, np.array([model.carrier_speed, p.damping_ratio, p.damping_ramp_depth])]
     return b"".join(np.ascontiguousarray(part).tobytes() for part in parts)
 
@@ -566,7 +569,8 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
     recorded steps of 2 pi / n of the carrier, each taken in ``substeps`` time steps.
     Per model, (q, iterations, residuals) on the n recorded angles and TE at every time
     step of the recorded revolution, or the ConvergenceError of its failure."""
-    dtheta = 2 * np.pi / (n * substeps)
+    # the carrier turns the way its speed says: dt = dtheta / omega > 0 (output_angles' direction)
+    dtheta = math.copysign(2 * np.pi / (n * substeps), models[0].carrier_speed)
     theta0 = -n_run_in * substeps * dtheta
     outcomes = []
     for model in models:

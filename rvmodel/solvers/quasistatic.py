@@ -30,12 +30,14 @@ SECANT_PENETRATION = 1e-6  # m, where the bilateral start linearises the Palmgre
 
 
 def output_angles(model: ReducerModel, steps_per_crank_rev: int, start: float = 0.0) -> np.ndarray:
-    """The recorded grid: one output revolution, ``steps_per_crank_rev`` per crank revolution."""
+    """The recorded grid: one output revolution, ``steps_per_crank_rev`` per crank revolution,
+    in the direction the carrier turns (decreasing angles at a negative output speed)."""
     if not (isinstance(steps_per_crank_rev, (int, np.integer)) and steps_per_crank_rev >= 4):
         raise ValueError(f"steps_per_crank_rev: expected an integer >= 4, got {steps_per_crank_rev!r}")
     crank_revs_per_output = abs(model.parameters.geometry.crank_ratio)
     n = int(round(crank_revs_per_output * steps_per_crank_rev))
-    return start + 2 * np.pi * np.arange(n) / n
+    direction = 1.0 if model.carrier_speed > 0 else -1.0
+    return start + direction * 2 * np.pi * np.arange(n) / n
 
 
 def _bilateral_start(model: ReducerModel, A, b, f_ext) -> np.ndarray:

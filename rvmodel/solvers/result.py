@@ -82,8 +82,10 @@ class SolverResult:
 
     @property
     def te(self) -> np.ndarray:
-        """Output transmission error TE(t) = u_ca (rad), positive ahead of the theoretical output."""
-        return self.q[:, CARRIER_DOFS[2]]
+        """Output transmission error TE(t) (rad), positive ahead of the theoretical output: the
+        carrier's u_ca, less the carrier's torsion under the load where the parameters have
+        one (:meth:`rvmodel.model.ReducerModel.output_twist`)."""
+        return self.model.output_twist(self.q[:, CARRIER_DOFS[2]])
 
     def element_forces(self, group: str | None = None) -> np.ndarray:
         """Elastic element forces (N) at every step, shape (steps, elements of ``group``).

@@ -20,8 +20,13 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      load_torque_n_m: {type: number, minimum: 0}
-      output_speed_rpm: {type: number, exclusiveMinimum: 0}
+      load_torque_n_m:
+        description: Load on the carrier, N m; negative loads the back flanks.
+        type: number
+      output_speed_rpm:
+        description: Output speed, rpm; negative turns the input the other way.
+        type: number
+        not: {const: 0}
   solver:
     type: object
     additionalProperties: false
@@ -123,7 +128,7 @@ $defs:
     enum: [pin_radial, pin_pitch, pin_radius, disc_profile_radial, disc_pitch,
            disc_bore, cam_eccentricity, carrier_hole, carrier_assembly,
            carrier_clearance, cam_bore_clearance, crank_hole_clearance,
-           sun_eccentricity, sun_assembly, planet_eccentricity]
+           sun_eccentricity, sun_assembly, planet_eccentricity, sun_planet_backlash]
   error_type:
     type: object
     additionalProperties: false
