@@ -15,6 +15,7 @@ run's; a bad config or scenario fails before any job runs, naming the field;
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -238,8 +239,8 @@ def test_interrupted_run_resumes_and_equals_clean_run(clean_run, tmp_path):
     log = done.stdout + done.stderr
     for path, mtime in kept.items():
         assert path.stat().st_mtime_ns == mtime, f"{path} was recomputed"
-    recomputed = sorted({line.split("chunk_")[1][:4] + line.split("/chunks/")[1][:4]
-                         for line in log.splitlines() if line.strip().startswith("output:") and "/chunks/" in line})
+    # the chunk jobs the rerun started, read from their messages (rule simulate_chunk)
+    recomputed = sorted(set(re.findall(r"Simulating (\w+) chunk (\d{4}) of scenario", log)))
     missing = N_SOBOL_CHUNKS + 1 - len(kept)  # + the Monte Carlo chunk
     assert missing >= 1 and len(recomputed) == missing, (recomputed, log)
 
