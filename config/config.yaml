@@ -28,6 +28,11 @@ scenario_overrides:
   local: {magnitudes_um: {num: 4}}
   sobol: {n_base: 64, n_resamples: 200}
   montecarlo: {n_samples: 200}
+  # the decision sections, where a scenario file has them (source_study): about
+  # 1,300 more runs (rare_event 500, allocation 300 + 100 + 500 to verify)
+  surrogate: {n_bootstrap: 50}
+  rare_event: {n_samples: 500}
+  allocation: {n_train: 300, n_test: 100, n_samples: 20000, n_verify: 500}
 
 chunk_size: 512        # model runs per simulate job (few jobs: each starts Python and its workers)
 threads:

@@ -33,3 +33,19 @@ compare_readings: {magnitude_um: 5.0}
 local: {magnitudes_um: {start: 0.5, stop: 15.0, num: 30}, rel_step: 0.05, nominal: true}
 sobol: {n_base: 1024, second_order: false, n_resamples: 1000, conf_level: 0.95}
 montecarlo: {n_samples: 2000}
+# Deciding tolerances (docs/analyses.md): a polynomial-chaos surrogate of each
+# metric, the yield at ppm by importance sampling of the model, and the
+# least-cost widths for 99.73 % (cams twice as dear to tighten as the rest).
+surrogate: {max_degree: 3, q_norm: 0.75, n_bootstrap: 200, conf_level: 0.95, seed: 11}
+rare_event: {n_samples: 2000, conf_level: 0.95, seed: 12}
+allocation:
+  target_yield: 0.9973
+  cost_weights: {cam_eccentricity: 2.0, cam_bore_clearance: 2.0}
+  metrics: [te_p2p_arcsec]
+  min_scale: 0.25
+  max_scale: 2.0
+  n_train: 800
+  n_test: 200
+  n_samples: 50000
+  n_verify: 2000
+  seed: 13

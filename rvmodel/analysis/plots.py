@@ -115,6 +115,17 @@ def plot_sensitivity_curves(local_table: pd.DataFrame, path) -> Path:
     return _save(figure, path)
 
 
+def _bar_pair(axis, labels, upper, lower, xlabel: str, title: str) -> None:
+    """Two horizontal bars per label, each (values, error bars, legend label, colour)."""
+    y = np.arange(len(labels))
+    for offset, (values, error, label, color) in ((0.2, upper), (-0.2, lower)):
+        axis.barh(y + offset, values, height=0.4, xerr=error, capsize=3, label=label, color=color)
+    axis.set_yticks(y, labels)
+    axis.set_xlabel(xlabel)
+    axis.set_title(title)
+    axis.grid(axis="x", alpha=0.3)
+
+
 def plot_sobol_ranking(indices: pd.DataFrame, path) -> Path:
     """Total indices ST with confidence bars and first-order S1, ranked by ST, both metrics."""
     figure, axes = plt.subplots(1, 2, figsize=(11, 0.45 * indices["error_type"].nunique() + 1.8),
@@ -123,16 +134,10 @@ def plot_sobol_ranking(indices: pd.DataFrame, path) -> Path:
         table = indices[indices["metric"] == metric].sort_values("st")
         if table.empty:
             raise ValueError(f"indices: no rows for metric {metric!r}")
-        y = np.arange(len(table))
-        axis.barh(y + 0.2, table["st"], height=0.4, xerr=table["st_conf"], capsize=3, label="ST (total)",
-                  color="tab:blue")
-        axis.barh(y - 0.2, table["s1"], height=0.4, xerr=table["s1_conf"], capsize=3, label="S1 (first order)",
-                  color="tab:grey")
-        axis.set_yticks(y, table["label"])
+        _bar_pair(axis, table["label"], (table["st"], table["st_conf"], "ST (total)", "tab:blue"),
+                  (table["s1"], table["s1_conf"], "S1 (first order)", "tab:grey"), "Sobol' index",
+                  _METRIC_TITLES[metric])
         axis.set_xlim(left=min(0.0, float((table[["s1", "st"]].min().min()))))
-        axis.set_xlabel("Sobol' index")
-        axis.set_title(_METRIC_TITLES[metric])
-        axis.grid(axis="x", alpha=0.3)
     axes[0].legend(fontsize=8, loc="lower right")
     figure.suptitle("Global sensitivity (bars: bootstrap confidence intervals)", fontsize=10)
     return _save(figure, path)
@@ -195,16 +200,10 @@ def plot_surrogate_sobol(surrogate_sobol: pd.DataFrame, path) -> Path:
                                 constrained_layout=True)
     for axis, metric in zip(axes, _METRIC_TITLES):
         table = surrogate_sobol[surrogate_sobol["metric"] == metric].sort_values("salib_st")
-        y = np.arange(len(table))
         chaos_error = np.vstack([table["st"] - table["st_low"], table["st_high"] - table["st"]]).clip(min=0)
-        axis.barh(y + 0.2, table["st"], height=0.4, xerr=chaos_error, capsize=3, color="tab:green",
-                  label="ST, polynomial chaos")
-        axis.barh(y - 0.2, table["salib_st"], height=0.4, xerr=table["salib_st_conf"], capsize=3, color="tab:blue",
-                  label="ST, SALib (Saltelli)")
-        axis.set_yticks(y, table["label"])
-        axis.set_xlabel("total Sobol' index")
-        axis.set_title(_METRIC_TITLES[metric])
-        axis.grid(axis="x", alpha=0.3)
+        _bar_pair(axis, table["label"], (table["st"], chaos_error, "ST, polynomial chaos", "tab:green"),
+                  (table["salib_st"], table["salib_st_conf"], "ST, SALib (Saltelli)", "tab:blue"),
+                  "total Sobol' index", _METRIC_TITLES[metric])
     axes[0].legend(fontsize=8, loc="lower right")
     figure.suptitle("Surrogate against SALib (bars: intervals)", fontsize=10)
     return _save(figure, path)

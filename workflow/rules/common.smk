@@ -125,8 +125,12 @@ PLOT_INPUTS = {
     "sensitivity_curves": {"local": "local.parquet"},
     "sobol_ranking": {"indices": "sobol_indices.parquet"},
     "te_distribution": {"scenario": "scenario.yaml", "results": "results_montecarlo.parquet"},
+    # where the scenario has the decision sections (decide_files)
+    "surrogate_sobol": {"sobol": "surrogate_sobol.parquet"},
+    "allocation_path": {"scenario": "scenario.yaml", "path": "allocation_path.parquet"},
 }
-PLOTS = tuple(PLOT_INPUTS)
+# the figures of every scenario
+PLOTS = ("local_ranking", "sensitivity_curves", "sobol_ranking", "te_distribution")
 
 
 def plot_inputs(wildcards):
@@ -186,10 +190,31 @@ TABLES = (
 )
 
 
+def decide_files(name):
+    """The decision analyses' tables and plots of a scenario (rules/decide.smk), by report
+    input name, for the sections its file has."""
+    scenario, base = SCENARIOS[name], f"{RESULTS}/{name}"
+    files = {}
+    if scenario.surrogate is not None:
+        files |= {"surrogate": f"{base}/surrogate.parquet", "surrogate_sobol": f"{base}/surrogate_sobol.parquet",
+                  "plot_surrogate_sobol": f"{base}/plots/surrogate_sobol.png"}
+    if scenario.rare_event is not None:
+        files["rare_event"] = f"{base}/rare_event.parquet"
+    if scenario.allocation is not None:
+        files |= {"allocation": f"{base}/allocation.parquet",
+                  "plot_allocation_path": f"{base}/plots/allocation_path.png"}
+    return files
+
+
+def decide_inputs(wildcards):
+    return decide_files(wildcards.scenario)
+
+
 def scenario_outputs(name):
     return (
         [f"{RESULTS}/{name}/{table}.parquet" for table in TABLES]
         + [f"{RESULTS}/{name}/plots/{plot}.png" for plot in PLOTS]
+        + list(decide_files(name).values())
         + [f"{RESULTS}/{name}/report.md"]
     )
 

@@ -2,7 +2,10 @@
 
 
 rule report:
+    message:
+        "Report of {wildcards.scenario}"
     input:
+        unpack(decide_inputs),
         scenario=rules.resolve_scenario.output[0],
         local=rules.local.output[0],
         indices=rules.sobol.output.indices,

@@ -27,6 +27,11 @@ elif figure == "sobol_ranking":
 elif figure == "te_distribution":
     scenario = load_scenario(inputs.scenario, snakemake.wildcards.scenario)  # noqa: F821
     plots.plot_te_distribution(read_table(inputs.results)[0], scenario, out)
+elif figure == "surrogate_sobol":
+    plots.plot_surrogate_sobol(read_table(inputs.sobol)[0], out)
+elif figure == "allocation_path":
+    scenario = load_scenario(inputs.scenario, snakemake.wildcards.scenario)  # noqa: F821
+    plots.plot_allocation_path(read_table(inputs.path)[0], 1.0 - scenario.allocation["target_failure_probability"], out)
 else:
     raise ValueError(f"plot.py draws no figure {figure!r}")
 log.info("wrote %s", out)

@@ -10,19 +10,32 @@ log = start(snakemake)  # noqa: F821
 
 import os  # noqa: E402
 
+from rvmodel.analysis.decide import report_sections  # noqa: E402
 from rvmodel.analysis.report import scenario_report, write_report  # noqa: E402
 from rvmodel.tables import read_table  # noqa: E402
 
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
 out = snakemake.output[0]  # noqa: F821
+inputs = snakemake.input  # noqa: F821
+
+
+def table(name):
+    return read_table(inputs[name])[0] if name in inputs.keys() else None
+
+
+allocation_summary = read_table(inputs["allocation"])[1]["rvmodel.allocation"] if "allocation" in inputs.keys() else None
+sections = report_sections(scenario, table("surrogate"), table("surrogate_sobol"), table("rare_event"),
+                           table("allocation"), allocation_summary)
+decide_plots = [inputs[k] for k in ("plot_surrogate_sobol", "plot_allocation_path") if k in inputs.keys()]
 text = scenario_report(
     scenario,
     read_table(snakemake.input.local)[0],  # noqa: F821
     read_table(snakemake.input.indices)[0],  # noqa: F821
     read_table(snakemake.input.linear_vs_sobol)[0],  # noqa: F821
     read_table(snakemake.input.montecarlo)[0],  # noqa: F821
-    plots=[os.path.relpath(p, os.path.dirname(out)) for p in snakemake.input.plots],  # noqa: F821
+    plots=[os.path.relpath(p, os.path.dirname(out)) for p in [*snakemake.input.plots, *decide_plots]],  # noqa: F821
     limit_yields=read_table(snakemake.input.yields)[0],  # noqa: F821
+    sections=sections,
 )
 write_report(out, text)
 log.info("report written to %s", out)

@@ -1,0 +1,133 @@
+"""Benchmarks of the decision analyses on the source study (config/scenarios/source_study.yaml).
+
+Prints its figures; nothing is written to the repository.
+
+``sobol``       the surrogate's ST against SALib's N = 1,024 intervals (12,288 runs), the
+                surrogate fitted on 1,000 runs and validated on 228 (a tenth of SALib's);
+``ppm``         a limit on te_p2p whose tail is about 3e-5 (from the surrogate), its
+                probability by importance sampling of the true model: CoV and runs;
+``allocation``  ten error types to 99.73 %, verification included: wall time.
+
+Usage: ``python benchmarks/decide_benchmarks.py [sobol] [ppm] [allocation] [--jobs 2]``
+(all three by default; ``sobol`` is the heavy one, about 13,500 runs), at 32 steps per crank
+revolution.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rvmodel.analysis import decide
+from rvmodel.analysis import surrogate as pce
+from rvmodel.analysis.design import sample_design
+from rvmodel.analysis.globalsa import sobol_indices
+from rvmodel.analysis.runner import evaluate_design
+from rvmodel.analysis.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+STEPS = 32   # the default run's resolution (max |TE| converged to 2e-4 from 16 steps)
+
+
+def source_study(**changes) -> Scenario:
+    """The source study at STEPS steps per crank revolution."""
+    scenario = Scenario.from_yaml(ROOT / "config" / "scenarios" / "source_study.yaml")
+    return scenario.replaced(solver={"name": "quasistatic", "steps_per_crank_rev": STEPS}, **changes)
+
+
+def surrogate_runs(scenario, jobs, _cache={}):
+    """1,228 fresh random runs: 1,000 to fit, 228 to validate (run once per process)."""
+    if "runs" not in _cache:
+        design = sample_design(scenario.replaced(montecarlo={"n_samples": 1228},
+                                                 seeds={"sobol": 1, "montecarlo": 101}), "montecarlo")
+        start = time.perf_counter()
+        _cache["runs"] = design, evaluate_design(scenario, design, n_jobs=jobs)
+        print(f"surrogate: 1,228 runs in {time.perf_counter() - start:.0f} s", flush=True)
+    return _cache["runs"]
+
+
+def surrogate_fit(scenario, jobs):
+    design, results = surrogate_runs(scenario, jobs)
+    train, test = design.iloc[:1000], design.iloc[1000:]
+    chaoses, table = decide.fit_surrogates(scenario, train, results, test, results)
+    return chaoses, table, train, results
+
+
+def bench_sobol(jobs):
+    scenario = source_study(sobol={"n_base": 1024, "n_resamples": 1000})
+    chaoses, table, train, results = surrogate_fit(scenario, jobs)
+    print(table.to_string(index=False))
+    start = time.perf_counter()
+    saltelli = sample_design(scenario, "sobol")
+    indices, _ = sobol_indices(scenario, saltelli, evaluate_design(scenario, saltelli, n_jobs=jobs))
+    print(f"SALib: {len(saltelli)} runs in {time.perf_counter() - start:.0f} s")
+    sobol = decide.surrogate_tables(scenario, chaoses, train, results, indices)
+    inside = (sobol["st"] >= sobol["salib_st"] - sobol["salib_st_conf"]) & \
+        (sobol["st"] <= sobol["salib_st"] + sobol["salib_st_conf"])
+    print(sobol[["error_type", "metric", "st", "st_low", "st_high", "salib_st", "salib_st_conf",
+                 "disagree"]].to_string(index=False))
+    print(f"surrogate ST inside SALib's interval: {int(inside.sum())} of {len(sobol)}; "
+          f"intervals overlapping: {int((~sobol['disagree']).sum())} of {len(sobol)}")
+
+
+def bench_ppm(jobs):
+    scenario = source_study()
+    chaoses, table, _, _ = surrogate_fit(scenario, jobs)
+    print(table.to_string(index=False))
+    runs = 1228   # the surrogate's fit and validation
+    scipy_marginals, _ = decide.input_marginals(scenario)
+    rng = np.random.default_rng(7)
+    x = np.column_stack([m.rvs(size=2_000_000, random_state=rng) for m in scipy_marginals])
+    limit = float(np.quantile(pce.evaluate_chaos(chaoses["te_p2p_arcsec"], x), 1 - 3e-5))
+    scenario = scenario.replaced(spec_limit_arcsec=round(limit, 2), rare_event={"n_samples": 2000, "seed": 5})
+    start = time.perf_counter()
+    table = decide.rare_event_yield(scenario, chaoses, None, n_jobs=jobs)
+    runs += 2000
+    row = table.set_index("metric").loc["te_p2p_arcsec"]
+    print(f"limit te_p2p <= {scenario.spec_limit_arcsec:g} arcsec (surrogate's 1 - 3e-5 quantile): "
+          f"{row['out_of_spec_ppm']:.3g} ppm [{row['out_of_spec_low_ppm']:.3g}, {row['out_of_spec_high_ppm']:.3g}], "
+          f"CoV {row['cov']:.3f}, beta {row['beta_form']:.3f}, {runs} model runs in all "
+          f"({time.perf_counter() - start:.0f} s for the 2,000 sampled)")
+
+
+def bench_allocation(jobs):
+    scenario = source_study()
+    start = time.perf_counter()
+    design = decide.allocation_design(scenario)
+    results = evaluate_design(scenario, design, n_jobs=jobs)
+    table, path, surrogate_table, summary = decide.allocate_tolerances(scenario, design, results, n_jobs=jobs)
+    elapsed = time.perf_counter() - start
+    print(surrogate_table.to_string(index=False))
+    print(table.to_string(index=False))
+    print({k: v for k, v in summary.items()})
+    print(f"allocation of {len(table)} error types, {len(design)} + {summary['verified_runs']} runs, "
+          f"{len(path)} iterates: {elapsed:.0f} s on {jobs} worker(s)")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("parts", nargs="*", help="sobol, ppm and/or allocation (default: all three)")
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args()
+    args.parts = args.parts or ["sobol", "ppm", "allocation"]
+    unknown = sorted(set(args.parts) - {"sobol", "ppm", "allocation"})
+    if unknown:
+        parser.error(f"parts: unknown {unknown}; expected sobol, ppm, allocation")
+    # the heavy one last
+    if "ppm" in args.parts:
+        bench_ppm(args.jobs)
+    if "allocation" in args.parts:
+        bench_allocation(args.jobs)
+    if "sobol" in args.parts:
+        bench_sobol(args.jobs)
+
+
+if __name__ == "__main__":
+    pd.set_option("display.width", 200)
+    main()

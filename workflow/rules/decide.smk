@@ -1,0 +1,71 @@
+# Deciding tolerances, for the scenarios whose file has the section (docs/analyses.md):
+#   surrogate   polynomial chaos per metric (Saltelli runs; validated on the Monte Carlo
+#               runs), its Sobol' indices beside SALib's;
+#   rare_event  P(out of spec) per limit and jointly by importance sampling of the true
+#               model around the surrogate's FORM design points;
+#   allocation  least-cost widths meeting the target on a surrogate over a range of
+#               scales (its own design of runs), verified on the true model.
+# Their figures (surrogate_sobol, allocation_path) are rule plot's (plots.smk).
+
+
+rule surrogate:
+    message:
+        "Polynomial-chaos surrogate of {wildcards.scenario}"
+    input:
+        scenario=rules.resolve_scenario.output[0],
+        design_sobol=f"{RESULTS}/{{scenario}}/design_sobol.parquet",
+        results_sobol=f"{RESULTS}/{{scenario}}/results_sobol.parquet",
+        design_montecarlo=f"{RESULTS}/{{scenario}}/design_montecarlo.parquet",
+        results_montecarlo=f"{RESULTS}/{{scenario}}/results_montecarlo.parquet",
+        indices=rules.sobol.output.indices,
+    output:
+        table=f"{RESULTS}/{{scenario}}/surrogate.parquet",
+        sobol=f"{RESULTS}/{{scenario}}/surrogate_sobol.parquet",
+    log:
+        f"{LOGS}/{{scenario}}/surrogate.log",
+    conda:
+        "../envs/rvmodel.yaml"
+    script:
+        "../scripts/decide.py"
+
+
+rule rare_event:
+    message:
+        "Yield at ppm of {wildcards.scenario} (importance sampling of the model)"
+    input:
+        scenario=rules.resolve_scenario.output[0],
+        design_sobol=f"{RESULTS}/{{scenario}}/design_sobol.parquet",
+        results_sobol=f"{RESULTS}/{{scenario}}/results_sobol.parquet",
+        design_montecarlo=f"{RESULTS}/{{scenario}}/design_montecarlo.parquet",
+        results_montecarlo=f"{RESULTS}/{{scenario}}/results_montecarlo.parquet",
+    output:
+        f"{RESULTS}/{{scenario}}/rare_event.parquet",
+    threads: config["threads"]["simulate"]
+    log:
+        f"{LOGS}/{{scenario}}/rare_event.log",
+    benchmark:
+        f"{RESULTS}/{{scenario}}/benchmarks/rare_event.tsv"
+    conda:
+        "../envs/rvmodel.yaml"
+    script:
+        "../scripts/decide.py"
+
+
+rule allocation:
+    message:
+        "Tolerance allocation of {wildcards.scenario}"
+    input:
+        scenario=rules.resolve_scenario.output[0],
+    output:
+        table=f"{RESULTS}/{{scenario}}/allocation.parquet",
+        path=f"{RESULTS}/{{scenario}}/allocation_path.parquet",
+        surrogate=f"{RESULTS}/{{scenario}}/allocation_surrogate.parquet",
+    threads: config["threads"]["simulate"]
+    log:
+        f"{LOGS}/{{scenario}}/allocation.log",
+    benchmark:
+        f"{RESULTS}/{{scenario}}/benchmarks/allocation.tsv"
+    conda:
+        "../envs/rvmodel.yaml"
+    script:
+        "../scripts/decide.py"
