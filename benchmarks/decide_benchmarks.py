@@ -4,8 +4,9 @@ Prints its figures; nothing is written to the repository.
 
 ``sobol``       the surrogate's ST against SALib's N = 1,024 intervals (12,288 runs), the
                 surrogate fitted on 1,000 runs and validated on 228 (a tenth of SALib's);
-``ppm``         a limit on te_p2p whose tail is about 3e-5 (from the surrogate), its
-                probability by importance sampling of the true model: CoV and runs;
+``ppm``         a limit on te_p2p at the surrogate's 1 - 1e-4 quantile (the model's tail is
+                lighter: about 1e-5), its probability by importance sampling of the true
+                model (3,000 runs): CoV and runs;
 ``allocation``  ten error types to 99.73 %, verification included: wall time.
 
 Usage: ``python benchmarks/decide_benchmarks.py [sobol] [ppm] [allocation] [--jobs 2]``
@@ -84,16 +85,16 @@ def bench_ppm(jobs):
     scipy_marginals, _ = decide.input_marginals(scenario)
     rng = np.random.default_rng(7)
     x = np.column_stack([m.rvs(size=2_000_000, random_state=rng) for m in scipy_marginals])
-    limit = float(np.quantile(pce.evaluate_chaos(chaoses["te_p2p_arcsec"], x), 1 - 3e-5))
-    scenario = scenario.replaced(spec_limit_arcsec=round(limit, 2), rare_event={"n_samples": 2000, "seed": 5})
+    limit = float(np.quantile(pce.evaluate_chaos(chaoses["te_p2p_arcsec"], x), 1 - 1e-4))
+    scenario = scenario.replaced(spec_limit_arcsec=round(limit, 2), rare_event={"n_samples": 3000, "seed": 5})
     start = time.perf_counter()
     table = decide.rare_event_yield(scenario, chaoses, None, n_jobs=jobs)
-    runs += 2000
+    runs += 3000
     row = table.set_index("metric").loc["te_p2p_arcsec"]
-    print(f"limit te_p2p <= {scenario.spec_limit_arcsec:g} arcsec (surrogate's 1 - 3e-5 quantile): "
+    print(f"limit te_p2p <= {scenario.spec_limit_arcsec:g} arcsec (surrogate's 1 - 1e-4 quantile): "
           f"{row['out_of_spec_ppm']:.3g} ppm [{row['out_of_spec_low_ppm']:.3g}, {row['out_of_spec_high_ppm']:.3g}], "
           f"CoV {row['cov']:.3f}, beta {row['beta_form']:.3f}, {runs} model runs in all "
-          f"({time.perf_counter() - start:.0f} s for the 2,000 sampled)")
+          f"({time.perf_counter() - start:.0f} s for the 3,000 sampled)")
 
 
 def bench_allocation(jobs):
