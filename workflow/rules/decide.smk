@@ -10,7 +10,7 @@
 
 rule surrogate:
     message:
-        "Polynomial-chaos surrogate of {wildcards.scenario}"
+        "Fitting the polynomial-chaos surrogate of scenario {wildcards.scenario}"
     input:
         scenario=rules.resolve_scenario.output[0],
         design_sobol=f"{RESULTS}/{{scenario}}/design_sobol.parquet",
@@ -31,7 +31,7 @@ rule surrogate:
 
 rule rare_event:
     message:
-        "Yield at ppm of {wildcards.scenario} (importance sampling of the model)"
+        "Yield at ppm of scenario {wildcards.scenario} (importance sampling of the model, {threads} threads)"
     input:
         scenario=rules.resolve_scenario.output[0],
         design_sobol=f"{RESULTS}/{{scenario}}/design_sobol.parquet",
@@ -53,7 +53,7 @@ rule rare_event:
 
 rule allocation:
     message:
-        "Tolerance allocation of {wildcards.scenario}"
+        "Tolerance allocation of scenario {wildcards.scenario} ({threads} threads)"
     input:
         scenario=rules.resolve_scenario.output[0],
     output:

@@ -2,8 +2,6 @@
 
 
 rule report:
-    message:
-        "Report of {wildcards.scenario}"
     input:
         unpack(decide_inputs),
         scenario=rules.resolve_scenario.output[0],
