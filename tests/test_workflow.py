@@ -303,3 +303,73 @@ def test_a_scenario_yaml_error_names_its_file_line_and_column(tmp_path):
     assert f"{scenario}:{line + 1}:" in done.stderr or f"{scenario}:{line}:" in done.stderr, done.stderr
     assert "Traceback" not in done.stderr
     assert not (tmp_path / "results").exists()
+
+
+#: The README's recovery after a hard kill, in order.
+RECOVERY = (("--unlock",), ("--cores", "2", "--rerun-incomplete"))
+
+
+def _killed_when(workdir: Path, config: Path, ready, *args, timeout: float = 300) -> bool:
+    """Run the whole study and SIGKILL snakemake with every job it started (its process
+    group: the job scripts and their joblib workers) as soon as ``ready()`` holds.
+    False if the run ended first."""
+    command = [*SNAKEMAKE, "--snakefile", str(SNAKEFILE), "--directory", str(workdir), "--cores", "2", *args,
+               "--configfile", str(config)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(),
+                               start_new_session=True)
+    deadline = time.monotonic() + timeout
+    try:
+        while process.poll() is None and time.monotonic() < deadline:
+            if ready():
+                os.killpg(process.pid, signal.SIGKILL)
+                return True
+            time.sleep(0.02)
+        return False
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+
+
+def _no_truncated_table(workdir: Path) -> int:
+    import pyarrow.parquet as pq
+    tables = list((workdir / "results").rglob("*.parquet"))
+    for path in tables:
+        pq.read_table(path)  # a truncated file has no footer and raises
+    return len(tables)
+
+
+@pytest.mark.slow
+def test_a_hard_kill_at_any_point_recovers_to_the_clean_tables(clean_run, tmp_path):
+    """SIGKILL at the start (lock taken, first job starting), during the chunk jobs and
+    during gather/analyses/plots; after each, the README's commands (--unlock, then
+    --rerun-incomplete) are run and killed again at the next point; the last recovery
+    ends with every table byte-identical to the uninterrupted run's."""
+    root, _, _, _ = clean_run
+    config = tiny_config(tmp_path)
+    results = tmp_path / "results" / "tiny"
+    points = {
+        "start": lambda: any((tmp_path / ".snakemake" / "locks").glob("*")),
+        "chunk jobs": lambda: any((results / "chunks").rglob("chunk_*.parquet")),
+        "gather and plots": lambda: (results / "results_sobol.parquet").exists()
+                                    or (results / "results_montecarlo.parquet").exists(),
+    }
+    first = True
+    for name, ready in points.items():
+        assert _killed_when(tmp_path, config, ready, *(() if first else RECOVERY[1])), f"ended before '{name}'"
+        first = False
+        _no_truncated_table(tmp_path)
+        assert not (results / "report.md").exists(), name
+        snakemake(tmp_path, *RECOVERY[0], configfile=config)
+    snakemake(tmp_path, *RECOVERY[1], configfile=config)
+    clean, recovered = comparable_files(root), comparable_files(tmp_path)
+    assert sorted(clean) == sorted(recovered)
+    assert [name for name in clean if clean[name] != recovered[name]] == []
+
+
+def test_an_unwritable_results_folder_fails_at_parse_time(tmp_path):
+    (tmp_path / "blocker").write_text("a file where the results folder should be")
+    config = tiny_config(tmp_path, results_dir="blocker/results")
+    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False, timeout=120)
+    assert done.returncode != 0 and "config.results_dir: cannot write to" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "logs").exists()

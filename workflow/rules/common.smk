@@ -10,7 +10,6 @@ import re
 import sys
 from pathlib import Path
 
-import yaml
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
@@ -117,6 +116,21 @@ def _load_scenarios():
 
 
 SCENARIOS = _load_scenarios()
+
+
+def _check_writable(key):
+    """config[key] must be (or be creatable as) a writable folder: checked at parse time,
+    without creating it, so that no job starts only to fail on its first write."""
+    path = Path(config[key]).absolute()
+    existing = next(p for p in (path, *path.parents) if p.exists())
+    if not existing.is_dir():
+        raise WorkflowError(f"config.{key}: cannot write to {str(path)!r}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise WorkflowError(f"config.{key}: cannot write to {str(path)!r}: {existing} is not writable")
+
+
+_check_writable("results_dir")
+_check_writable("logs_dir")
 
 
 # The figures of a scenario, each with the tables it is drawn from (rule plot).

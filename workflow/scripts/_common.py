@@ -32,6 +32,18 @@ def start(snakemake) -> logging.Logger:
     sys.stderr = stream
     sys.stdout = stream
     logging.basicConfig(stream=stream, level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", force=True)
+    previous = sys.excepthook
+
+    def report_os_error(kind, error, trace):
+        # a full disk or an unwritable folder is the machine's state, not a bug: one line
+        # (the atomic writes have removed their temporary file)
+        if issubclass(kind, OSError):
+            where = f" {error.filename}" if error.filename else ""
+            print(f"rule {snakemake.rule}: cannot write{where}: {error.strerror or error}", file=sys.stderr)
+        else:
+            previous(kind, error, trace)
+
+    sys.excepthook = report_os_error
     logger = logging.getLogger(f"rvmodel.workflow.{snakemake.rule}")
     logger.info("rule %s, wildcards %s, threads %s", snakemake.rule, dict(snakemake.wildcards), snakemake.threads)
     return logger
