@@ -31,3 +31,8 @@ if list(results["sample_id"]) != list(design["sample_id"]):
 write_table(results, snakemake.output[0], schema(schemas.RESULTS_SCHEMA, scenario),  # noqa: F821
             metadata(scenario, kind, n_rows=len(results)))
 log.info("gathered %d chunks, %d rows", len(frames), len(results))
+# a failed run is marked, never a silent NaN: -1 in its run record; the analyses refuse it
+failed = results.loc[results["newton_iterations_max"] < 0, "sample_id"].tolist()
+if failed:
+    log.warning("%d failed runs (-1 in newton_iterations_max), sample_ids %s; their messages are in the chunk "
+                "logs", len(failed), failed[:20])

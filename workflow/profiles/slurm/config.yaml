@@ -14,11 +14,18 @@ retries: 1
 printshellcmds: true
 keep-going: true
 
+# Resources from measured figures (sacct MaxRSS and Elapsed of a run of .test/ on the
+# single-node cluster of local-cluster.sh, and the rules' benchmark files): a job of one
+# process peaks at 0.30-0.58 GB; a chunk or local job at 1.15 GB with 2 joblib workers,
+# i.e. ~0.4 GB for the process and ~0.37 GB per worker, so 3.3 GB with 8 workers; every
+# job took under 40 s, most of it start-up.  A chunk of config/full.yaml (512 runs of
+# 64 steps, ~15 s of model time) and its local study (~2,100 runs, ~60 s) stay far
+# below the runtimes here, which leave room for a slow or shared node.
 default-resources:
   # slurm_account: "my_account"
   # slurm_partition: "compute"
-  runtime: 15              # minutes
-  mem_mb: 2000
+  runtime: 10              # minutes; measured < 1
+  mem_mb: 1000             # measured <= 580 MB
   cpus_per_task: 1
 
 # threads of the heavy rules: joblib n_jobs inside each job = cpus_per_task
@@ -28,16 +35,16 @@ set-threads:
 
 set-resources:
   simulate_chunk:
-    runtime: 60
-    mem_mb: 4000
+    runtime: 20
+    mem_mb: 4000           # 0.4 GB + 8 x 0.37 GB measured, and a margin
     cpus_per_task: 8
   local:
-    runtime: 120
+    runtime: 30
     mem_mb: 4000
     cpus_per_task: 8
   sobol:
-    runtime: 30
-    mem_mb: 4000
+    runtime: 10
+    mem_mb: 2000           # measured 0.25 GB at N = 8; the full design's arrays are a few MB
 
 # Chunk jobs run several to one SLURM allocation (4 chunks of 8 threads share
 # one job of 32 cores); the small per-scenario jobs (sample, gather,
