@@ -58,6 +58,10 @@ groups:
   montecarlo: post
   plot: post
   report: post
+  surrogate: post         # the decision rules read gather's tables and feed the report
+  rare_event: post
+  allocation: post
+  source_readings: post
 group-components:
   chunks: 4
   prep: 6
