@@ -83,6 +83,11 @@ def _simulate(args) -> int:
     paths = write_simulation(result, args.out, data)
     metrics = te_metrics(result.te)
     summary = {k: round(v, 6) for k, v in metrics.items() if k.split("_")[1] != "order"}
+    if args.measured is not None:
+        # a measured unit is accepted on its torsion figures too: its torsion test beside its TE
+        torsion, torsion_paths = _run_torsion(config, data, Path(args.out) / "torsion")
+        summary.update({k: round(v, 6) for k, v in torsion.items() if isinstance(v, float)})
+        paths.update({f"torsion_{k}": v for k, v in torsion_paths.items()})
     print(json.dumps({"solver": result.solver, "steps_per_crank_rev": result.steps_per_crank_rev,
                       "time_steps_per_crank_rev": result.time_steps_per_crank_rev, **summary,
                       "outputs": {k: str(v) for k, v in paths.items()}}, indent=2))
@@ -145,17 +150,22 @@ def _assemble(args) -> int:
     return 0
 
 
-def _torsion(args) -> int:
+def _run_torsion(config, data, out) -> tuple[dict, dict]:
+    """The torsion test of ``config`` (its torsion section), written to ``out``: (row, paths)."""
     from .model import build_model
     from .outputs import write_torsion
     from .solvers.torsion import solve_torsion, torsion_load_path
-    config, data = _simulation_config(args)
     settings = config.torsion
     rated = settings.rated_torque(config.operating)
     torques = torsion_load_path(rated, settings.points_per_quarter)
     model = build_model(config.parameters, config.errors, config.operating)
     result = solve_torsion(model, torques, settings.angles_deg())
-    row, paths = write_torsion(result, rated, args.out, data)
+    return write_torsion(result, rated, out, data)
+
+
+def _torsion(args) -> int:
+    config, data = _simulation_config(args)
+    row, paths = _run_torsion(config, data, args.out)
     print(json.dumps({**{k: round(v, 6) if isinstance(v, float) else v for k, v in row.items()},
                       "outputs": {k: str(v) for k, v in paths.items()}}, indent=2))
     return 0

@@ -216,5 +216,11 @@ def test_simulate_a_measured_unit_is_the_run_of_its_error_set(tmp_path, capsys):
     direct, _ = read_table(tmp_path / "dict" / "metrics.parquet", METRICS_SCHEMA)
     assert measured.equals(direct)
     assert meta["rvmodel.config"]["measured"] == {"dir": str(EXAMPLE), "unit": "U004"}
+    # and the unit's torsion test, the same as `rvmodel torsion` of its error set
+    assert main(["torsion", "--config", str(tmp_path / "dict.yaml"), "--out", str(tmp_path / "dict_torsion")]) == 0
+    unit_torsion, _ = read_table(tmp_path / "measured" / "torsion" / "metrics.parquet")
+    dict_torsion, _ = read_table(tmp_path / "dict_torsion" / "metrics.parquet")
+    assert unit_torsion.equals(dict_torsion)
+    assert unit_torsion["lost_motion_arcmin"].iloc[0] > 0
     assert main(["simulate", "--measured", str(EXAMPLE), "--unit", "U999", "--out", str(tmp_path / "x")]) == 2
     assert "no unit 'U999'" in capsys.readouterr().err
