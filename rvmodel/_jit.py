@@ -13,7 +13,7 @@ IEEE meaning.
 ``high_word`` and ``from_high_word`` read the upper 32 bits of a float64 (sign,
 exponent and the top 20 bits of the mantissa) as an int32, and make a float64 of
 an int32 upper word with a zero lower word: bit operations, for the initial guess
-of :func:`rvmodel.assembly.inverse_root18`.  Only 32-bit integers take part, because
+of :func:`rvmodel.laws.inverse_root18`.  Only 32-bit integers take part, because
 only they convert to and from float64 on SIMD lanes without AVX-512: with 64-bit
 words (a conversion of the whole bit pattern) the pin loop left its SIMD lanes for
 four scalar conversions each way per vector of pins on an AVX2 machine.
@@ -60,8 +60,9 @@ import llvmlite.binding as llvm
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
-__all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "slp_vectorization"]
+__all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "slp_vectorization", "LANES", "lanes_of"]
 
 kernel = functools.partial(njit, cache=True, error_model="numpy")
 FAST = {"reassoc", "contract", "arcp", "nsz"}
@@ -89,6 +90,19 @@ def from_high_word(typingctx, word):
 def unsigned_index(k):
     """k (>= 0) as an unsigned array index, which numba does not test for a negative value."""
     return np.uint64(k)
+
+
+#: Error sets per lockstep batch (:mod:`rvmodel.lanes`): 8 doubles, one AVX-512 register or two AVX2 ones.
+LANES = 8
+
+
+@kernel(inline="always")
+def lanes_of(x):
+    """The LANES values of a lane vector (a 1-d view) as a tuple: loaded together, before
+    anything is stored, so that LLVM's SLP vectoriser can pack them into SIMD registers
+    (it cannot prove that a store to one array leaves another unchanged, and so would
+    keep loads that follow a store in their scalar order)."""
+    return to_fixed_tuple(x, LANES)
 
 
 # the loop vectoriser's options inside slp_vectorization (see the module docstring), and

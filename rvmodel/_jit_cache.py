@@ -2,8 +2,8 @@
 
 Cache directory.  numba's on-disk cache is keyed by each function's own source
 file, but a cached kernel also contains the code of the kernels it calls from
-other files (the solvers' time loops call the Newton iteration in assembly.py,
-which calls the force laws).  Edit assembly.py alone and the cached time loops
+other files (the solvers' time loops call the Newton iteration in newton.py,
+which calls the force laws).  Edit laws.py alone and the cached time loops
 would still run the old Newton code.  So rvmodel's kernels are cached in a
 directory named by a hash of every kernel source file, the numba version and
 the Python version (:func:`kernel_source_hash`): any change to any kernel
@@ -56,8 +56,8 @@ __all__ = ["KERNEL_FILES", "GROUPS", "kernel_source_hash", "cache_directory", "i
            "KernelCacheLocator", "ensure_kernels_cached", "warm_up"]
 
 PACKAGE = Path(__file__).resolve().parent
-KERNEL_FILES = ("_jit.py", "elements.py", "assembly.py", "lanes.py", "solvers/quasistatic.py",
-                "solvers/dynamic.py")
+KERNEL_FILES = ("_jit.py", "elements.py", "laws.py", "assembly.py", "linalg.py", "newton.py", "lanes.py",
+                "solvers/quasistatic.py", "solvers/dynamic.py")
 
 # each group: what it holds, the one-core compile time measured for it (s), the groups it
 # needs first (a dynamic run starts from a quasi-static equilibrium)

@@ -14,13 +14,13 @@ LLVM's SLP vectoriser packs into SIMD registers, one error set per lane; the
 force laws of the bearings and meshes run as one loop over (element, lane).
 
 The pin contacts are the exception: they already run on SIMD lanes across the
-80 pins (:func:`rvmodel.assembly._pin_contacts`), and are evaluated lane by
+80 pins (:func:`rvmodel.assembly.pin_contacts`), and are evaluated lane by
 lane, each disc on its window of pins near contact only (:func:`pin_window`:
 about 21-25 of its 40 pins at rated load), fixed at the Newton start of each
 time step and exact while the disc stays within WINDOW_DRIFT of that start;
 beyond, all 40 are evaluated.
 
-Every lane makes its own decisions, exactly as :func:`rvmodel.assembly.newton_solve`
+Every lane makes its own decisions, exactly as :func:`rvmodel.newton.newton_solve`
 would on its own: a lane's iterates, and its result, depend on its own data only,
 never on the other lanes (a test checks this bit for bit).  Newton's first step
 from the tangent at the predictor, chord steps with its factors, and fresh
@@ -28,7 +28,7 @@ tangents where newton_solve would take them (evaluated and factored in lockstep,
 taken by the lanes that need them) are done here; a lane that needs anything else
 (a line search, a pivot too small for the block factorisation, a non-finite
 value, more than max_iter steps) leaves the lockstep at that time step and is
-solved by :func:`~rvmodel.assembly.newton_solve` from its predictor, alone.
+solved by :func:`~rvmodel.newton.newton_solve` from its predictor, alone.
 
 Layouts: q, v, F, R, acc_const, vel_const (n, L); K (n, n, L); b, bdot
 (N_ELEMENTS, 2, L), read for the elements other than the pins; pins, pin_rates
@@ -38,30 +38,32 @@ lanes) and row 3 per lane; clearance (N_ELEMENTS, L).  A, Adot, m_eq are the lan
 
 from __future__ import annotations
 
+from collections import namedtuple
 import math
 
 import numpy as np
 
-from numba.np.unsafe.ndarray import to_fixed_tuple
-
-from ._jit import kernel, FAST
-from .assembly import (BEARINGS, CHORD_CONTRACTION, CRANK_PIVOT_RATIO, GROUP_FIRST, GROUP_SIZE, N_CRANK_DOFS,
-                       CRANK_DOF0, NEWTON_CONVERGED, _GROUP_COLUMNS, _INV, _MCG, _W, _pin_contacts, bearing_law,
-                       bearing_series_law,
-                       mesh_law, newton_solve)
-from .elements import (PALMGREN_PER_AXIS, SERIES0, CARRIER_BEARING, DISC_DOF0, MESH0, N_MESHES, N_DISCS, N_PIN_CONTACTS, N_PINS,
-                       PIN0,
+from ._jit import kernel, FAST, LANES, lanes_of
+from .assembly import BEARINGS, Elements, Newmark, System, pin_contacts
+from .laws import bearing_law, bearing_series_law, mesh_law
+from .linalg import GROUP_COLUMNS, N_CRANK_DOFS, factor_tangent_lanes, solve_factored_tangent_lanes
+from .newton import NEWTON_CONVERGED, contraction, newton_converged, newton_solve, wants_fresh_tangent
+from .elements import (PALMGREN_PER_AXIS, SERIES0, CARRIER_BEARING, DISC_DOF0, MESH0, N_MESHES, N_DISCS, N_PIN_CONTACTS,
+                       N_PINS, PIN0,
                        SUN_SUPPORT, pin_column)
 
-__all__ = ["LANES", "lanes_workspace", "residual_lanes", "factor_tangent_lanes", "solve_factored_tangent_lanes",
-           "newton_solve_lanes", "pin_window", "pin_windows", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE", "WINDOW_MARGIN",
+__all__ = ["LANES", "LaneOffsets", "PinWindows", "lanes_workspace", "residual_lanes", "newton_solve_lanes", "pin_window", "pin_windows", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE", "WINDOW_MARGIN",
            "WINDOW_DRIFT"]
 
-#: Error sets per lockstep batch: 8 doubles, one AVX-512 register or two AVX2 ones.
-LANES = 8
+LaneOffsets = namedtuple("LaneOffsets", "b bdot clearance")
+LaneOffsets.__doc__ = """Each lane's gap offsets b, bdot (L, N_ELEMENTS, 2) and clearances (L, N_ELEMENTS) in the
+one-set layout, for a lane that :func:`newton_solve_lanes` hands to newton_solve."""
+PinWindows = namedtuple("PinWindows", "start windows row_bounds")
+PinWindows.__doc__ = """The pin windows of a Newton iteration's start (n, L): each disc's first pin and count in
+every lane (N_DISCS, 2, L) and the bounds of the discs' gap rows (N_DISCS, 3) (:func:`pin_windows`)."""
 
 #: A lane's state in :func:`newton_solve_lanes`: still iterating in lockstep; converged
-#: (or not live); to be solved alone by :func:`~rvmodel.assembly.newton_solve`.
+#: (or not live); to be solved alone by :func:`~rvmodel.newton.newton_solve`.
 LANE_ACTIVE, LANE_DONE, LANE_ALONE = 0, 1, 2
 
 # rows of the elements' work array (rows, element x lane): gap, rate, law inputs and results
@@ -112,7 +114,7 @@ def lanes_workspace(n):
     lane's, for a lane solved alone, and the inverse length scales, and that lane's pin
     rows and rates (2, 4, 80); the discs' pin windows (N_DISCS, 2, L) and the bounds of
     their gap rows (N_DISCS, 3)."""
-    return (np.empty((11, n, LANES)), np.empty((2, n, n, LANES)), np.empty((2, 4, 3, _GROUP_COLUMNS, LANES)),
+    return (np.empty((11, n, LANES)), np.empty((2, n, n, LANES)), np.empty((2, 4, 3, GROUP_COLUMNS, LANES)),
             np.empty((2, N_CRANK_DOFS, N_CRANK_DOFS, LANES)),
             np.empty((_WORK_ROWS, max(BEARINGS.shape[0] * LANES, N_PIN_CONTACTS))),
             np.empty((2, 6, LANES)), np.empty((5, LANES)), np.empty((6, LANES), np.int64), np.empty((4, n)),
@@ -290,7 +292,7 @@ def pin_window(j, q, pins, offsets):
     the shortest run of blocks of PIN_BLOCK pins round the disc that holds every pin
     whose gap at q is above -WINDOW_MARGIN (0, 0 when there is none; the runs are read
     from a table made once, ``_WINDOWS``).  ``pins``, ``offsets`` as for
-    :func:`rvmodel.assembly._pin_contacts`."""
+    :func:`rvmodel.assembly.pin_contacts`."""
     d0 = DISC_DOF0 + 3 * j
     q0, q1, q2 = q[d0], q[d0 + 1], q[d0 + 2]
     mask = 0  # bit k: block k holds a pin near contact
@@ -329,9 +331,8 @@ def _disc_drift(j, l, q, start, row_bounds):
 
 
 @kernel(fastmath=FAST)
-def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, clearance,
-                   m_eq, zeta, ramp_depth, regularisation, want_tangent, F, K, R, inverse_scale, work, G, norm,
-                   start, windows, row_bounds):
+def residual_lanes(live, q, v, system, newmark, elements, clearance, window_state, want_tangent, F, K, R, inverse_scale,
+                   work, G, norm):
     """The damped residual of :func:`rvmodel.assembly.residual` (R, and its tangent in K)
     in every lane, and each lane's scaled max-norm into ``norm`` (L).  The pins are
     evaluated only in the ``live`` lanes (L, nonzero: live): the others' R, K and norm are
@@ -339,10 +340,17 @@ def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot,
     need no residual at this point (:func:`newton_solve_lanes`): the pins are a lane's
     own work, where the other elements are computed on all lanes at once.
 
-    A lane evaluates only the pins of each disc's window (``windows`` (N_DISCS, 2, L):
-    first pin and count, :func:`pin_window` at ``start``), as long as the disc has moved
-    from ``start`` by less than WINDOW_DRIFT (``row_bounds``: :func:`_disc_drift`); every
-    pin outside the window is then free, and adds nothing.  Else all 40."""
+    ``system``, ``newmark``, ``elements`` as for residual, in the layout of the module
+    docstring; ``clearance`` (N_ELEMENTS, L).  A lane evaluates only the pins of each disc's
+    window (``window_state``, :class:`PinWindows`: first pin and count, :func:`pin_window` at
+    ``start``), as long as the disc has moved from ``start`` by less than WINDOW_DRIFT
+    (``row_bounds``: :func:`_disc_drift`); every pin outside the window is then free, and
+    adds nothing.  Else all 40."""
+    mass, f_ext, table, regularisation, zeta, ramp_depth = (system.mass, system.f_ext, system.table,
+                                                            system.regularisation, system.zeta, system.ramp_depth)
+    c0, acc_const, c1 = newmark.c0, newmark.acc_const, newmark.c1
+    A, b, Adot, bdot, pins, pin_rates, m_eq = elements
+    start, windows, row_bounds = window_state
     kind, law, constant, _, compression_only, dofs, n_local = table
     n = q.shape[0]
     for i in range(n):
@@ -364,10 +372,10 @@ def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot,
             if _disc_drift(j, l, q, start, row_bounds) < WINDOW_DRIFT:
                 first, count = windows[j, 0, l], windows[j, 1, l]
             if want_tangent:
-                _pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
+                pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
                               True, True, F_l, K_l, first, count, work)
             else:
-                _pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
+                pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
                               True, False, F_l, K_l, first, count, work)
     _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
     _sun_support_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, want_tangent, F, K)
@@ -386,157 +394,6 @@ def residual_lanes(live, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot,
                 K[i, i, l] = kk[l] + mass[i] * c0
 
 
-@kernel(inline="always")
-def lanes_of(x):
-    """The LANES values of a lane vector (a 1-d view) as a tuple: loaded together, before
-    anything is stored, so that LLVM's SLP vectoriser can pack them into SIMD registers
-    (it cannot prove that a store to one array leaves another unchanged, and so would
-    keep loads that follow a store in their scalar order)."""
-    return to_fixed_tuple(x, LANES)
-
-
-@kernel(fastmath=FAST, inline="always")
-def _factor_group_lanes(M, first, size, B, S, ok, inv):
-    """:func:`rvmodel.assembly._factor_group` in every lane; a lane with a zero pivot gets
-    ok = 0 (its factors are then not used)."""
-    for a in range(size):
-        for k in range(size):
-            x = lanes_of(M[first + a, first + k])
-            for l in range(LANES):
-                B[a, k, l] = x[l]
-                B[a, _INV + k, l] = 1.0 if a == k else 0.0
-        for m in range(N_CRANK_DOFS):
-            x = lanes_of(M[first + a, CRANK_DOF0 + m])
-            y = lanes_of(M[CRANK_DOF0 + m, first + a])
-            for l in range(LANES):
-                B[a, _W + m, l] = x[l]
-                B[a, _MCG + m, l] = y[l]
-    for col in range(size):
-        pivot = lanes_of(B[col, col])
-        good = lanes_of(ok)
-        for l in range(LANES):
-            ok[l] = good[l] if pivot[l] != 0.0 else 0
-            inv[l] = 1.0 / pivot[l] if pivot[l] != 0.0 else 0.0
-        scale = lanes_of(inv)
-        for k in range(_MCG):
-            x = lanes_of(B[col, k])
-            for l in range(LANES):
-                B[col, k, l] = x[l] * scale[l]
-        for a in range(size):
-            if a != col:
-                factor = lanes_of(B[a, col])
-                for k in range(_MCG):
-                    x = lanes_of(B[a, k])
-                    y = lanes_of(B[col, k])
-                    for l in range(LANES):
-                        B[a, k, l] = x[l] - factor[l] * y[l]
-    for m in range(N_CRANK_DOFS):
-        for a in range(size):
-            coupling = lanes_of(B[a, _MCG + m])
-            for n in range(N_CRANK_DOFS):
-                x = lanes_of(S[m, n])
-                y = lanes_of(B[a, _W + n])
-                for l in range(LANES):
-                    S[m, n, l] = x[l] - coupling[l] * y[l]
-
-
-@kernel(fastmath=FAST)
-def factor_tangent_lanes(M, groups, S, ok, inv):
-    """:func:`rvmodel.assembly.factor_tangent` in every lane: ``ok`` (L) is 0 in a lane
-    whose pivots the block factorisation cannot take (it is solved alone, by pivoting);
-    ``inv`` (L) is scratch."""
-    for l in range(LANES):
-        ok[l] = 1
-    for m in range(N_CRANK_DOFS):
-        for n in range(N_CRANK_DOFS):
-            x = lanes_of(M[CRANK_DOF0 + m, CRANK_DOF0 + n])
-            for l in range(LANES):
-                S[m, n, l] = x[l]
-    for g in range(4):
-        _factor_group_lanes(M, GROUP_FIRST[g], GROUP_SIZE[g], groups[g], S, ok, inv)
-    for col in range(N_CRANK_DOFS):
-        biggest = lanes_of(S[col, col])
-        for l in range(LANES):
-            inv[l] = abs(biggest[l])
-        for row in range(col + 1, N_CRANK_DOFS):
-            x = lanes_of(S[row, col])
-            y = lanes_of(inv)
-            for l in range(LANES):
-                inv[l] = max(y[l], abs(x[l]))
-        pivot = lanes_of(S[col, col])
-        largest = lanes_of(inv)
-        good = lanes_of(ok)
-        for l in range(LANES):
-            fine = abs(pivot[l]) >= CRANK_PIVOT_RATIO * largest[l] and largest[l] > 0.0
-            ok[l] = good[l] if fine else 0
-            inv[l] = 1.0 / pivot[l] if fine else 0.0
-        scale = lanes_of(inv)
-        for row in range(col + 1, N_CRANK_DOFS):
-            x = lanes_of(S[row, col])
-            for l in range(LANES):
-                S[row, col, l] = x[l] * scale[l]
-            factor = lanes_of(S[row, col])
-            for k in range(col + 1, N_CRANK_DOFS):
-                x = lanes_of(S[row, k])
-                y = lanes_of(S[col, k])
-                for l in range(LANES):
-                    S[row, k, l] = x[l] - factor[l] * y[l]
-    return ok
-
-
-@kernel(fastmath=FAST)
-def solve_factored_tangent_lanes(groups, S, y, x):
-    """x = M^-1 y in every lane, from the factors of :func:`factor_tangent_lanes`."""
-    for g in range(4):
-        first = GROUP_FIRST[g]
-        for a in range(GROUP_SIZE[g]):
-            for l in range(LANES):
-                x[first + a, l] = 0.0
-            for k in range(GROUP_SIZE[g]):
-                z = lanes_of(x[first + a])
-                w = lanes_of(groups[g, a, _INV + k])
-                u = lanes_of(y[first + k])
-                for l in range(LANES):
-                    x[first + a, l] = z[l] + w[l] * u[l]
-    for m in range(N_CRANK_DOFS):
-        s = lanes_of(y[CRANK_DOF0 + m])
-        for l in range(LANES):
-            x[CRANK_DOF0 + m, l] = s[l]
-        for g in range(4):
-            for a in range(GROUP_SIZE[g]):
-                z = lanes_of(x[CRANK_DOF0 + m])
-                w = lanes_of(groups[g, a, _MCG + m])
-                u = lanes_of(x[GROUP_FIRST[g] + a])
-                for l in range(LANES):
-                    x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
-        for k in range(m):
-            z = lanes_of(x[CRANK_DOF0 + m])
-            w = lanes_of(S[m, k])
-            u = lanes_of(x[CRANK_DOF0 + k])
-            for l in range(LANES):
-                x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
-    for m in range(N_CRANK_DOFS - 1, -1, -1):
-        for k in range(m + 1, N_CRANK_DOFS):
-            z = lanes_of(x[CRANK_DOF0 + m])
-            w = lanes_of(S[m, k])
-            u = lanes_of(x[CRANK_DOF0 + k])
-            for l in range(LANES):
-                x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
-        z = lanes_of(x[CRANK_DOF0 + m])
-        w = lanes_of(S[m, m])
-        for l in range(LANES):
-            x[CRANK_DOF0 + m, l] = z[l] / w[l]
-    for g in range(4):
-        first = GROUP_FIRST[g]
-        for a in range(GROUP_SIZE[g]):
-            for n in range(N_CRANK_DOFS):
-                z = lanes_of(x[first + a])
-                w = lanes_of(groups[g, a, _W + n])
-                u = lanes_of(x[CRANK_DOF0 + n])
-                for l in range(LANES):
-                    x[first + a, l] = z[l] - w[l] * u[l]
-
-
 @kernel(fastmath=FAST, inline="always")
 def _take_lanes(take, x, y, weight):
     """In the lanes with take = 1, x[:, l] becomes weight * x[:, l] + y[:, l] (weight 1: take
@@ -549,12 +406,12 @@ def _take_lanes(take, x, y, weight):
 
 
 @kernel()
-def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins, pin_rates,
-                       table, clearance, lane_clearance, lane_b, lane_bdot, m_eq, zeta, ramp_depth, regularisation,
-                       length_scale, xtol, ftol, max_iter, chord_step, workspace, scalar_workspace, status, iterations,
-                       norms, alone):
-    """Solve R(q) = 0 in place in every live lane; per lane, ``status``, ``iterations`` and
-    ``norms`` as :func:`rvmodel.assembly.newton_solve` returns them (dead lanes: 0, 0, 0),
+def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, controls, workspace, scalar_workspace,
+                       outcome):
+    """Solve R(q) = 0 in place in every live lane (``system``, ``newmark``, ``elements``,
+    ``clearance`` as for :func:`residual_lanes`, ``controls`` as for newton_solve); into
+    ``outcome`` = (status, iterations, norms, alone), per lane, ``status``, ``iterations`` and
+    ``norms`` as :func:`rvmodel.newton.newton_solve` returns them (dead lanes: 0, 0, 0),
     and ``alone`` whether the lane was solved alone.
 
     Each lane takes the steps newton_solve would take, with the same tests and constants:
@@ -565,11 +422,15 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
     (a fresh tangent is evaluated apart), so that a lane's numbers never depend on what
     the other lanes need.  A lane
     that needs a line search, or a factorisation by pivoting, is solved instead by
-    newton_solve, alone, from its start: ``lane_b``, ``lane_bdot`` (L, N_ELEMENTS, 2) and
-    ``lane_clearance`` (L, N_ELEMENTS) are the lanes' offsets and clearances in the scalar
-    layout, for that.
+    newton_solve, alone, from its start: ``offsets`` (:class:`LaneOffsets`) are the lanes'
+    offsets and clearances in the one-set layout, for that.
     """
     n = q.shape[0]
+    status, iterations, norms, alone = outcome
+    xtol, ftol, max_iter, chord_step = controls
+    length_scale = system.length_scale
+    c1, acc_const, vel_const = newmark.c1, newmark.acc_const, newmark.vel_const
+    pins, pin_rates = elements.pins, elements.pin_rates
     vectors, matrices, factor_groups, factor_cranks, bearing_work, G, numbers, flags, lane_vectors, lane_pins, \
         windows, row_bounds = workspace
     v, F, R, dq, trial, F_t, R_t, rhs, start, F_k, R_k = (
@@ -597,9 +458,9 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
             start[i, l] = x[l]
             v[i, l] = c1 * x[l] + w[l]
     pin_windows(live, start, pins, windows, row_bounds)
-    residual_lanes(needed, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table, clearance,
-                   m_eq, zeta, ramp_depth, regularisation, True, F, K, R, inverse_scale, bearing_work, G, norm, start,
-                   windows, row_bounds)
+    at_start = PinWindows(start, windows, row_bounds)
+    residual_lanes(needed, q, v, system, newmark, elements, clearance, at_start, True, F, K, R, inverse_scale,
+                   bearing_work, G, norm)
     factor_tangent_lanes(K, groups, crank_system, ok, inv)
     for l in range(LANES):
         if state[l] == LANE_ACTIVE and not (math.isfinite(norm[l]) and ok[l] != 0):
@@ -632,10 +493,8 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
             if not math.isfinite(s):
                 state[l] = LANE_ALONE
                 continue
-            theta = s / previous_step[l] if previous_step[l] > 0.0 else 1.0
-            trusted = chords[l] != 1  # chords: the steps taken with these factors before this one
-            if s <= xtol or (trusted and previous_step[l] > 0.0 and theta < 0.5
-                             and theta / (1.0 - theta) * s <= xtol):
+            theta = contraction(s, previous_step[l])
+            if newton_converged(s, previous_step[l], theta, chords[l], xtol):
                 take[l] = 1
                 state[l] = LANE_DONE
                 iterations[l] = iteration
@@ -643,7 +502,7 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
             else:
                 any_active = True
                 # newton_solve evaluates the tangent again at the end of this step
-                if s > chord_step or (previous_step[l] > 0.0 and theta > CHORD_CONTRACTION):
+                if wants_fresh_tangent(s, previous_step[l], theta, chord_step):
                     refresh[l] = 1
                     any_refresh = True
         _take_lanes(take, q, dq, 1.0)
@@ -658,9 +517,8 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
                 y = x[l] + (d[l] if moving[l] == LANE_ACTIVE else 0.0)
                 trial[i, l] = y
                 v[i, l] = c1 * y + w[l]
-        residual_lanes(needed, trial, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
-                       clearance, m_eq, zeta, ramp_depth, regularisation, False, F_t, K_t, R_t, inverse_scale,
-                       bearing_work, G, norm_t, start, windows, row_bounds)
+        residual_lanes(needed, trial, v, system, newmark, elements, clearance, at_start, False, F_t, K_t, R_t,
+                       inverse_scale, bearing_work, G, norm_t)
         for l in range(LANES):
             take[l] = 0
             if state[l] != LANE_ACTIVE:
@@ -678,9 +536,8 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
         _take_lanes(take, q, trial, 0.0)
         _take_lanes(take, R, R_t, 0.0)
         if any_refresh:
-            residual_lanes(refresh, q, v, mass, c0, acc_const, c1, f_ext, A, b, Adot, bdot, pins, pin_rates, table,
-                           clearance, m_eq, zeta, ramp_depth, regularisation, True, F_k, K_t, R_k, inverse_scale,
-                           bearing_work, G, norm_t, start, windows, row_bounds)
+            residual_lanes(refresh, q, v, system, newmark, elements, clearance, at_start, True, F_k, K_t, R_k,
+                           inverse_scale, bearing_work, G, norm_t)
             factor_tangent_lanes(K_t, fresh_groups, fresh_cranks, ok, inv)
             _take_lanes(refresh, groups.reshape((-1, LANES)), fresh_groups.reshape((-1, LANES)), 0.0)
             _take_lanes(refresh, crank_system.reshape((-1, LANES)), fresh_cranks.reshape((-1, LANES)), 0.0)
@@ -692,8 +549,7 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
     for l in range(LANES):
         if state[l] == LANE_ACTIVE:
             state[l] = LANE_ALONE  # max_iter steps: newton_solve decides
-    sv, sm, sg, sc, sw = scalar_workspace
-    kind, law, constant, _, compression_only, dofs, n_local = table
+    kind, law, constant, _, compression_only, dofs, n_local = system.table
     for l in range(LANES):
         alone[l] = state[l] == LANE_ALONE
         if state[l] != LANE_ALONE:
@@ -707,11 +563,14 @@ def newton_solve_lanes(live, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b,
         lane_pins[1, :3] = pin_rates[0, :3]
         lane_pins[0, 3] = pins[l, 3]
         lane_pins[1, 3] = pin_rates[l, 3]
-        st, it, res = newton_solve(q_l, mass, c0, acc_l, c1, vel_l, f_ext, A,
-                                   lane_b[l], Adot, lane_bdot[l], lane_pins[0], lane_pins[1],
-                                   (kind, law, constant, lane_clearance[l], compression_only, dofs, n_local), m_eq, zeta,
-                                   ramp_depth, regularisation, True, length_scale, xtol, ftol, max_iter, chord_step,
-                                   sv, sm, sg, sc, sw)
+        lane_table = (kind, law, constant, offsets.clearance[l], compression_only, dofs, n_local)
+        st, it, res = newton_solve(
+            q_l, System(system.mass, system.f_ext, lane_table, system.regularisation, length_scale, system.zeta,
+                        system.ramp_depth, True),
+            Newmark(newmark.c0, acc_l, c1, vel_l),
+            Elements(elements.A, offsets.b[l], elements.Adot, offsets.bdot[l], lane_pins[0], lane_pins[1],
+                     elements.m_eq),
+            controls, scalar_workspace)
         for i in range(n):
             q[i, l] = q_l[i]
         status[l] = st

@@ -18,7 +18,8 @@ from .elements import (PALMGREN_PER_AXIS, N_DOF, N_ELEMENTS, MESH0, BACK_FLANK0,
                        N_ERROR_VECTORS, N_CRANKS, ElementTable, element_table, element_geometry,
                        crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration,
                        N_PIN_CONTACTS, scatter_pin_rows, gather_pin_rows)
-from .assembly import residual, reduced_masses, force_law, element_workspace, series_palmgren
+from .assembly import Elements, Newmark, System, residual, reduced_masses, element_workspace
+from .laws import force_law, series_palmgren
 from ._jit_cache import ensure_kernels_cached
 from .errors import ErrorSet
 from .parameters import ReducerParameters, OperatingPoint
@@ -128,10 +129,11 @@ class ReducerModel:
         t = self.table
         p = self.parameters
         none = np.zeros(N_DOF)
-        _, energy = residual(q, v, none, 0.0, none, float(c1), none, A, b, Adot, bdot, gather_pin_rows(A, b),
-                             gather_pin_rows(Adot, bdot), t.arrays(), m_eq, p.damping_ratio, p.damping_ramp_depth,
-                             self.regularisation, bool(damping), bool(want_tangent), F, K, np.empty(N_DOF),
-                             np.ones(N_DOF), element_workspace())
+        system = System(none, none, t.arrays(), self.regularisation, self.length_scale, p.damping_ratio,
+                        p.damping_ramp_depth, bool(damping))
+        elements = Elements(A, b, Adot, bdot, gather_pin_rows(A, b), gather_pin_rows(Adot, bdot), m_eq)
+        _, energy = residual(q, v, system, Newmark(0.0, none, float(c1), none), elements, bool(want_tangent), F, K,
+                             np.empty(N_DOF), np.ones(N_DOF), element_workspace())
         return energy
 
     def reduced_masses(self, A) -> np.ndarray:

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, build_model, solve_quasistatic
-from rvmodel.assembly import (factor_tangent, solve_factored_tangent, solve_dense, newton_workspace,
-                              inverse_root18, root18_guess, ROOT18_GUESS_ERROR, force_law,
-                              palmgren_contact, _power16)
+from rvmodel.laws import inverse_root18, root18_guess, ROOT18_GUESS_ERROR, force_law, palmgren_contact, power16
+from rvmodel.linalg import factor_tangent, solve_factored_tangent, solve_dense
+from rvmodel.newton import newton_workspace
 from rvmodel.elements import N_DOF, N_ELEMENTS, PALMGREN
 from rvmodel._jit import kernel
 
@@ -19,7 +19,7 @@ def _roots(x):
     for i in range(x.shape[0]):
         y = inverse_root18(x[i])
         inverse[i] = y
-        ninth[i] = x[i] * _power16(y)
+        ninth[i] = x[i] * power16(y)
     return inverse, ninth
 
 

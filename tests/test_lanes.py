@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, build_model
-from rvmodel.assembly import newton_solve, newton_workspace, reduced_masses
+from rvmodel.assembly import Elements, Newmark, System, reduced_masses
 from rvmodel.elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry_lanes
-from rvmodel.lanes import LANES, lanes_workspace, newton_solve_lanes
+from rvmodel.lanes import LANES, LaneOffsets, PinWindows, lanes_workspace, newton_solve_lanes
+from rvmodel.newton import NewtonControls, newton_solve, newton_workspace
 from rvmodel.solvers import solve_dynamic, solve_dynamic_batch, solve_quasistatic
 from rvmodel.solvers.dynamic import DYNAMIC_CHORD_STEP, newmark_coefficients
 
@@ -61,6 +62,19 @@ def _operating(rpm):
     return OperatingPoint(output_speed_rpm=rpm / 81.0)
 
 
+def _system(model):
+    """The dynamic solver's System of the model (dampers on)."""
+    p = model.parameters
+    return System(model.mass, model.load, model.table.arrays(), model.regularisation, model.length_scale,
+                  p.damping_ratio, p.damping_ramp_depth, True)
+
+
+def _lane_elements(s):
+    """The lanes' Elements of _newmark_step_inputs, offsets lanes last."""
+    return Elements(s["A"], np.ascontiguousarray(s["lane_b"].transpose(1, 2, 0)), s["Adot"],
+                    np.ascontiguousarray(s["lane_bdot"].transpose(1, 2, 0)), s["pins"], s["pin_rates"], s["m_eq"])
+
+
 def _newmark_step_inputs(model, theta, start_offsets):
     """The equations of one dynamic time step at carrier angle theta (400 steps per crank
     revolution), in every lane, about the quasi-static state there; Newton starts from that
@@ -102,23 +116,19 @@ def test_lockstep_newton_takes_the_steps_newton_solve_takes_in_each_lane(max_ite
     q = s["q0"].copy()
     status, iterations = np.zeros(LANES, np.int64), np.zeros(LANES, np.int64)
     norms, alone = np.zeros(LANES), np.zeros(LANES, np.bool_)
-    args = (model.mass, c0)
-    newton_solve_lanes(live, q, *args, acc_const, c1, vel_const, model.load, s["A"],
-                       np.ascontiguousarray(s["lane_b"].transpose(1, 2, 0)), s["Adot"],
-                       np.ascontiguousarray(s["lane_bdot"].transpose(1, 2, 0)), s["pins"], s["pin_rates"], t.arrays(),
-                       np.ascontiguousarray(lane_clearance.T), lane_clearance, s["lane_b"], s["lane_bdot"], s["m_eq"],
-                       p.damping_ratio, p.damping_ramp_depth, model.regularisation, model.length_scale, 1e-14, 1e-8,
-                       max_iter, DYNAMIC_CHORD_STEP, lanes_workspace(N_DOF), newton_workspace(N_DOF), status, iterations,
-                       norms, alone)
+    system = _system(model)
+    controls = NewtonControls(1e-14, 1e-8, max_iter, DYNAMIC_CHORD_STEP)
+    newton_solve_lanes(live, q, system, Newmark(c0, acc_const, c1, vel_const), _lane_elements(s),
+                       np.ascontiguousarray(lane_clearance.T),
+                       LaneOffsets(s["lane_b"], s["lane_bdot"], lane_clearance), controls, lanes_workspace(N_DOF),
+                       newton_workspace(N_DOF), (status, iterations, norms, alone))
     pins = s["pins"][0].copy()
     rates = s["pin_rates"][0].copy()
     for lane in np.flatnonzero(live):
         q_alone = s["q0"][:, lane].copy()
-        result = newton_solve(q_alone, model.mass, c0, acc_const[:, lane].copy(), c1, vel_const[:, lane].copy(),
-                              model.load, s["A"], s["lane_b"][lane], s["Adot"], s["lane_bdot"][lane], pins, rates,
-                              t.arrays(), s["m_eq"], p.damping_ratio, p.damping_ramp_depth, model.regularisation, True,
-                              model.length_scale, 1e-14, 1e-8, max_iter, DYNAMIC_CHORD_STEP,
-                              *newton_workspace(N_DOF))
+        result = newton_solve(q_alone, system, Newmark(c0, acc_const[:, lane].copy(), c1, vel_const[:, lane].copy()),
+                              Elements(s["A"], s["lane_b"][lane], s["Adot"], s["lane_bdot"][lane], pins, rates,
+                                       s["m_eq"]), controls, newton_workspace(N_DOF))
         assert (status[lane], iterations[lane]) == result[:2], lane
         assert np.max(np.abs(q[:, lane] - q_alone) * model.length_scale) < 1e-13, lane
     assert alone.tolist() == [False, False, False, max_iter < 9, False, False, False, False]
@@ -155,12 +165,9 @@ def _lane_residual(model, s, q, start, windows=None):
     F, K, R, norm = np.empty((N_DOF, LANES)), np.empty((N_DOF, N_DOF, LANES)), np.empty((N_DOF, LANES)), np.empty(LANES)
     v = np.ascontiguousarray(s["c1"] * (q - s["q_static"][:, None]))
     acc_const = np.ascontiguousarray(np.repeat((-s["c0"] * s["q_static"])[:, None], LANES, 1))
-    residual_lanes(live, q, v, model.mass, s["c0"], acc_const, s["c1"], model.load, s["A"],
-                   np.ascontiguousarray(s["lane_b"].transpose(1, 2, 0)), s["Adot"],
-                   np.ascontiguousarray(s["lane_bdot"].transpose(1, 2, 0)), s["pins"], s["pin_rates"], t.arrays(),
-                   np.ascontiguousarray(np.stack([t.clearance] * LANES).T), s["m_eq"], p.damping_ratio,
-                   p.damping_ramp_depth, model.regularisation, True, F, K, R, 1.0 / model.length_scale,
-                   workspace[4], workspace[5], norm, start, windows, row_bounds)
+    residual_lanes(live, q, v, _system(model), Newmark(s["c0"], acc_const, s["c1"], np.zeros_like(acc_const)), _lane_elements(s),
+                   np.ascontiguousarray(np.stack([t.clearance] * LANES).T), PinWindows(start, windows, row_bounds), True,
+                   F, K, R, 1.0 / model.length_scale, workspace[4], workspace[5], norm)
     return F, K, computed
 
 

@@ -52,14 +52,15 @@ import math
 
 import numpy as np
 
-from .._jit import kernel, slp_vectorization
+from .._jit import kernel, slp_vectorization, LANES, lanes_of
 from .._jit_cache import ensure_kernels_cached
 
-from ..assembly import newton_workspace, reduced_masses
+from ..assembly import Elements, Newmark, System, reduced_masses
+from ..newton import NewtonControls, newton_workspace
 from ..elements import (CARRIER_BEARING, CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0,
                         element_geometry_and_rates, element_geometry_lanes, nominal_acceleration,
                         scatter_pin_rows)
-from ..lanes import LANES, lanes_of, lanes_workspace, newton_solve_lanes
+from ..lanes import LaneOffsets, lanes_workspace, newton_solve_lanes
 from ..model import ReducerModel
 from .quasistatic import output_angles, static_equilibrium
 from ..metrics import ARCSEC_PER_RAD
@@ -142,8 +143,7 @@ def _newmark_update(alive, q, q_prev, v, a, c0, dt, gamma, beta, length_scale, d
 def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q0, v0, a0, omega, gamma, beta,
                    extrapolate, geo,
                    planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
-                   profile_orders, mass, f_ext, table, lane_clearance, zeta, ramp_depth, regularisation, length_scale,
-                   xtol, ftol, max_iter, chord_step, q_out, iterations, residuals, te_steps, failed):
+                   profile_orders, system, lane_clearance, controls, q_out, iterations, residuals, te_steps, failed):
     """Integrate the ``live`` lanes of a batch (:mod:`rvmodel.lanes`) in lockstep.
 
     q0, v0, a0 (n, L): the start of every lane; err_vectors, err_pins, profile,
@@ -154,7 +154,8 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
     status and residual, and how many of its time steps it was solved alone (outside
     the lockstep).  A lane that fails stops (its state is frozen, its pins no longer
     evaluated); the others go on."""
-    kind, _, _, _, _, dofs, n_local = table
+    mass = system.mass
+    kind, _, _, _, _, dofs, n_local = system.table
     n_el = kind.shape[0]
     n = q0.shape[0]
     A = np.empty((n_el, 2, 6))
@@ -195,6 +196,10 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
     dt = dtheta / omega
     c0 = 1.0 / (beta * dt * dt)
     c1 = gamma / (beta * dt)
+    newmark = Newmark(c0, acc_const, c1, vel_const)
+    elements = Elements(A, b, Adot, bdot, pins, pin_rates, m_eq)
+    offsets = LaneOffsets(lane_b, lane_bdot, lane_clearance)
+    outcome = (status, iters, res, alone)
     for step in range(1, n_steps + 1):
         theta = theta0 + step * dtheta
         if not alive.any():
@@ -214,10 +219,8 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
         _newmark_predictor(alive, q, v, a, a_nom, c0, c1, dt, gamma, beta, q_prev, acc_const, vel_const)
         if extrapolate and step >= 3:
             _extrapolated_start(alive, q, q_prev, q_back1, q_back2)
-        newton_solve_lanes(alive, q, mass, c0, acc_const, c1, vel_const, f_ext, A, b, Adot, bdot, pins,
-                           pin_rates, table, clearance, lane_clearance, lane_b, lane_bdot, m_eq, zeta, ramp_depth,
-                           regularisation, length_scale, xtol, ftol, max_iter, chord_step, workspace,
-                           scalar_workspace, status, iters, res, alone)
+        newton_solve_lanes(alive, q, system, newmark, elements, clearance, offsets, controls, workspace,
+                           scalar_workspace, outcome)
         for l in range(LANES):
             if alive[l] and status[l] != 0:
                 alive[l] = False
@@ -226,7 +229,7 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
                 failed[2, l] = res[l]
                 for i in range(n):
                     q[i, l] = q_prev[i, l]
-        _newmark_update(alive, q, q_prev, v, a, c0, dt, gamma, beta, length_scale, deviation)
+        _newmark_update(alive, q, q_prev, v, a, c0, dt, gamma, beta, system.length_scale, deviation)
         for i in range(n):
             for l in range(LANES):
                 q_back2[i, l] = q_back1[i, l]
@@ -601,10 +604,11 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
             lead.carrier_speed, gamma, beta, extrapolate, lead.geo, lead.planet_directions, lead.disc_directions,
             lead.pin_directions, np.stack([m.err_vectors for m in lane_models]),
             np.stack([m.err_pins for m in lane_models]), np.stack([m.profile for m in lane_models]),
-            np.stack([m.profile_orders for m in lane_models]), lead.mass, lead.load, t.arrays(),
-            np.stack([m.table.clearance for m in lane_models]), p.damping_ratio, p.damping_ramp_depth,
-            lead.regularisation, lead.length_scale, xtol, ftol, max_iter, DYNAMIC_CHORD_STEP, q_out, iterations,
-            residuals, te_steps, failed)
+            np.stack([m.profile_orders for m in lane_models]),
+            System(lead.mass, lead.load, t.arrays(), lead.regularisation, lead.length_scale, p.damping_ratio,
+                   p.damping_ramp_depth, True),
+            np.stack([m.table.clearance for m in lane_models]),
+            NewtonControls(xtol, ftol, max_iter, DYNAMIC_CHORD_STEP), q_out, iterations, residuals, te_steps, failed)
     for k in range(len(models)):
         if not live[k]:
             continue

@@ -12,7 +12,8 @@ import numpy as np
 
 from .._jit import kernel
 
-from ..assembly import newton_solve, newton_workspace, NEWTON_CONVERGED
+from ..assembly import Elements, Newmark, System, statics
+from ..newton import NewtonControls, newton_solve, newton_workspace, NEWTON_CONVERGED
 from ..elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, VECTOR, LINEAR, element_geometry, gather_pin_rows
 from ..model import ReducerModel
 from .result import SolverResult, ConvergenceError
@@ -57,14 +58,19 @@ def _bilateral_start(model: ReducerModel, A, b, f_ext) -> np.ndarray:
     return np.linalg.solve(K, rhs)
 
 
-def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
-    t = model.table
+def _static_system(model, f_ext):
+    """The :class:`~rvmodel.assembly.System` of a static solve under load f_ext (no damping)."""
     p = model.parameters
-    zeros = np.zeros(N_DOF)
+    return System(model.mass, f_ext, model.table.arrays(), model.regularisation, model.length_scale, p.damping_ratio,
+                  p.damping_ramp_depth, False)
+
+
+def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
     pins = gather_pin_rows(A, b)
-    return newton_solve(q, model.mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, t.arrays(),
-                        np.zeros(N_ELEMENTS), p.damping_ratio, p.damping_ramp_depth, model.regularisation, False,
-                        model.length_scale, xtol, ftol, max_iter, QUASISTATIC_CHORD_STEP, *newton_workspace(N_DOF))
+    # no rates: A, b stand in for A', b', which are not read without damping
+    return newton_solve(q, _static_system(model, f_ext), statics(N_DOF),
+                        Elements(A, b, A, b, pins, pins, np.zeros(N_ELEMENTS)),
+                        NewtonControls(xtol, ftol, max_iter, QUASISTATIC_CHORD_STEP), newton_workspace(N_DOF))
 
 
 def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray | None = None,
@@ -98,16 +104,17 @@ def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray
 
 @kernel()
 def _sweep(angles, q0, geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile, profile_orders,
-           mass, f_ext, table, zeta, ramp_depth, regularisation, length_scale, xtol, ftol, max_iter, q_out,
-           iterations, residuals):
+           system, controls, q_out, iterations, residuals):
     """Continue the static equilibrium over ``angles``; returns the failing step or -1."""
-    n_el = table[0].shape[0]
+    n_el = system.table[0].shape[0]
     A = np.empty((n_el, 2, 6))
     b = np.empty((n_el, 2))
     pins = np.empty((4, N_PIN_CONTACTS))
     m_eq = np.zeros(n_el)
     zeros = np.zeros(q0.shape[0])
-    vectors, matrices, groups, crank_system, element_work = newton_workspace(q0.shape[0])
+    newmark = Newmark(0.0, zeros, 0.0, zeros)
+    elements = Elements(A, b, A, b, pins, pins, m_eq)  # no rates: they are not read without damping
+    workspace = newton_workspace(q0.shape[0])
     q = q0.copy()
     for step in range(angles.shape[0]):
         if step >= 3:
@@ -118,10 +125,7 @@ def _sweep(angles, q0, geo, planet_directions, disc_directions, pin_directions, 
                 q[i] = 2.0 * q_out[step - 1, i] - q_out[step - 2, i]
         element_geometry(angles[step], geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
                          profile, profile_orders, A, b, pins)
-        status, iters, res = newton_solve(q, mass, 0.0, zeros, 0.0, zeros, f_ext, A, b, A, b, pins, pins, table,
-                                          m_eq, zeta, ramp_depth, regularisation, False, length_scale, xtol, ftol,
-                                          max_iter, QUASISTATIC_CHORD_STEP, vectors, matrices, groups, crank_system,
-                                          element_work)
+        status, iters, res = newton_solve(q, system, newmark, elements, controls, workspace)
         iterations[step] = iters
         residuals[step] = res
         if status != 0:
@@ -162,12 +166,10 @@ def solve_quasistatic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT
     q_out = np.empty((n, N_DOF))
     iterations = np.zeros(n, np.int64)
     residuals = np.zeros(n)
-    t = model.table
-    p = model.parameters
     failed, status = _sweep(angles, q0, model.geo, model.planet_directions, model.disc_directions,
-                            model.pin_directions, model.err_vectors, model.err_pins, model.profile, model.profile_orders, model.mass,
-                            model.load, t.arrays(), p.damping_ratio, p.damping_ramp_depth, model.regularisation,
-                            model.length_scale, xtol, ftol, max_iter, q_out, iterations, residuals)
+                            model.pin_directions, model.err_vectors, model.err_pins, model.profile, model.profile_orders,
+                            _static_system(model, model.load),
+                            NewtonControls(xtol, ftol, max_iter, QUASISTATIC_CHORD_STEP), q_out, iterations, residuals)
     if failed >= 0:
         raise ConvergenceError("quasistatic", int(failed), float(angles[failed]), int(status),
                                float(residuals[failed]))

@@ -31,7 +31,7 @@ from ..torsion import LOST_MOTION_FRACTION
 from ..model import ReducerModel
 from .quasistatic import _newton
 from .result import ConvergenceError
-from ..assembly import NEWTON_CONVERGED
+from ..newton import NEWTON_CONVERGED
 
 __all__ = ["TorsionResult", "solve_torsion", "torsion_load_path", "DEFAULT_POINTS_PER_QUARTER"]
 
