@@ -11,8 +11,7 @@ numba passes as structures):
 
 * :class:`System`, what a solve keeps: the diagonal mass, the external load, the
   element table (:meth:`rvmodel.elements.ElementTable.arrays`), the regularisation
-  springs, the reference lengths of the norms, the damping ratio and ramp depth
-  and whether the dampers act;
+  springs, the reference lengths of the norms, the damping ratio and ramp depth;
 * :class:`Elements`, what a time step (or an angle) changes: the gap rows A, their
   offsets b, their rates A', b', the pin contacts' rows and rates
   (:func:`rvmodel.elements.gather_pin_rows`) and the reduced masses;
@@ -36,10 +35,12 @@ from .elements import (SCALAR, PALMGREN_PER_AXIS, SERIES0, DISC_DOF0, N_PINS, N_
 __all__ = ["System", "Elements", "Newmark", "statics", "internal_force", "residual", "reduced_masses", "pin_contacts",
            "element_workspace", "BEARINGS"]
 
-System = namedtuple("System", "mass f_ext table regularisation length_scale zeta ramp_depth damping")
+System = namedtuple("System", "mass f_ext table regularisation length_scale zeta ramp_depth")
 System.__doc__ = """What a solve keeps: mass (n), f_ext (n), the element table's arrays, regularisation (n),
-length_scale (n, m: the reference length of each DOF's norm), zeta and ramp_depth of the dampers, and
-damping (whether they act)."""
+length_scale (n, m: the reference length of each DOF's norm), zeta and ramp_depth of the dampers.
+Whether the dampers act is the kernels' argument ``damping`` of its own, not a field: a
+literal False or True where a solver calls, so that numba compiles the Newton loop for
+each case with the other's branches removed."""
 Elements = namedtuple("Elements", "A b Adot bdot pins pin_rates m_eq")
 Elements.__doc__ = """The elements at one angle: gap rows A (N_ELEMENTS, 2, 6) and offsets b, their rates
 Adot, bdot, the pin contacts' rows and rates pins, pin_rates (4, 80) and the reduced masses m_eq."""
@@ -190,7 +191,7 @@ def _add_element_tangent(K, dofs, e, A, G, nl):
 
 
 @kernel(fastmath=FAST)
-def internal_force(q, v, c1, system, elements, want_tangent, F, K, work):
+def internal_force(q, v, c1, system, elements, damping, want_tangent, F, K, work):
     """F = sum over elements of the generalised element force (+ regularisation);
     K = dF/dq, with v = v(q) of slope c1 (0 in statics).  Returns the elastic energy
     (regularisation included; damping is not conservative and has none, and with
@@ -207,8 +208,7 @@ def internal_force(q, v, c1, system, elements, want_tangent, F, K, work):
     pass take most of a residual's compile time); from Python, call
     :meth:`rvmodel.model.ReducerModel.internal`, the solvers' way in through :func:`residual`.
     """
-    table, regularisation, zeta, ramp_depth, damping = (system.table, system.regularisation, system.zeta,
-                                                        system.ramp_depth, system.damping)
+    table, regularisation, zeta, ramp_depth = system.table, system.regularisation, system.zeta, system.ramp_depth
     A, b, Adot, bdot, pins, pin_rates, m_eq = elements
     kind, law, constant, clearance, compression_only, dofs, n_local = table
     n = q.shape[0]
@@ -419,7 +419,7 @@ def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping
 
 
 @kernel(fastmath=FAST)
-def residual(q, v, system, newmark, elements, want_tangent, F, K, R, inverse_scale, work):
+def residual(q, v, system, newmark, elements, damping, want_tangent, F, K, R, inverse_scale, work):
     """R(q) = M (c0 q + acc_const) + F_int(q, v) - f_ext, with v = v(q) of slope c1
     (the Newmark velocity; 0 in statics), and its tangent in K (``newmark``: :class:`Newmark`).
 
@@ -436,9 +436,9 @@ def residual(q, v, system, newmark, elements, want_tangent, F, K, R, inverse_sca
     quasi-static step 1-4 % slower and results that differ by rounding at most
     (docs/model.md)."""
     n = q.shape[0]
-    mass, f_ext, damping = system.mass, system.f_ext, system.damping
+    mass, f_ext = system.mass, system.f_ext
     c0, acc_const = newmark.c0, newmark.acc_const
-    potential = internal_force(q, v, newmark.c1, system, elements, want_tangent, F, K, work)
+    potential = internal_force(q, v, newmark.c1, system, elements, damping, want_tangent, F, K, work)
     norm = 0.0
     for i in range(n):
         R[i] = F[i] + mass[i] * (c0 * q[i] + acc_const[i]) - f_ext[i]

@@ -566,11 +566,11 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
         lane_table = (kind, law, constant, offsets.clearance[l], compression_only, dofs, n_local)
         st, it, res = newton_solve(
             q_l, System(system.mass, system.f_ext, lane_table, system.regularisation, length_scale, system.zeta,
-                        system.ramp_depth, True),
+                        system.ramp_depth),
             Newmark(newmark.c0, acc_l, c1, vel_l),
             Elements(elements.A, offsets.b[l], elements.Adot, offsets.bdot[l], lane_pins[0], lane_pins[1],
                      elements.m_eq),
-            controls, scalar_workspace)
+            True, controls, scalar_workspace)
         for i in range(n):
             q[i, l] = q_l[i]
         status[l] = st

@@ -130,9 +130,10 @@ class ReducerModel:
         p = self.parameters
         none = np.zeros(N_DOF)
         system = System(none, none, t.arrays(), self.regularisation, self.length_scale, p.damping_ratio,
-                        p.damping_ramp_depth, bool(damping))
+                        p.damping_ramp_depth)
         elements = Elements(A, b, Adot, bdot, gather_pin_rows(A, b), gather_pin_rows(Adot, bdot), m_eq)
-        _, energy = residual(q, v, system, Newmark(0.0, none, float(c1), none), elements, bool(want_tangent), F, K,
+        _, energy = residual(q, v, system, Newmark(0.0, none, float(c1), none), elements, bool(damping),
+                             bool(want_tangent), F, K,
                              np.empty(N_DOF), np.ones(N_DOF), element_workspace())
         return energy
 

@@ -74,12 +74,15 @@ def wants_fresh_tangent(step, previous_step, theta, chord_step):
 
 
 @kernel()
-def newton_solve(q, system, newmark, elements, controls, workspace):
+def newton_solve(q, system, newmark, elements, damping, controls, workspace):
     """Solve R(q) = 0 in place by a Newton-chord iteration with a backtracking line search.
 
     ``system``, ``newmark``, ``elements``: the residual's data (:class:`rvmodel.assembly.System`,
-    :class:`~rvmodel.assembly.Newmark`, :class:`~rvmodel.assembly.Elements`); ``controls``:
-    :class:`NewtonControls`.
+    :class:`~rvmodel.assembly.Newmark`, :class:`~rvmodel.assembly.Elements`); ``damping``:
+    whether the dampers act, passed as a literal False (statics) or True (dynamics) where a
+    kernel calls, so that numba compiles each case without the other's branches (as a
+    field of ``system``, a run-time flag, it made the quasi-static sweep 1.17-1.32x slower);
+    ``controls``: :class:`NewtonControls`.
 
     Converged when a full step is below ``xtol`` (m; rotations times a reference
     length), when the error estimate theta / (1 - theta) * step (theta the contraction
@@ -101,7 +104,7 @@ def newton_solve(q, system, newmark, elements, controls, workspace):
     whose end is not evaluated (the stop needs no residual there).
     """
     n = q.shape[0]
-    length_scale, damping = system.length_scale, system.damping
+    length_scale = system.length_scale
     c1, vel_const = newmark.c1, newmark.vel_const
     xtol, ftol, max_iter, chord_step = controls
     vectors, matrices, groups, crank_system, element_work = workspace
@@ -113,7 +116,7 @@ def newton_solve(q, system, newmark, elements, controls, workspace):
     for i in range(n):
         inverse_scale[i] = 1.0 / length_scale[i]
     _newmark_velocity(q, c1, vel_const, v)
-    norm, potential = residual(q, v, system, newmark, elements, True, F, K, R, inverse_scale, element_work)
+    norm, potential = residual(q, v, system, newmark, elements, damping, True, F, K, R, inverse_scale, element_work)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
     fresh = True  # K holds the tangent at q, not yet factored
@@ -156,8 +159,8 @@ def newton_solve(q, system, newmark, elements, controls, workspace):
             for i in range(n):
                 trial[i] = q[i] + alpha * dq[i]
             _newmark_velocity(trial, c1, vel_const, v)
-            norm_t, potential_t = residual(trial, v, system, newmark, elements, want_tangent, F_t, K_t, R_t,
-                                           inverse_scale, element_work)
+            norm_t, potential_t = residual(trial, v, system, newmark, elements, damping, want_tangent, F_t, K_t,
+                                           R_t, inverse_scale, element_work)
             if math.isfinite(norm_t):
                 if alpha * step <= xtol or norm_t <= (1.0 - 1e-4 * alpha) * norm:
                     accepted = True

@@ -66,7 +66,7 @@ def _system(model):
     """The dynamic solver's System of the model (dampers on)."""
     p = model.parameters
     return System(model.mass, model.load, model.table.arrays(), model.regularisation, model.length_scale,
-                  p.damping_ratio, p.damping_ramp_depth, True)
+                  p.damping_ratio, p.damping_ramp_depth)
 
 
 def _lane_elements(s):
@@ -128,7 +128,7 @@ def test_lockstep_newton_takes_the_steps_newton_solve_takes_in_each_lane(max_ite
         q_alone = s["q0"][:, lane].copy()
         result = newton_solve(q_alone, system, Newmark(c0, acc_const[:, lane].copy(), c1, vel_const[:, lane].copy()),
                               Elements(s["A"], s["lane_b"][lane], s["Adot"], s["lane_bdot"][lane], pins, rates,
-                                       s["m_eq"]), controls, newton_workspace(N_DOF))
+                                       s["m_eq"]), True, controls, newton_workspace(N_DOF))
         assert (status[lane], iterations[lane]) == result[:2], lane
         assert np.max(np.abs(q[:, lane] - q_alone) * model.length_scale) < 1e-13, lane
     assert alone.tolist() == [False, False, False, max_iter < 9, False, False, False, False]

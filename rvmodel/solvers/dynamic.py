@@ -606,7 +606,7 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
             np.stack([m.err_pins for m in lane_models]), np.stack([m.profile for m in lane_models]),
             np.stack([m.profile_orders for m in lane_models]),
             System(lead.mass, lead.load, t.arrays(), lead.regularisation, lead.length_scale, p.damping_ratio,
-                   p.damping_ramp_depth, True),
+                   p.damping_ramp_depth),
             np.stack([m.table.clearance for m in lane_models]),
             NewtonControls(xtol, ftol, max_iter, DYNAMIC_CHORD_STEP), q_out, iterations, residuals, te_steps, failed)
     for k in range(len(models)):

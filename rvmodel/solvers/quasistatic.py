@@ -62,14 +62,14 @@ def _static_system(model, f_ext):
     """The :class:`~rvmodel.assembly.System` of a static solve under load f_ext (no damping)."""
     p = model.parameters
     return System(model.mass, f_ext, model.table.arrays(), model.regularisation, model.length_scale, p.damping_ratio,
-                  p.damping_ramp_depth, False)
+                  p.damping_ramp_depth)
 
 
 def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
     pins = gather_pin_rows(A, b)
     # no rates: A, b stand in for A', b', which are not read without damping
     return newton_solve(q, _static_system(model, f_ext), statics(N_DOF),
-                        Elements(A, b, A, b, pins, pins, np.zeros(N_ELEMENTS)),
+                        Elements(A, b, A, b, pins, pins, np.zeros(N_ELEMENTS)), False,
                         NewtonControls(xtol, ftol, max_iter, QUASISTATIC_CHORD_STEP), newton_workspace(N_DOF))
 
 
@@ -125,7 +125,8 @@ def _sweep(angles, q0, geo, planet_directions, disc_directions, pin_directions, 
                 q[i] = 2.0 * q_out[step - 1, i] - q_out[step - 2, i]
         element_geometry(angles[step], geo, planet_directions, disc_directions, pin_directions, err_vectors, err_pins,
                          profile, profile_orders, A, b, pins)
-        status, iters, res = newton_solve(q, system, newmark, elements, controls, workspace)
+        # damping a literal False: numba compiles the Newton loop without the dampers' branches
+        status, iters, res = newton_solve(q, system, newmark, elements, False, controls, workspace)
         iterations[step] = iters
         residuals[step] = res
         if status != 0:
