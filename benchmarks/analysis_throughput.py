@@ -14,10 +14,10 @@
 import argparse
 import time
 
-from rvmodel.analysis.design import sample_design
-from rvmodel.analysis.local import local_sensitivity
-from rvmodel.analysis.runner import evaluate_design
-from rvmodel.analysis.scenario import Scenario
+from rvmodel.study.design import sample_design
+from rvmodel.study.local import local_sensitivity
+from rvmodel.study.runner import evaluate_design
+from rvmodel.study.scenario import Scenario
 
 
 def timed(label, runs, function):

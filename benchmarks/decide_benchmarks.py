@@ -23,12 +23,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rvmodel.analysis import decide
-from rvmodel.analysis import surrogate as pce
-from rvmodel.analysis.design import sample_design
-from rvmodel.analysis.globalsa import sobol_indices
-from rvmodel.analysis.runner import evaluate_design
-from rvmodel.analysis.scenario import Scenario
+from rvmodel.study import decide
+from rvmodel.methods import surrogate as pce
+from rvmodel.study.design import sample_design
+from rvmodel.study.globalsa import sobol_indices
+from rvmodel.study.runner import evaluate_design
+from rvmodel.study.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

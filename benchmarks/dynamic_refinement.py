@@ -33,8 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def run_unit(scenario_path: str, units: int, index: int, steps: int) -> dict:
     from rvmodel import ConvergenceError, build_model, solve_dynamic, solve_quasistatic
-    from rvmodel.analysis.design import row_error_set, sample_design
-    from rvmodel.analysis.scenario import Scenario
+    from rvmodel.study.design import row_error_set, sample_design
+    from rvmodel.study.scenario import Scenario
     from rvmodel.metrics import ARCSEC_PER_RAD
     scenario = Scenario.from_yaml(scenario_path).replaced(montecarlo={"n_samples": units})
     design = sample_design(scenario, "montecarlo")

@@ -11,8 +11,8 @@ difference from the finest resolution.
 import numpy as np
 
 from rvmodel import OperatingPoint, simulate, te_metrics
-from rvmodel.analysis.catalogue import SECTION_6_TYPES, pattern_error_set
-from rvmodel.analysis.stencil import five_point_derivative, five_point_points
+from rvmodel.study.catalogue import SECTION_6_TYPES, pattern_error_set
+from rvmodel.methods.stencil import five_point_derivative, five_point_points
 
 RESOLUTIONS = (32, 64, 128, 400)
 

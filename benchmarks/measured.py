@@ -9,7 +9,7 @@
    scratch; the second wall time is the figure (target: at most 60 s).
 2. ``assemble``: lots of 24 discs (12 per position), 24 crank shafts and 24 pin
    sets (in groups) for the frames of 8 units, drawn from the example's scenario;
-   :func:`rvmodel.analysis.selective.selective_assembly` at 32 steps, its model runs
+   :func:`rvmodel.study.selective.selective_assembly` at 32 steps, its model runs
    included (target: at most 60 s).  Prints the model runs, the time, and the
    selective against random figures.
 """
@@ -68,9 +68,9 @@ def workflow_figure(n_units: int = 100) -> float:
 
 
 def assemble_figure(steps: int = 32) -> float:
-    from rvmodel.analysis.scenario import Scenario
-    from rvmodel.analysis.selective import selective_assembly
-    from rvmodel.measured import Measurements, read_measurements, write_measurements
+    from rvmodel.study.scenario import Scenario
+    from rvmodel.study.selective import selective_assembly
+    from rvmodel.io.measured import Measurements, read_measurements, write_measurements
     from rvmodel.simulation import SimulationConfig
     scenario = Scenario.from_yaml(REPO / "examples" / "measured_scenario.yaml")
     tables = _script().measured_tables(scenario, 12, 24)   # 12 frames, 24 discs, 36 shafts, 24 pin sets

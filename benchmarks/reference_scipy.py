@@ -36,7 +36,7 @@ import numpy as np
 from scipy.optimize import root
 
 from rvmodel import ErrorSet, build_model, solve_quasistatic, te_metrics
-from rvmodel.elements import CARRIER_DOFS
+from rvmodel.reducer.elements import CARRIER_DOFS
 from rvmodel.solvers.quasistatic import DEFAULT_QUASISTATIC_STEPS, output_angles, _bilateral_start
 
 CAM_CASE = {"cam_eccentricity": {"magnitude_um": 5, "phase_deg": [[90, 270, 0], [270, 180, 90]]}}

@@ -9,7 +9,7 @@ DEFAULT_DYNAMIC_STEPS) it prints
 * the median time per output revolution on one core (in this process, one
   run = build_model + solve, one recorded output revolution; the dynamic run
   also integrates its run-in of 1/8 revolution).  The dynamic solver integrates
-  LANES error sets at once (rvmodel.lanes), as the analyses run it: its runs
+  LANES error sets at once (rvmodel.numerics.lanes), as the analyses run it: its runs
   go in lockstep batches of LANES copies of a one-set case, or of the LANES
   sets of the Monte Carlo case, and a revolution costs a batch / LANES; a
   model solved on its own (idle lanes) is printed beside it,
@@ -51,9 +51,9 @@ from joblib import Parallel, delayed  # noqa: E402
 
 import rvmodel  # noqa: E402
 from rvmodel import ErrorSet, build_model, solve_dynamic, solve_quasistatic, te_metrics  # noqa: E402
-from rvmodel.lanes import LANES  # noqa: E402
-from rvmodel.analysis.design import row_error_set, sample_design  # noqa: E402
-from rvmodel.analysis.scenario import Scenario  # noqa: E402
+from rvmodel.numerics.lanes import LANES  # noqa: E402
+from rvmodel.study.design import row_error_set, sample_design  # noqa: E402
+from rvmodel.study.scenario import Scenario  # noqa: E402
 from rvmodel.solvers import solve_dynamic_batch  # noqa: E402
 from rvmodel.solvers.dynamic import DEFAULT_DYNAMIC_STEPS  # noqa: E402
 from rvmodel.solvers.quasistatic import DEFAULT_QUASISTATIC_STEPS  # noqa: E402

@@ -4,8 +4,8 @@ The parts are drawn from a tolerance scenario (default
 examples/measured_scenario.yaml) with the project's own sampling: its Monte
 Carlo design (seeded by the scenario's ``seeds.montecarlo``), one design row
 per unit's worth of parts, each row turned into an error set
-(:func:`rvmodel.analysis.design.row_error_set`) and then into the part tables
-(:func:`rvmodel.measured.unit_part_tables`).  The assembly table puts row k's
+(:func:`rvmodel.study.design.row_error_set`) and then into the part tables
+(:func:`rvmodel.io.measured.unit_part_tables`).  The assembly table puts row k's
 parts into unit k (an as-built, unselected assembly).  Pin-diameter groups
 for selective assembly are drawn from the scenario's ``pin_radius``
 distribution: one radius deviation per pin set, rounded to its 1 um class.
@@ -27,9 +27,9 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's rvmodel
 
-from rvmodel.analysis.design import row_error_set, sample_design  # noqa: E402
-from rvmodel.analysis.scenario import Scenario  # noqa: E402
-from rvmodel.measured import read_measurements, unit_part_tables, write_measurements  # noqa: E402
+from rvmodel.study.design import row_error_set, sample_design  # noqa: E402
+from rvmodel.study.scenario import Scenario  # noqa: E402
+from rvmodel.io.measured import read_measurements, unit_part_tables, write_measurements  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .solvers.result import ConvergenceError
-from .validation import integer, mapping, read_yaml
+from rvmodel.solvers.result import ConvergenceError
+from rvmodel.io.validation import integer, mapping, read_yaml
 
 __all__ = ["main", "validate_config"]
 
@@ -26,7 +26,7 @@ def validate_config(data, solver: str | None = None, steps: int | None = None):
     >>> validate_config({"operating": {"load_torque_n_m": 784}}, steps=16)[1]
     {'operating': {'load_torque_n_m': 784.0}, 'solver': {'steps_per_crank_rev': 16}}
     """
-    from .simulation import SimulationConfig, normalised_config
+    from rvmodel.simulation import SimulationConfig, normalised_config
     data = dict(mapping(data, "config", {"operating", "solver", "parameters", "errors", "torsion"}))
     if solver is not None:
         given = mapping(data.get("solver"), "config.solver", set(data.get("solver") or {}))
@@ -60,8 +60,8 @@ def _writable_directory(path) -> Path:
 
 def _measured_unit(args, config, data):
     """The config with the errors of a measured unit (``--measured DIR --unit ID``)."""
-    from .measured import read_measurements, unit_errors
-    from .errors import ErrorSet
+    from rvmodel.io.measured import read_measurements, unit_errors
+    from rvmodel.reducer.errors import ErrorSet
     if (args.measured is None) != (args.unit is None):
         raise ValueError("--measured and --unit go together: a directory of measured parts and a unit of its "
                          "assembly table")
@@ -75,8 +75,8 @@ def _measured_unit(args, config, data):
 
 
 def _simulate(args) -> int:
-    from .outputs import write_simulation
-    from .metrics import te_metrics
+    from rvmodel.io.outputs import write_simulation
+    from rvmodel.metrics import te_metrics
     config, data = _measured_unit(args, *_simulation_config(args))
     _writable_directory(args.out)
     result = config.run()
@@ -95,8 +95,8 @@ def _simulate(args) -> int:
 
 
 def _stiffness(args) -> int:
-    from .outputs import write_stiffness
-    from .stiffness import load_sweep, catalogue_stiffness
+    from rvmodel.io.outputs import write_stiffness
+    from rvmodel.study.stiffness import load_sweep, catalogue_stiffness
     config, data = _simulation_config(args)
     points = integer(args.points, "--points", at_least=2)
     if not config.operating.load_torque > 0:
@@ -118,9 +118,9 @@ def _stiffness(args) -> int:
 
 
 def _assemble(args) -> int:
-    from .analysis.selective import selective_assembly, write_selective
-    from .measured import read_measurements
-    from .tables import scenario_hash
+    from rvmodel.study.selective import selective_assembly, write_selective
+    from rvmodel.io.measured import read_measurements
+    from rvmodel.io.tables import scenario_hash
     config, data = _simulation_config(args)
     if data.get("errors"):
         raise ValueError("--config: the measured parts give the errors; leave out the errors section")
@@ -152,9 +152,9 @@ def _assemble(args) -> int:
 
 def _run_torsion(config, data, out) -> tuple[dict, dict]:
     """The torsion test of ``config`` (its torsion section), written to ``out``: (row, paths)."""
-    from .model import build_model
-    from .outputs import write_torsion
-    from .solvers.torsion import solve_torsion, torsion_load_path
+    from rvmodel.reducer.model import build_model
+    from rvmodel.io.outputs import write_torsion
+    from rvmodel.solvers.torsion import solve_torsion, torsion_load_path
     settings = config.torsion
     rated = settings.rated_torque(config.operating)
     torques = torsion_load_path(rated, settings.points_per_quarter)

@@ -1,4 +1,4 @@
-"""Metrics of the output transmission error over one output revolution (spec section 6).
+"""Metrics of the output transmission error over one output revolution (docs/model.md, "Metrics").
 
 * ``te_max_abs``: max |TE(t)|, the source's accuracy metric Delta_theta_er.  Under
   load it contains the wind-up, so a constant offset moves it.

@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numbers
 
-from .errors import ErrorSet
-from .metrics import te_metrics
-from .model import build_model
-from .parameters import OperatingPoint, ReducerParameters
-from .torsion import TorsionSettings
-from .solvers import ConvergenceError, SolverResult, solve_dynamic, solve_dynamic_batch, solve_quasistatic
-from .validation import choice, integer, mapping, number, read_yaml
+from rvmodel.reducer.errors import ErrorSet
+from rvmodel.metrics import te_metrics
+from rvmodel.reducer.model import build_model
+from rvmodel.reducer.parameters import OperatingPoint, ReducerParameters
+from rvmodel.study.torsion import TorsionSettings
+from rvmodel.solvers import ConvergenceError, SolverResult, solve_dynamic, solve_dynamic_batch, solve_quasistatic
+from rvmodel.io.validation import choice, integer, mapping, number, read_yaml
 
 __all__ = ["SOLVERS", "simulate", "run_metrics", "run_metrics_batch", "SimulationConfig", "load_simulation_config",
            "normalised_config"]
@@ -136,7 +136,7 @@ _INTEGER_KEYS = frozenset({"steps_per_crank_rev", "max_iter", "load_ramp_steps",
 def _solver_options(solver, where: str) -> tuple[str, dict]:
     """The solver's name and its options, each checked (the dynamic solver's by
     :func:`~rvmodel.solvers.dynamic.check_dynamic_options`)."""
-    from .solvers.dynamic import check_dynamic_options
+    from rvmodel.solvers.dynamic import check_dynamic_options
     solver = dict(mapping(solver, where, {"name", *set().union(*(f.__kwdefaults__ for f in SOLVERS.values()))}))
     name = choice(solver.pop("name", "quasistatic"), f"{where}.name", sorted(SOLVERS))
     own = sorted(SOLVERS[name].__kwdefaults__)

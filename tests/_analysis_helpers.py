@@ -2,7 +2,7 @@
 
 import copy
 
-from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
+from rvmodel.study.scenario import EXAMPLE_SCENARIO, Scenario
 
 COARSE_STEPS = 8
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq, minimize
 
-# -- the machine (section 1 of the model's table), SI --------------------------------------
+# -- the machine (docs/model.md, "The machine (RV-80E)"), SI --------------------------------------
 MODULE, Z_SUN, Z_PLANET = 1.75e-3, 16, 32
 PRESSURE_ANGLE = math.radians(20.0)
 SHIFT_SUN, SHIFT_PLANET = 0.519, -0.555

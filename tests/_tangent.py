@@ -3,7 +3,7 @@ by the element tests of every force law."""
 
 import numpy as np
 
-from rvmodel.elements import N_DOF
+from rvmodel.reducer.elements import N_DOF
 from rvmodel.solvers import static_equilibrium
 
 

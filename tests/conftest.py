@@ -1,4 +1,4 @@
-"""Kernel warm-up of a test session with a cold cache (rvmodel/_jit_cache.py).
+"""Kernel warm-up of a test session with a cold cache (rvmodel/numerics/cache.py).
 
 A session with tests that run the dynamic solver needs both kernel groups.  The
 quasi-static group is compiled first (every model needs it); the dynamic group
@@ -25,7 +25,7 @@ def pytest_collection_modifyitems(session, config, items):
     if not any(needs.values()):
         return
     items.sort(key=lambda item: needs[item.path])  # stable: the order within each part is kept
-    from rvmodel._jit_cache import ensure_kernels_cached
+    from rvmodel.numerics.cache import ensure_kernels_cached
 
     ensure_kernels_cached(("quasistatic",))
     threading.Thread(target=ensure_kernels_cached, args=(("dynamic",),), daemon=True,

@@ -1,14 +1,14 @@
-"""The error catalogue maps one magnitude to the spec's patterns (spec sections 6 and 8)."""
+"""The error catalogue maps one magnitude to the spec's patterns (docs/model.md, "The sensitivity study")."""
 
 import doctest
 
 import numpy as np
 import pytest
 
-from rvmodel.analysis import catalogue
-from rvmodel.analysis.catalogue import (cam_phase_table, ERROR_TYPES, SECTION_6_TYPES, pattern_error_set, unit_error_set,
+from rvmodel.study import catalogue
+from rvmodel.study.catalogue import (cam_phase_table, ERROR_TYPES, SECTION_6_TYPES, pattern_error_set, unit_error_set,
                                         unit_inputs)
-from rvmodel.errors import ERROR_FIELDS
+from rvmodel.reducer.errors import ERROR_FIELDS
 
 SPEC_IDS = ["pin_radial", "pin_pitch", "pin_radius", "disc_profile_radial", "disc_pitch", "disc_bore",
             "cam_eccentricity", "carrier_hole", "carrier_assembly", "carrier_clearance", "cam_bore_clearance",

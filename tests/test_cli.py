@@ -6,8 +6,8 @@ import pytest
 import yaml
 
 from rvmodel.cli import main
-from rvmodel.tables import read_table
-from rvmodel.outputs import TE_SCHEMA, METRICS_SCHEMA
+from rvmodel.io.tables import read_table
+from rvmodel.io.outputs import TE_SCHEMA, METRICS_SCHEMA
 
 
 def test_simulate_writes_te_metrics_and_plot(tmp_path, capsys):

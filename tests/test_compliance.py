@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, OperatingPoint, ReducerParameters, build_model, solve_quasistatic
-from rvmodel import compliance
-from rvmodel.compliance import (ComplianceDimensions, carrier_torsional_stiffness, crank_bending_compliance,
+from rvmodel.reducer import compliance
+from rvmodel.reducer.compliance import (ComplianceDimensions, carrier_torsional_stiffness, crank_bending_compliance,
                                 crank_bending_stiffness)
-from rvmodel.elements import ELEMENT_GROUPS, N_DOF, N_ELEMENTS
+from rvmodel.reducer.elements import ELEMENT_GROUPS, N_DOF, N_ELEMENTS
 from rvmodel.metrics import ARCMIN_PER_RAD
-from rvmodel.parameters import OutsideCompliance
+from rvmodel.reducer.parameters import OutsideCompliance
 from rvmodel.solvers.torsion import solve_torsion, torsion_load_path
-from rvmodel.torsion import torsion_figures
+from rvmodel.study.torsion import torsion_figures
 
 COMPLIANT = ReducerParameters.from_dict({"compliance": "rv80e_estimate"})
 

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from _analysis_helpers import PATTERN_TYPES, small_scenario
-from rvmodel.analysis import decide, schemas
-from rvmodel.analysis.design import sample_design
-from rvmodel.analysis.globalsa import sobol_indices
-from rvmodel.analysis.runner import evaluate_design
-from rvmodel.tables import check_unit_suffixes
+from rvmodel.study import decide
+from rvmodel.io import schemas
+from rvmodel.study.design import sample_design
+from rvmodel.study.globalsa import sobol_indices
+from rvmodel.study.runner import evaluate_design
+from rvmodel.io.tables import check_unit_suffixes
 
 
 @pytest.fixture(scope="module")

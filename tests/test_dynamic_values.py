@@ -22,8 +22,8 @@ import scipy.linalg
 
 import _reference_model as reference
 from rvmodel import ARCSEC_PER_RAD, OperatingPoint, ReducerParameters, build_model
-from rvmodel.elements import N_DOF, N_ELEMENTS
-from rvmodel.lanes import LANES
+from rvmodel.reducer.elements import N_DOF, N_ELEMENTS
+from rvmodel.numerics.lanes import LANES
 from rvmodel.solvers import solve_dynamic, solve_quasistatic, static_equilibrium
 from rvmodel.solvers.dynamic import _newmark_predictor, _newmark_update, newmark_coefficients
 

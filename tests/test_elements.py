@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, build_model, solve_quasistatic, ConvergenceError, te_metrics
-from rvmodel.elements import N_DOF, N_ELEMENTS, ELEMENT_GROUPS, PIN0
+from rvmodel.reducer.elements import N_DOF, N_ELEMENTS, ELEMENT_GROUPS, PIN0
 from rvmodel.metrics import harmonic_amplitudes, leading_orders, ARCSEC_PER_RAD
-from rvmodel.parameters import ContactStiffness
+from rvmodel.reducer.parameters import ContactStiffness
 
 from _tangent import assert_tangent_is_the_derivative
 
@@ -169,7 +169,7 @@ def test_internal_force_is_the_gradient_of_the_elastic_energy():
 def test_large_combined_errors_converge_at_rated_load(magnitudes_um):
     """All ten error types of the source study together: the first angle is far from
     the bilateral start, and the energy line search must still get there."""
-    from rvmodel.analysis.catalogue import SECTION_6_TYPES, pattern_errors, combine_errors
+    from rvmodel.study.catalogue import SECTION_6_TYPES, pattern_errors, combine_errors
     errors = combine_errors(*[pattern_errors(t, e) for t, e in zip(SECTION_6_TYPES, magnitudes_um)])
     result = solve_quasistatic(build_model(errors=errors), steps_per_crank_rev=8)
     assert np.all(np.isfinite(result.te))
@@ -231,7 +231,7 @@ def test_geometry_rates_are_the_derivative_of_the_geometry():
     import json
     from pathlib import Path
     from rvmodel import RVGeometry, ReducerParameters
-    from rvmodel.elements import element_geometry, element_geometry_and_rates, CARRIER_BEARING, N_PIN_CONTACTS, PIN0
+    from rvmodel.reducer.elements import element_geometry, element_geometry_and_rates, CARRIER_BEARING, N_PIN_CONTACTS, PIN0
     data = json.loads((Path(__file__).parent / "data" / "rattling_crank_error_sets.json").read_text())
     errors = data["loose_montecarlo_84"] | {"sun_eccentricity": {"magnitude_um": 3.0, "phase_deg": 20.0},
                                              "sun_assembly": {"magnitude_um": 2.0, "phase_deg": 70.0},
@@ -269,8 +269,8 @@ def test_element_groups_are_laid_out_as_the_kernels_take_them():
     linear spring without clearance on the sun's x, y, its gap rows the unit rows), the meshes (linear, scalar,
     compression-only, on five DOFs: the drive flanks, then the back flanks), the Palmgren bearings with a dead zone
     (assembly.BEARINGS), the pins."""
-    from rvmodel.assembly import BEARINGS
-    from rvmodel.elements import (CRANK_BEARING0, ELEMENT_GROUPS, LINEAR, MESH0, PALMGREN, SCALAR, SUN_SUPPORT,
+    from rvmodel.numerics.assembly import BEARINGS
+    from rvmodel.reducer.elements import (CRANK_BEARING0, ELEMENT_GROUPS, LINEAR, MESH0, PALMGREN, SCALAR, SUN_SUPPORT,
                                   VECTOR)
     table = build_model(None, ErrorSet(carrier_clearance=3e-6)).table
     e = SUN_SUPPORT
@@ -289,7 +289,7 @@ def test_element_groups_are_laid_out_as_the_kernels_take_them():
     assert covered == set(range(N_ELEMENTS))
     # the lockstep kernel of the sun support (lanes._sun_support_lanes) takes its gap rows as
     # the unit rows on the sun's x, y, which do not turn
-    from rvmodel.elements import element_geometry_and_rates
+    from rvmodel.reducer.elements import element_geometry_and_rates
     model = build_model(None, ErrorSet(sun_assembly=2e-6))
     for theta in (0.0, 1.3, 4.0):
         A, Adot = np.empty((N_ELEMENTS, 2, 6)), np.empty((N_ELEMENTS, 2, 6))

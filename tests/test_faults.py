@@ -2,7 +2,7 @@
 
 The command line says so in one line and leaves no partial file: every table and
 plot goes to a temporary name in the target folder and is renamed into place
-(:func:`rvmodel.tables.atomic_write`).
+(:func:`rvmodel.io.tables.atomic_write`).
 """
 
 import errno
@@ -10,7 +10,7 @@ import errno
 import matplotlib.figure
 import pytest
 
-from rvmodel import tables
+from rvmodel.io import tables
 from rvmodel.cli import main
 
 

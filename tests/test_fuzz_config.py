@@ -20,11 +20,11 @@ import re
 import pytest
 import yaml
 
-from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
+from rvmodel.study.scenario import EXAMPLE_SCENARIO, Scenario
 from rvmodel.cli import main, validate_config
-from rvmodel.errors import ERROR_FIELDS, error_bound
-from rvmodel.geometry import RVGeometry
-from rvmodel.validation import read_yaml
+from rvmodel.reducer.errors import ERROR_FIELDS, error_bound
+from rvmodel.reducer.geometry import RVGeometry
+from rvmodel.io.validation import read_yaml
 
 SEED = 20250125
 

@@ -7,12 +7,12 @@ import pandas as pd
 import pytest
 
 from _analysis_helpers import PATTERN_TYPES, small_scenario
-from rvmodel.analysis import globalsa
-from rvmodel.analysis.design import sample_design
-from rvmodel.analysis.globalsa import (CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, linear_vs_sobol,
+from rvmodel.study import globalsa
+from rvmodel.study.design import sample_design
+from rvmodel.study.globalsa import (CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, linear_vs_sobol,
                                        sobol_indices, sobol_second_order)
-from rvmodel.analysis.local import local_sensitivity
-from rvmodel.analysis.runner import evaluate_design
+from rvmodel.study.local import local_sensitivity
+from rvmodel.study.runner import evaluate_design
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The kernel cache (rvmodel/_jit_cache.py): keyed by every kernel source, shared by
+"""The kernel cache (rvmodel/numerics/cache.py): keyed by every kernel source, shared by
 copies of the same sources, private to rvmodel, filled once by a warm-up subprocess
 per kernel group while concurrent processes wait."""
 
@@ -17,11 +17,11 @@ import numba
 import pytest
 
 import rvmodel
-from rvmodel import _jit_cache
-from rvmodel._jit_cache import KERNEL_FILES, KernelCacheLocator, kernel_source_hash
+from rvmodel.numerics import cache as kernel_cache
+from rvmodel.numerics.cache import KERNEL_FILES, KernelCacheLocator, kernel_source_hash
 
 ROOT = Path(rvmodel.__file__).parent
-SECOND = list(_jit_cache.GROUPS)[1]  # the dynamic solver's group (not named: see conftest.py)
+SECOND = list(kernel_cache.GROUPS)[1]  # the dynamic solver's group (not named: see conftest.py)
 
 
 def test_the_cache_is_keyed_by_every_kernel_source():
@@ -37,12 +37,12 @@ def test_the_cache_is_keyed_by_every_kernel_source():
 def test_rvmodel_kernels_use_its_cache_and_other_code_numbas(tmp_path, monkeypatch):
     """Importing rvmodel leaves numba.config.CACHE_DIR as it was; only functions of files
     under the package go to rvmodel's cache directory."""
-    from rvmodel.assembly import residual
+    from rvmodel.numerics.assembly import residual
     from rvmodel.solvers.quasistatic import _sweep
 
     assert numba.config.CACHE_DIR == os.environ.get("NUMBA_CACHE_DIR", "")
     assert isinstance(residual._cache._impl.locator, KernelCacheLocator)
-    assert residual._cache.cache_path == os.path.join(rvmodel.NUMBA_CACHE, "rvmodel")
+    assert residual._cache.cache_path == os.path.join(rvmodel.NUMBA_CACHE, "rvmodel.numerics")
     assert _sweep._cache.cache_path == os.path.join(rvmodel.NUMBA_CACHE, "rvmodel.solvers")
     (tmp_path / "elsewhere.py").write_text("from numba import njit\n\n@njit(cache=True)\ndef twice(x):\n"
                                            "    return 2 * x\n")
@@ -57,7 +57,7 @@ def test_copies_of_the_sources_share_one_compiled_cache(tmp_path):
     is loaded from the cache by the second, not compiled again."""
     script = ("import rvmodel, sys\n"
               "assert rvmodel.__file__.startswith(sys.argv[1]), rvmodel.__file__\n"
-              "from rvmodel._jit import unsigned_index\n"
+              "from rvmodel.numerics.jit import unsigned_index\n"
               "unsigned_index(3)\n"
               "stats = unsigned_index.stats\n"
               "print(sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))\n")
@@ -86,7 +86,7 @@ def fake_warm_up(monkeypatch):
         code = codes[min(len(calls), len(codes)) - 1]
         return subprocess.CompletedProcess(command, code, "", "numba says why\n" if code else "")
 
-    monkeypatch.setattr(_jit_cache.subprocess, "run", run)
+    monkeypatch.setattr(kernel_cache.subprocess, "run", run)
     monkeypatch.delenv("RVMODEL_NO_WARMUP", raising=False)
     monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
     return calls, codes
@@ -101,22 +101,22 @@ def test_a_kernel_group_is_compiled_by_one_subprocess_once(tmp_path, fake_warm_u
     codes[:] = [1, 0]  # fails, then succeeds
     path = tmp_path / "kernels"
     path.mkdir()
-    _jit_cache.warm_up(str(path), ["quasistatic"])
+    kernel_cache.warm_up(str(path), ["quasistatic"])
     assert len(calls) == 1 and not list(path.glob("warm-*"))
     err = capsys.readouterr().err
     assert "compiling the quasi-static solver's kernels" in err and "once per machine" in err
     assert "failed (exit status 1)" in err and "numba says why" in err
     command, env, cwd = calls[0]
-    assert command == [sys.executable, "-m", "rvmodel._warmup", "quasistatic"] and env["RVMODEL_NO_WARMUP"] == "1"
-    assert env["RVMODEL_CACHE_DIR"] == str(tmp_path) and (Path(cwd) / "rvmodel" / "_warmup.py").is_file()
-    _jit_cache.warm_up(str(path), ["quasistatic"])  # tried again; succeeds and leaves its marker
-    _jit_cache.warm_up(str(path), ["quasistatic"])  # the marker: no third run
+    assert command == [sys.executable, "-m", "rvmodel.numerics.warmup", "quasistatic"] and env["RVMODEL_NO_WARMUP"] == "1"
+    assert env["RVMODEL_CACHE_DIR"] == str(tmp_path) and (Path(cwd) / "rvmodel" / "numerics" / "warmup.py").is_file()
+    kernel_cache.warm_up(str(path), ["quasistatic"])  # tried again; succeeds and leaves its marker
+    kernel_cache.warm_up(str(path), ["quasistatic"])  # the marker: no third run
     assert len(calls) == 2 and len(list(path.glob("warm-quasistatic-*"))) == 1
     assert "compiled the quasi-static solver's kernels in" in capsys.readouterr().err
-    _jit_cache.warm_up(str(path), ["quasistatic", SECOND])  # only the group not yet there
+    kernel_cache.warm_up(str(path), ["quasistatic", SECOND])  # only the group not yet there
     assert [c[0][-1] for c in calls] == ["quasistatic", "quasistatic", SECOND]
     os.environ["RVMODEL_NO_WARMUP"] = "1"  # restored by monkeypatch's delenv
-    _jit_cache.warm_up(str(tmp_path / "other"), ["quasistatic"])
+    kernel_cache.warm_up(str(tmp_path / "other"), ["quasistatic"])
     assert len(calls) == 3
 
 
@@ -124,7 +124,7 @@ def test_concurrent_processes_wait_for_one_warm_up(tmp_path, fake_warm_up, capsy
     """Two callers at once (two workflow jobs): one compiles, the other waits on the lock
     and then finds the group cached."""
     calls, _ = fake_warm_up
-    callers = [threading.Thread(target=_jit_cache.warm_up, args=(str(tmp_path), ["quasistatic"]))
+    callers = [threading.Thread(target=kernel_cache.warm_up, args=(str(tmp_path), ["quasistatic"]))
                for _ in range(2)]
     for caller in callers:
         caller.start()
@@ -135,7 +135,7 @@ def test_concurrent_processes_wait_for_one_warm_up(tmp_path, fake_warm_up, capsy
 
 
 def test_a_run_asks_for_the_groups_its_solver_needs():
-    assert _jit_cache._with_prerequisites(("quasistatic",)) == ["quasistatic"]
-    assert _jit_cache._with_prerequisites((SECOND,)) == ["quasistatic", SECOND]
+    assert kernel_cache._with_prerequisites(("quasistatic",)) == ["quasistatic"]
+    assert kernel_cache._with_prerequisites((SECOND,)) == ["quasistatic", SECOND]
     with pytest.raises(ValueError, match="solvers"):
-        _jit_cache.ensure_kernels_cached(("explicit",))
+        kernel_cache.ensure_kernels_cached(("explicit",))

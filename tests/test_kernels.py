@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, build_model, solve_quasistatic
-from rvmodel.laws import inverse_root18, root18_guess, ROOT18_GUESS_ERROR, force_law, palmgren_contact, power16
-from rvmodel.linalg import factor_tangent, solve_factored_tangent, solve_dense
-from rvmodel.newton import newton_workspace
-from rvmodel.elements import N_DOF, N_ELEMENTS, PALMGREN
-from rvmodel._jit import kernel
+from rvmodel.reducer.laws import inverse_root18, root18_guess, ROOT18_GUESS_ERROR, force_law, palmgren_contact, power16
+from rvmodel.numerics.linalg import factor_tangent, solve_factored_tangent, solve_dense
+from rvmodel.numerics.newton import newton_workspace
+from rvmodel.reducer.elements import N_DOF, N_ELEMENTS, PALMGREN
+from rvmodel.numerics.jit import kernel
 
 
 @kernel()

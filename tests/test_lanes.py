@@ -1,14 +1,14 @@
-"""The lockstep dynamic solver (rvmodel.lanes): each error set takes the Newton steps
+"""The lockstep dynamic solver (rvmodel.numerics.lanes): each error set takes the Newton steps
 newton_solve would take, and its numbers never depend on the sets beside it."""
 
 import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, build_model
-from rvmodel.assembly import Elements, Newmark, System, reduced_masses
-from rvmodel.elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry_lanes
-from rvmodel.lanes import LANES, LaneOffsets, PinWindows, lanes_workspace, newton_solve_lanes
-from rvmodel.newton import NewtonControls, newton_solve, newton_workspace
+from rvmodel.numerics.assembly import Elements, Newmark, System, reduced_masses
+from rvmodel.reducer.elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry_lanes
+from rvmodel.numerics.lanes import LANES, LaneOffsets, PinWindows, lanes_workspace, newton_solve_lanes
+from rvmodel.numerics.newton import NewtonControls, newton_solve, newton_workspace
 from rvmodel.solvers import solve_dynamic, solve_dynamic_batch, solve_quasistatic
 from rvmodel.solvers.dynamic import DYNAMIC_CHORD_STEP, newmark_coefficients
 
@@ -40,7 +40,7 @@ def _profile(order, amplitude_um):
 
 def test_a_set_with_profile_errors_gives_the_same_numbers_beside_sets_of_other_orders():
     """The disc-profile terms of a step are computed once for the batch, up to its highest
-    order (rvmodel.elements._profile_basis): a set's numbers must not depend on that."""
+    order (rvmodel.reducer.elements._profile_basis): a set's numbers must not depend on that."""
     low = _profile(2, 3.0)
     alone = solve_dynamic(low, **FAST)
     *_, beside = solve_dynamic_batch([_profile(5, 1.0), _cam(3.0), low], **FAST)
@@ -58,7 +58,7 @@ def test_more_sets_than_lanes_and_different_operating_points_are_grouped():
 
 
 def _operating(rpm):
-    from rvmodel.parameters import OperatingPoint
+    from rvmodel.reducer.parameters import OperatingPoint
     return OperatingPoint(output_speed_rpm=rpm / 81.0)
 
 
@@ -137,7 +137,7 @@ def test_lockstep_newton_takes_the_steps_newton_solve_takes_in_each_lane(max_ite
 
 
 def test_the_block_window_is_the_shortest_run_round_the_disc_that_holds_every_near_block():
-    from rvmodel.lanes import _BLOCKS, _WINDOWS, PIN_BLOCK
+    from rvmodel.numerics.lanes import _BLOCKS, _WINDOWS, PIN_BLOCK
     rng = np.random.default_rng(7)
     for mask in [1, 2 ** _BLOCKS - 1, 0b1000000001, 0b0110000110] + list(rng.integers(1, 2 ** _BLOCKS, 60)):
         near = {k for k in range(_BLOCKS) if (mask >> k) & 1}
@@ -154,7 +154,7 @@ def test_the_block_window_is_the_shortest_run_round_the_disc_that_holds_every_ne
 def _lane_residual(model, s, q, start, windows=None):
     """residual_lanes at q in every lane (F, K), with the pin windows of start (or the
     windows given); the lanes' offsets are those of s (_newmark_step_inputs)."""
-    from rvmodel.lanes import pin_windows, residual_lanes
+    from rvmodel.numerics.lanes import pin_windows, residual_lanes
     live = np.ones(LANES, np.bool_)
     row_bounds = np.empty((2, 3))
     computed = np.empty((2, 2, LANES), np.int64)
@@ -176,8 +176,8 @@ def test_a_residual_on_the_pin_windows_is_the_residual_on_every_pin():
     """Near the start the windows leave pins out and change nothing but the rounding; a
     point farther than WINDOW_DRIFT from the start, where the start's windows miss pins in
     contact, takes every pin."""
-    from rvmodel.elements import N_PINS, PIN0
-    from rvmodel.lanes import WINDOW_DRIFT
+    from rvmodel.reducer.elements import N_PINS, PIN0
+    from rvmodel.numerics.lanes import WINDOW_DRIFT
     model = _cam(5.0)
     s = _newmark_step_inputs(model, 0.3, [0.0, 1e-9, -1e-9, 2e-9, 0.0, 3e-9, -2e-9, 0.0])
     every_pin = np.zeros((2, 2, LANES), np.int64)

@@ -8,10 +8,10 @@ import pytest
 
 from _analysis_helpers import PATTERN_TYPES, small_scenario
 from rvmodel import run_metrics
-from rvmodel.analysis import local
-from rvmodel.analysis.catalogue import combine_errors, pattern_error_set, pattern_errors
-from rvmodel.analysis.local import LOCAL_COLUMNS, local_sensitivity, local_sensitivity_nominal
-from rvmodel.analysis.runner import evaluate_error_sets
+from rvmodel.study import local
+from rvmodel.study.catalogue import combine_errors, pattern_error_set, pattern_errors
+from rvmodel.study.local import LOCAL_COLUMNS, local_sensitivity, local_sensitivity_nominal
+from rvmodel.study.runner import evaluate_error_sets
 from rvmodel.metrics import ARCSEC_PER_RAD
 
 URAD_PER_ARCSEC = 1e6 / ARCSEC_PER_RAD
@@ -140,8 +140,8 @@ def test_runner_rejects_bad_n_jobs(scenario):
 
 def test_local_study_can_run_at_its_own_resolution():
     """local.steps_per_crank_rev changes the resolution of the stencil runs only."""
-    from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
-    from rvmodel.analysis.local import local_sensitivity
+    from rvmodel.study.scenario import EXAMPLE_SCENARIO, Scenario
+    from rvmodel.study.local import local_sensitivity
     base = {**EXAMPLE_SCENARIO, "solver": {"name": "quasistatic", "steps_per_crank_rev": 8},
             "error_types": {"cam_eccentricity": EXAMPLE_SCENARIO["error_types"]["cam_eccentricity"]}}
     coarse = Scenario.from_dict({**base, "local": {"magnitudes_um": [2.0], "nominal": False}})
@@ -152,7 +152,7 @@ def test_local_study_can_run_at_its_own_resolution():
     a = local_sensitivity(coarse)["te_p2p_arcsec"].iloc[0]
     b = local_sensitivity(finer)["te_p2p_arcsec"].iloc[0]
     from rvmodel import simulate, te_metrics
-    from rvmodel.analysis.catalogue import pattern_error_set
+    from rvmodel.study.catalogue import pattern_error_set
     expected = te_metrics(simulate(pattern_error_set("cam_eccentricity", 2.0), steps_per_crank_rev=16).te)
     assert b == pytest.approx(expected["te_p2p_arcsec"], rel=1e-12)
     assert a != b

@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 
 from rvmodel.cli import main
-from rvmodel.errors import ErrorSet
-from rvmodel.measured import (MeasurementError, read_measurements, unit_error_set, unit_part_tables,
+from rvmodel.reducer.errors import ErrorSet
+from rvmodel.io.measured import (MeasurementError, read_measurements, unit_error_set, unit_part_tables,
                               write_measurements)
 
 REPO = Path(__file__).resolve().parents[1]
@@ -135,8 +135,8 @@ def test_the_shipped_example_is_what_its_script_makes_and_reads_back_its_error_s
     for path in sorted(EXAMPLE.glob("*.csv")):
         assert (tmp_path / path.name).read_bytes() == path.read_bytes(), path.name
     # the tables hold the scenario's error sets to their 1e-4 um rounding
-    from rvmodel.analysis.design import row_error_set, sample_design
-    from rvmodel.analysis.scenario import Scenario
+    from rvmodel.study.design import row_error_set, sample_design
+    from rvmodel.study.scenario import Scenario
     scenario = Scenario.from_yaml(REPO / "examples" / "measured_scenario.yaml").replaced(montecarlo={"n_samples": 8})
     design = sample_design(scenario, "montecarlo")
     measurements = read_measurements(EXAMPLE)
@@ -202,9 +202,9 @@ def test_simulate_a_measured_unit_is_the_run_of_its_error_set(tmp_path, capsys):
     """`rvmodel simulate --measured DIR --unit ID` runs exactly the unit's error set and
     records where it came from."""
     import yaml
-    from rvmodel.measured import unit_errors
-    from rvmodel.outputs import METRICS_SCHEMA
-    from rvmodel.tables import read_table
+    from rvmodel.io.measured import unit_errors
+    from rvmodel.io.outputs import METRICS_SCHEMA
+    from rvmodel.io.tables import read_table
     solver = {"solver": {"name": "quasistatic", "steps_per_crank_rev": 8}}
     (tmp_path / "solver.yaml").write_text(yaml.safe_dump(solver))
     assert main(["simulate", "--measured", str(EXAMPLE), "--unit", "U004", "--config", str(tmp_path / "solver.yaml"),

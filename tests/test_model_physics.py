@@ -1,4 +1,4 @@
-"""Consistency checks of the model (spec section 7), each a real assertion."""
+"""Consistency checks of every element and law of the model, each a real assertion."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 
 from rvmodel import (ErrorSet, OperatingPoint, ReducerParameters, RVGeometry, ContactStiffness, build_model,
                      solve_quasistatic, solve_dynamic, te_metrics, ARCSEC_PER_RAD)
-from rvmodel.elements import N_ELEMENTS, rigid_mechanism_motion, ELEMENT_GROUPS
+from rvmodel.reducer.elements import N_ELEMENTS, rigid_mechanism_motion, ELEMENT_GROUPS
 from rvmodel.solvers.dynamic import PREDICTORS
 
 STEPS = 16  # per crank revolution: enough for these checks, fast

@@ -7,12 +7,13 @@ import pandas as pd
 import pytest
 
 from _analysis_helpers import PATTERN_TYPES, small_scenario
-from rvmodel.analysis import montecarlo, schemas
-from rvmodel.analysis.design import sample_design
-from rvmodel.analysis.local import local_sensitivity
-from rvmodel.analysis.montecarlo import MONTE_CARLO_COLUMNS, monte_carlo_summary
-from rvmodel.analysis.runner import evaluate_design
-from rvmodel.tables import read_table
+from rvmodel.study import montecarlo
+from rvmodel.io import schemas
+from rvmodel.study.design import sample_design
+from rvmodel.study.local import local_sensitivity
+from rvmodel.study.montecarlo import MONTE_CARLO_COLUMNS, monte_carlo_summary
+from rvmodel.study.runner import evaluate_design
+from rvmodel.io.tables import read_table
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +103,7 @@ def test_tables_round_trip_through_the_schemas_byte_identically(tmp_path, scenar
 
 
 def test_limit_yields_per_limit_and_jointly():
-    from rvmodel.analysis.montecarlo import LIMIT_YIELD_COLUMNS, limit_yields
+    from rvmodel.study.montecarlo import LIMIT_YIELD_COLUMNS, limit_yields
     scenario = small_scenario(limits={"te_p2p_arcsec": {"max": 26.0}, "te_rms_arcsec": {"min": 2.0}})
     results = pd.DataFrame({"te_max_abs_arcsec": [140.0, 145.0, 155.0, 130.0, 120.0],
                             "te_p2p_arcsec": [20.0, 25.0, 30.0, 15.0, 10.0],

@@ -7,11 +7,11 @@ import pandas as pd
 import pytest
 
 from _analysis_helpers import PATTERN_TYPES, small_scenario
-from rvmodel.analysis import plots
-from rvmodel.analysis.design import sample_design
-from rvmodel.analysis.local import LOCAL_COLUMNS, local_sensitivity
-from rvmodel.analysis.plots import plot_local_ranking, plot_sensitivity_curves, plot_sobol_ranking, plot_te_distribution
-from rvmodel.analysis.runner import evaluate_design
+from rvmodel.io import plots
+from rvmodel.study.design import sample_design
+from rvmodel.study.local import LOCAL_COLUMNS, local_sensitivity
+from rvmodel.io.plots import plot_local_ranking, plot_sensitivity_curves, plot_sobol_ranking, plot_te_distribution
+from rvmodel.study.runner import evaluate_design
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +84,7 @@ def test_an_unresolved_order_shows_where_aliased_order_says():
 
 
 def test_te_plot_draws_the_resolved_orders(tmp_path):
-    from rvmodel.plotting import plot_te
+    from rvmodel.io.plotting import plot_te
 
     theta = 2 * np.pi * np.arange(1280) / 1280
     path = plot_te(theta, 1e-6 * np.sin(40 * theta) + 1e-8 * np.sin(1560 * theta), tmp_path / "te.png")

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.stats import norm, truncnorm, uniform
 
-from rvmodel.analysis import allocation, rare_event
-from rvmodel.analysis.allocation import allocate, relative_cost, smoothed_probability
-from rvmodel.analysis.rare_event import (equivalent_cpk, form, importance_sampling, probability_interval,
+from rvmodel.methods import allocation, rare_event
+from rvmodel.methods.allocation import allocate, relative_cost, smoothed_probability
+from rvmodel.methods.rare_event import (equivalent_cpk, form, importance_sampling, probability_interval,
                                          to_physical, to_standard)
 
 

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from rvmodel import ErrorSet, ReducerParameters, build_model, solve_quasistatic
-from rvmodel.analysis.catalogue import (CAM_PHASE_READINGS, SECTION_6_TYPES, cam_phase_table, pattern_error_set,
+from rvmodel.study.catalogue import (CAM_PHASE_READINGS, SECTION_6_TYPES, cam_phase_table, pattern_error_set,
                                         pattern_errors)
-from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
-from rvmodel.elements import ELEMENT_GROUPS, N_DOF, PALMGREN, PALMGREN_PER_AXIS
-from rvmodel.parameters import ContactStiffness
+from rvmodel.study.scenario import EXAMPLE_SCENARIO, Scenario
+from rvmodel.reducer.elements import ELEMENT_GROUPS, N_DOF, PALMGREN, PALMGREN_PER_AXIS
+from rvmodel.reducer.parameters import ContactStiffness
 
 from _tangent import assert_tangent_is_the_derivative
 
@@ -224,7 +224,7 @@ def test_parameters_from_config_take_the_readings():
 
 # -- the reproduction table --------------------------------------------------------------------
 def test_the_reproduction_table_runs_every_reading_and_finds_the_closest():
-    from rvmodel.analysis.readings import (READINGS_COLUMNS, closest_readings, reading_combinations,
+    from rvmodel.study.readings import (READINGS_COLUMNS, closest_readings, reading_combinations,
                                            reproduction_markdown, reproduction_table)
     cam = EXAMPLE_SCENARIO["error_types"]["cam_eccentricity"]
     clearance = EXAMPLE_SCENARIO["error_types"]["cam_bore_clearance"]
@@ -237,7 +237,7 @@ def test_the_reproduction_table_runs_every_reading_and_finds_the_closest():
     assert table["default_reading"].sum() == 2
     cam_rows = table[table["error_type"] == "cam_eccentricity"]
     # the default reading's row is the scenario's own local study
-    from rvmodel.analysis.local import local_sensitivity
+    from rvmodel.study.local import local_sensitivity
     own = local_sensitivity(scenario.replaced(local={"magnitudes_um": [4.0], "nominal": False}))
     default = cam_rows[cam_rows["default_reading"]].iloc[0]
     assert default["s_te_max_abs_arcsec_per_um"] == own.iloc[0]["s_te_max_abs_arcsec_per_um"]

@@ -8,13 +8,13 @@ import pandas as pd
 import pytest
 
 from _analysis_helpers import PATTERN_TYPES, small_scenario
-from rvmodel.analysis import report
-from rvmodel.analysis.design import sample_design
-from rvmodel.analysis.globalsa import linear_vs_sobol, sobol_indices
-from rvmodel.analysis.local import NOMINAL_PREFIX, local_sensitivity
-from rvmodel.analysis.montecarlo import monte_carlo_summary
-from rvmodel.analysis.report import local_ranking, scenario_report, sobol_ranking, write_report
-from rvmodel.analysis.runner import evaluate_design
+from rvmodel.study import report
+from rvmodel.study.design import sample_design
+from rvmodel.study.globalsa import linear_vs_sobol, sobol_indices
+from rvmodel.study.local import NOMINAL_PREFIX, local_sensitivity
+from rvmodel.study.montecarlo import monte_carlo_summary
+from rvmodel.study.report import local_ranking, scenario_report, sobol_ranking, write_report
+from rvmodel.study.runner import evaluate_design
 
 
 @pytest.fixture(scope="module")

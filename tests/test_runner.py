@@ -7,7 +7,7 @@ import numpy as np
 
 import rvmodel.simulation
 from rvmodel import ErrorSet
-from rvmodel.analysis.runner import _run_chunk
+from rvmodel.study.runner import _run_chunk
 
 DYNAMIC = dict(solver="dynamic", steps_per_crank_rev=16, run_in_revolutions=0.02, resolution_tolerance_arcsec=None,
                max_refinements=0)

@@ -8,10 +8,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rvmodel.analysis import scenario as scenario_module
-from rvmodel.analysis.catalogue import unit_inputs
-from rvmodel.analysis.design import design_problem, row_error_set, sample_design
-from rvmodel.analysis.scenario import EXAMPLE_SCENARIO, Scenario
+from rvmodel.study import scenario as scenario_module
+from rvmodel.study.catalogue import unit_inputs
+from rvmodel.study.design import design_problem, row_error_set, sample_design
+from rvmodel.study.scenario import EXAMPLE_SCENARIO, Scenario
 
 
 def _with(path, value):

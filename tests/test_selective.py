@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rvmodel.analysis.assignment import assign, block_assignment, brute_force_assignment, objective_key
-from rvmodel.analysis.selective import METRICS, measured_lots, part_responses, selective_assembly
-from rvmodel.measured import Measurements, read_measurements
+from rvmodel.methods.assignment import assign, block_assignment, brute_force_assignment, objective_key
+from rvmodel.study.selective import METRICS, measured_lots, part_responses, selective_assembly
+from rvmodel.io.measured import Measurements, read_measurements
 from rvmodel.simulation import SimulationConfig
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "measured"
@@ -69,7 +69,7 @@ def test_on_a_tiny_lot_the_assignment_equals_brute_force(tiny, objective):
 def test_the_search_beats_random_assembly_on_a_tiny_lot(tiny):
     """The heuristic search, where the exact one is cheap to check it against: no better
     than the optimum (a check of the bookkeeping), better than 90 % of random assemblies."""
-    from rvmodel.analysis.assignment import random_assignment, unit_metrics
+    from rvmodel.methods.assignment import random_assignment, unit_metrics
     base, slot_kinds, _ = tiny
     p2p = METRICS["te_p2p"]
     exact = brute_force_assignment(base, slot_kinds, p2p, "worst")
@@ -87,7 +87,7 @@ def test_assemble_beats_random_assembly_of_the_example_lots(tmp_path, capsys):
     import json
     import shutil
     from rvmodel.cli import main
-    from rvmodel.tables import read_table
+    from rvmodel.io.tables import read_table
     out = tmp_path / "out"
     assert main(["assemble", "--measured", str(EXAMPLE), "--spec-limit-arcsec", "20", "--steps", "8",
                  "--random", "50", "--out", str(out)]) == 0

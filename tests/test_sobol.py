@@ -7,8 +7,8 @@ import pandas as pd
 import pytest
 from SALib.test_functions import Ishigami
 
-from rvmodel.analysis import sobol
-from rvmodel.analysis.sobol import (
+from rvmodel.methods import sobol
+from rvmodel.methods.sobol import (
     analyze,
     convergence_table,
     flag_disagreement,

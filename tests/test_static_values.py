@@ -14,10 +14,10 @@ import pytest
 
 import _reference_model as reference
 from rvmodel import ARCSEC_PER_RAD, ContactStiffness, OperatingPoint, ReducerParameters, RVGeometry, build_model
-from rvmodel.elements import ELEMENT_GROUPS, N_DOF, N_ELEMENTS
-from rvmodel.parameters import BodyInertia, MassEstimateAssumptions, estimate_inertia, STEEL_DENSITY
+from rvmodel.reducer.elements import ELEMENT_GROUPS, N_DOF, N_ELEMENTS
+from rvmodel.reducer.parameters import BodyInertia, MassEstimateAssumptions, estimate_inertia, STEEL_DENSITY
 from rvmodel.solvers import solve_quasistatic, static_equilibrium
-from rvmodel.stiffness import catalogue_stiffness, load_sweep
+from rvmodel.study.stiffness import catalogue_stiffness, load_sweep
 
 RATED = 784.0  # N m
 

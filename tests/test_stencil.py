@@ -5,8 +5,8 @@ import doctest
 import numpy as np
 import pytest
 
-from rvmodel.analysis import stencil
-from rvmodel.analysis.stencil import (
+from rvmodel.methods import stencil
+from rvmodel.methods.stencil import (
     derivative_with_kink_check,
     five_point_derivative,
     five_point_points,

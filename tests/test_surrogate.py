@@ -7,8 +7,8 @@ import openturns as ot
 import pytest
 from scipy.stats import qmc
 
-from rvmodel.analysis import surrogate
-from rvmodel.analysis.surrogate import bootstrap_sobol, chaos_sobol, evaluate_chaos, fit_chaos, select_chaos, validate
+from rvmodel.methods import surrogate
+from rvmodel.methods.surrogate import bootstrap_sobol, chaos_sobol, evaluate_chaos, fit_chaos, select_chaos, validate
 
 A, B = 7.0, 0.1
 

@@ -13,8 +13,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from rvmodel import tables
-from rvmodel.tables import (
+from rvmodel.io import tables
+from rvmodel.io.tables import (
     check_unit_suffixes,
     column_unit,
     package_versions,

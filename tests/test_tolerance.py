@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from rvmodel.analysis import tolerance
-from rvmodel.analysis.tolerance import rss_stack, tolerance_summary, worst_case_stack
+from rvmodel.methods import tolerance
+from rvmodel.methods.tolerance import rss_stack, tolerance_summary, worst_case_stack
 
 
 def test_docstring_examples_run():

@@ -1,4 +1,4 @@
-"""The torsion test and the catalogue's figures read off it (rvmodel.torsion)."""
+"""The torsion test and the catalogue's figures read off it (rvmodel.study.torsion)."""
 
 import doctest
 import json
@@ -9,13 +9,13 @@ import pyarrow.parquet as pq
 import pytest
 
 from rvmodel import ErrorSet, OperatingPoint, RVGeometry, build_model
-from rvmodel import torsion as torsion_module
+from rvmodel.study import torsion as torsion_module
 from rvmodel.cli import main
 from rvmodel.metrics import ARCSEC_PER_RAD
 from rvmodel.solvers import torsion as torsion_solver
 from rvmodel.solvers.torsion import solve_torsion, torsion_load_path
-from rvmodel.stiffness import catalogue_stiffness, load_sweep
-from rvmodel.torsion import (TorsionSettings, branch_labels, hysteresis_loss, lost_motion, mid_line_twist,
+from rvmodel.study.stiffness import catalogue_stiffness, load_sweep
+from rvmodel.study.torsion import (TorsionSettings, branch_labels, hysteresis_loss, lost_motion, mid_line_twist,
                              torsion_figures)
 
 RATED = 784.0

@@ -8,8 +8,8 @@ from dataclasses import fields
 
 import pytest
 
-from rvmodel.geometry import RVGeometry, inverse_involute
-from rvmodel.parameters import BodyInertia, ContactStiffness, OperatingPoint, ReducerParameters
+from rvmodel.reducer.geometry import RVGeometry, inverse_involute
+from rvmodel.reducer.parameters import BodyInertia, ContactStiffness, OperatingPoint, ReducerParameters
 from rvmodel.simulation import SimulationConfig, load_simulation_config, run_metrics_batch, simulate
 
 
@@ -40,8 +40,8 @@ def test_damping_ratio_must_not_be_negative():
 
 
 def test_source_readings_are_named():
-    from rvmodel.elements import CLEARANCE_SHAPES
-    from rvmodel.parameters import PALMGREN_READINGS
+    from rvmodel.reducer.elements import CLEARANCE_SHAPES
+    from rvmodel.reducer.parameters import PALMGREN_READINGS
     with pytest.raises(ValueError, match=exactly(f"parameters.clearance_shape: expected one of "
                                                  f"{list(CLEARANCE_SHAPES)}, got 'square'")):
         ReducerParameters(clearance_shape="square")

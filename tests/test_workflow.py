@@ -83,7 +83,7 @@ def outputs(workdir: Path, name: str = "tiny") -> dict[str, Path]:
 
 
 def expected_schema(table: str, scenario):
-    from rvmodel.analysis import schemas
+    from rvmodel.io import schemas
 
     name = {"design_sobol": "DESIGN_SCHEMA", "design_montecarlo": "DESIGN_SCHEMA",
             "results_sobol": "RESULTS_SCHEMA", "results_montecarlo": "RESULTS_SCHEMA", "local": "LOCAL_SCHEMA",
@@ -111,8 +111,8 @@ def clean_run(tmp_path_factory):
 
 
 def test_clean_run_produces_every_output_with_its_schema(clean_run):
-    from rvmodel.analysis.scenario import Scenario
-    from rvmodel.tables import read_table
+    from rvmodel.study.scenario import Scenario
+    from rvmodel.io.tables import read_table
 
     root, _, _, _ = clean_run
     scenario = Scenario.from_yaml(root / "results" / "tiny" / "scenario.yaml")
@@ -149,10 +149,10 @@ def test_workflow_numbers_equal_the_in_process_api(clean_run):
     import pandas as pd
 
     from rvmodel import run_metrics
-    from rvmodel.analysis.design import row_error_set
-    from rvmodel.analysis.local import local_sensitivity
-    from rvmodel.analysis.scenario import Scenario
-    from rvmodel.tables import read_table
+    from rvmodel.study.design import row_error_set
+    from rvmodel.study.local import local_sensitivity
+    from rvmodel.study.scenario import Scenario
+    from rvmodel.io.tables import read_table
 
     root, _, _, _ = clean_run
     base = root / "results" / "tiny"

@@ -38,7 +38,7 @@ tolerance at any recorded angle; else the halving goes on, up to
 the result's options say which time step it took and why.
 
 Lockstep.  Every integration runs ``LANES`` error sets at once, one per SIMD
-lane (:mod:`rvmodel.lanes`; :func:`solve_dynamic_batch` groups the models, and
+lane (:mod:`rvmodel.numerics.lanes`; :func:`solve_dynamic_batch` groups the models, and
 a single model is a batch with idle lanes).  Each set still takes its own
 Newton steps, time steps and refinements, and its result does not depend on
 the sets beside it; ``options["steps_solved_alone"]`` counts the time steps at
@@ -52,19 +52,19 @@ import math
 
 import numpy as np
 
-from .._jit import kernel, slp_vectorization, LANES, lanes_of
-from .._jit_cache import ensure_kernels_cached
+from rvmodel.numerics.jit import kernel, slp_vectorization, LANES, lanes_of
+from rvmodel.numerics.cache import ensure_kernels_cached
 
-from ..assembly import Elements, Newmark, System, reduced_masses
-from ..newton import NewtonControls, newton_workspace
-from ..elements import (CARRIER_BEARING, CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0,
+from rvmodel.numerics.assembly import Elements, Newmark, System, reduced_masses
+from rvmodel.numerics.newton import NewtonControls, newton_workspace
+from rvmodel.reducer.elements import (CARRIER_BEARING, CARRIER_DOFS, N_DOF, N_ELEMENTS, N_PIN_CONTACTS, PIN0,
                         element_geometry_and_rates, element_geometry_lanes, nominal_acceleration,
                         scatter_pin_rows)
-from ..lanes import LaneOffsets, lanes_workspace, newton_solve_lanes
-from ..model import ReducerModel
-from .quasistatic import output_angles, static_equilibrium
-from ..metrics import ARCSEC_PER_RAD
-from .result import SolverResult, ConvergenceError, MOTION_UNSTABLE, RESOLUTION_UNCONVERGED
+from rvmodel.numerics.lanes import LaneOffsets, lanes_workspace, newton_solve_lanes
+from rvmodel.reducer.model import ReducerModel
+from rvmodel.solvers.quasistatic import output_angles, static_equilibrium
+from rvmodel.metrics import ARCSEC_PER_RAD
+from rvmodel.solvers.result import SolverResult, ConvergenceError, MOTION_UNSTABLE, RESOLUTION_UNCONVERGED
 
 __all__ = ["solve_dynamic", "solve_dynamic_batch", "DEFAULT_DYNAMIC_STEPS", "PREDICTORS", "newmark_coefficients", "te_spike",
            "check_dynamic_options"]
@@ -95,7 +95,7 @@ def newmark_coefficients(numerical_damping: float) -> tuple[float, float]:
 
 @kernel(inline="always")
 def _newmark_predictor(alive, q, v, a, a_nom, c0, c1, dt, gamma, beta, q_prev, acc_const, vel_const):
-    """The Newmark predictor of one time step in every ``alive`` lane (:mod:`rvmodel.lanes`
+    """The Newmark predictor of one time step in every ``alive`` lane (:mod:`rvmodel.numerics.lanes`
     layout, (n, L)): q moves to q + dt v + dt^2 / 2 a, and the constants of the step's
     acceleration (c0 q + acc_const) and velocity (c1 q + vel_const) are set; the old q is
     kept in q_prev."""
@@ -144,7 +144,7 @@ def _newmark_sweep(live, theta0, dtheta, n_steps, record_offset, record_every, q
                    extrapolate, geo,
                    planet_directions, disc_directions, pin_directions, err_vectors, err_pins, profile,
                    profile_orders, system, lane_clearance, controls, q_out, iterations, residuals, te_steps, failed):
-    """Integrate the ``live`` lanes of a batch (:mod:`rvmodel.lanes`) in lockstep.
+    """Integrate the ``live`` lanes of a batch (:mod:`rvmodel.numerics.lanes`) in lockstep.
 
     q0, v0, a0 (n, L): the start of every lane; err_vectors, err_pins, profile,
     profile_orders, lane_clearance: the lanes' errors, one per lane on the first axis.
@@ -355,7 +355,7 @@ def solve_dynamic_batch(models: list[ReducerModel], *, steps_per_crank_rev: int 
     :class:`SolverResult` or the :class:`ConvergenceError` that solve_dynamic raises.
 
     Models that differ only in their errors (the error sets of a tolerance study) are
-    integrated ``LANES`` at a time, in lockstep on SIMD lanes (:mod:`rvmodel.lanes`);
+    integrated ``LANES`` at a time, in lockstep on SIMD lanes (:mod:`rvmodel.numerics.lanes`);
     each still takes its own Newton steps and its own refinements, and its result is
     the one :func:`solve_dynamic` gives it, bit for bit, whatever the models beside it.
     Options as for :func:`solve_dynamic`.
@@ -598,7 +598,7 @@ def _integrate(models: list[ReducerModel], n: int, n_run_in: int, substeps: int,
     failed = np.empty((4, LANES))
     t = lead.table
     p = lead.parameters
-    with slp_vectorization():  # the lockstep kernels need it (rvmodel/_jit.py); compiled once
+    with slp_vectorization():  # the lockstep kernels need it (rvmodel/numerics/jit.py); compiled once
         _newmark_sweep(
             live, theta0, dtheta, (n_run_in + n - 1) * substeps, n_run_in * substeps, substeps, q0, v0, a0,
             lead.carrier_speed, gamma, beta, extrapolate, lead.geo, lead.planet_directions, lead.disc_directions,

@@ -1,5 +1,5 @@
 """Quasi-static solver: static equilibrium F_int(q, theta_c) = F_ext at each
-output angle, continued from the previous angle (spec section 4).
+output angle, continued from the previous angle (docs/model.md, "Quasi-static solver").
 
 The static problem is convex (every force law is monotone), so its solution
 is unique; continuation only supplies Newton's start.  At the first angle the
@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import kernel
+from rvmodel.numerics.jit import kernel
 
-from ..assembly import Elements, Newmark, System, statics
-from ..newton import NewtonControls, newton_solve, newton_workspace, NEWTON_CONVERGED
-from ..elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, VECTOR, LINEAR, element_geometry, gather_pin_rows
-from ..model import ReducerModel
-from .result import SolverResult, ConvergenceError
+from rvmodel.numerics.assembly import Elements, Newmark, System, statics
+from rvmodel.numerics.newton import NewtonControls, newton_solve, newton_workspace, NEWTON_CONVERGED
+from rvmodel.reducer.elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, VECTOR, LINEAR, element_geometry, gather_pin_rows
+from rvmodel.reducer.model import ReducerModel
+from rvmodel.solvers.result import SolverResult, ConvergenceError
 
-__all__ = ["solve_quasistatic", "static_equilibrium", "output_angles", "DEFAULT_QUASISTATIC_STEPS"]
+__all__ = ["solve_quasistatic", "static_equilibrium", "static_newton", "output_angles", "DEFAULT_QUASISTATIC_STEPS"]
 
 # Per crank revolution.  The convergence study (benchmarks/convergence.py) puts max |TE|
 # within 2e-4 of the doubled resolution from 16 on; finite-difference sensitivities want
@@ -59,13 +59,16 @@ def _bilateral_start(model: ReducerModel, A, b, f_ext) -> np.ndarray:
 
 
 def _static_system(model, f_ext):
-    """The :class:`~rvmodel.assembly.System` of a static solve under load f_ext (no damping)."""
+    """The :class:`~rvmodel.numerics.assembly.System` of a static solve under load f_ext (no damping)."""
     p = model.parameters
     return System(model.mass, f_ext, model.table.arrays(), model.regularisation, model.length_scale, p.damping_ratio,
                   p.damping_ramp_depth)
 
 
-def _newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
+def static_newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
+    """Newton's iteration for the static equilibrium under load ``f_ext`` at the geometry ``A, b``,
+    from ``q`` (updated in place).  Returns (status, iterations, residual norm) as
+    :func:`~rvmodel.numerics.newton.newton_solve` does; the torsion test calls it along its load path."""
     pins = gather_pin_rows(A, b)
     # no rates: A, b stand in for A', b', which are not read without damping
     return newton_solve(q, _static_system(model, f_ext), statics(N_DOF),
@@ -85,7 +88,7 @@ def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray
     f_ext = model.load if f_ext is None else f_ext
     if q_guess is not None:
         q = q_guess.astype(float).copy()
-        status, iters, res = _newton(model, q, A, b, f_ext, xtol, ftol, max_iter)
+        status, iters, res = static_newton(model, q, A, b, f_ext, xtol, ftol, max_iter)
         if status != NEWTON_CONVERGED:
             raise ConvergenceError("quasistatic", 0, theta_c, status, res)
         return q, iters
@@ -95,7 +98,7 @@ def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray
         stage_load = f_ext * (stage / load_ramp_steps)
         if q is None:
             q = _bilateral_start(model, A, b, stage_load)
-        status, iters, res = _newton(model, q, A, b, stage_load, xtol, ftol, max_iter)
+        status, iters, res = static_newton(model, q, A, b, stage_load, xtol, ftol, max_iter)
         total += iters
         if status != NEWTON_CONVERGED:
             raise ConvergenceError("quasistatic", 0, theta_c, status, res)
@@ -142,7 +145,7 @@ def solve_quasistatic(model: ReducerModel, *, steps_per_crank_rev: int = DEFAULT
 
     Parameters
     ----------
-    model : the reducer model (:func:`rvmodel.model.build_model`)
+    model : the reducer model (:func:`rvmodel.reducer.model.build_model`)
     steps_per_crank_rev : angular resolution; one output revolution is 40 crank revolutions
     xtol : Newton step tolerance (m; rotations times 0.05 m)
     ftol : residual tolerance (N; torques divided by 0.05 m)

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..metrics import ARCSEC_PER_RAD
-from ..elements import N_ELEMENTS, ELEMENT_GROUPS, DOF_NAMES, CARRIER_DOFS
+from rvmodel.metrics import ARCSEC_PER_RAD
+from rvmodel.reducer.elements import N_ELEMENTS, ELEMENT_GROUPS, DOF_NAMES, CARRIER_DOFS
 
 __all__ = ["SolverResult", "ConvergenceError", "NEWTON_STATUS"]
 
@@ -65,7 +65,7 @@ class SolverResult:
     q : DOF deviations (steps, 20), SI (m, rad); column names in ``dof_names``
     newton_iterations, residual_norm : per step convergence record
     steps_per_crank_rev : resolution
-    model : the :class:`~rvmodel.model.ReducerModel` solved
+    model : the :class:`~rvmodel.reducer.model.ReducerModel` solved
     """
 
     solver: str
@@ -84,7 +84,7 @@ class SolverResult:
     def te(self) -> np.ndarray:
         """Output transmission error TE(t) (rad), positive ahead of the theoretical output: the
         carrier's u_ca, less the carrier's torsion under the load where the parameters have
-        one (:meth:`rvmodel.model.ReducerModel.output_twist`)."""
+        one (:meth:`rvmodel.reducer.model.ReducerModel.output_twist`)."""
         return self.model.output_twist(self.q[:, CARRIER_DOFS[2]])
 
     def element_forces(self, group: str | None = None) -> np.ndarray:

@@ -8,16 +8,16 @@ the static equilibrium is solved by the quasi-static solver's Newton iteration
 (:func:`rvmodel.solvers.quasistatic.static_equilibrium`), started from the point
 before: the path is followed by continuation, exactly as the quasi-static solver
 follows the output angle.  The figures the catalogue reads off the curve are in
-:mod:`rvmodel.torsion`.
+:mod:`rvmodel.study.torsion`.
 
 Without friction every force law is monotone and the static problem convex, so the
 twist is a function of the torque alone: the loading and unloading branches
 coincide and the hysteresis loss is zero (docs/model.md, "The torsion test").
 
 Signs.  The torque is a load torque in the sense of
-:attr:`rvmodel.parameters.OperatingPoint.load_torque` (positive loads the drive
+:attr:`rvmodel.reducer.parameters.OperatingPoint.load_torque` (positive loads the drive
 flanks) and the twist is the carrier's wind-up in the torque's sense, -u_ca, so
-that twist and torque have one sign, as in :func:`rvmodel.stiffness.load_sweep`.
+that twist and torque have one sign, as in :func:`rvmodel.study.stiffness.load_sweep`.
 """
 
 from __future__ import annotations
@@ -26,12 +26,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..elements import CARRIER_DOFS, N_DOF
-from ..torsion import LOST_MOTION_FRACTION
-from ..model import ReducerModel
-from .quasistatic import _newton
-from .result import ConvergenceError
-from ..newton import NEWTON_CONVERGED
+from rvmodel.reducer.elements import CARRIER_DOFS, N_DOF
+from rvmodel.study.torsion import LOST_MOTION_FRACTION
+from rvmodel.reducer.model import ReducerModel
+from rvmodel.solvers.quasistatic import static_newton
+from rvmodel.solvers.result import ConvergenceError
+from rvmodel.numerics.newton import NEWTON_CONVERGED
 
 __all__ = ["TorsionResult", "solve_torsion", "torsion_load_path", "DEFAULT_POINTS_PER_QUARTER"]
 
@@ -93,7 +93,7 @@ class TorsionResult:
     @property
     def mean_twist(self) -> np.ndarray:
         """The twist at each point averaged over the output angles (rad): for angles evenly
-        over a revolution, the mean wind-up that :func:`rvmodel.stiffness.load_sweep` reads."""
+        over a revolution, the mean wind-up that :func:`rvmodel.study.stiffness.load_sweep` reads."""
         return self.twist.mean(axis=0)
 
 
@@ -116,7 +116,7 @@ def solve_torsion(model: ReducerModel, torques, output_angles_deg=0.0, *, xtol: 
 
     Parameters
     ----------
-    model : the reducer model (:func:`rvmodel.model.build_model`); its errors and
+    model : the reducer model (:func:`rvmodel.reducer.model.build_model`); its errors and
         parameters are used, its operating load is replaced by the path
     torques : the load path (N m), e.g. :func:`torsion_load_path`
     output_angles_deg : the output angle(s) at which the input is locked
@@ -158,7 +158,7 @@ def _continue(model, q, A, b, direction, start, end, theta, xtol, ftol, max_iter
         total = 0
         for k in range(1, pieces + 1):
             torque = start + (end - start) * k / pieces
-            status, iters, res = _newton(model, trial, A, b, torque * direction, xtol, ftol, max_iter)
+            status, iters, res = static_newton(model, trial, A, b, torque * direction, xtol, ftol, max_iter)
             total += iters
             if status != NEWTON_CONVERGED:
                 break

@@ -80,8 +80,8 @@ OPTIONAL_SECTIONS = ("surrogate", "rare_event", "allocation")
 
 
 def _load_scenarios():
-    from rvmodel.analysis.scenario import Scenario
-    from rvmodel.validation import read_yaml
+    from rvmodel.study.scenario import Scenario
+    from rvmodel.io.validation import read_yaml
 
     scenarios = {}
     for name in config["scenarios"]:
@@ -166,7 +166,7 @@ def design_rows(name, kind):
     scenario = SCENARIOS[name]
     if kind == "montecarlo":
         return int(scenario.n_montecarlo)
-    from rvmodel.analysis.design import design_problem
+    from rvmodel.study.design import design_problem
 
     problem = design_problem(scenario)
     groups = problem.get("groups")
@@ -251,7 +251,7 @@ MEASURED = config.get("measured")
 def _measured_setup():
     """The data set's directory and simulation config, both validated at parse time, so a
     bad table stops the workflow before any job (file, row and column named)."""
-    from rvmodel.measured import read_measurements
+    from rvmodel.io.measured import read_measurements
     from rvmodel.simulation import SimulationConfig
 
     folder = Path(MEASURED["dir"])

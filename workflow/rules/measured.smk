@@ -8,7 +8,7 @@ if MEASURED:
     MEASURED_TABLES = sorted(str(p) for p in MEASURED_DIR.iterdir() if p.suffix in (".csv", ".parquet"))
 
     rule measured_units:
-        """TE metrics of every unit of the assembly table (rvmodel.measured.units_table)."""
+        """TE metrics of every unit of the assembly table (rvmodel.io.measured.units_table)."""
         input:
             MEASURED_TABLES,
         output:
@@ -27,7 +27,7 @@ if MEASURED:
 
     rule measured_assemble:
         """Selective assembly of the data set's lots against random assembly
-        (rvmodel.analysis.selective)."""
+        (rvmodel.study.selective)."""
         input:
             MEASURED_TABLES,
         output:

@@ -3,7 +3,7 @@
 
 
 rule plot:
-    """One figure of a scenario, drawn by rvmodel.analysis.plots."""
+    """One figure of a scenario, drawn by rvmodel.io.plots."""
     input:
         unpack(plot_inputs),
     output:

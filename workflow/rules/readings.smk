@@ -1,6 +1,6 @@
 # The source study under each of its open readings (cam phase table, dead-zone
 # shape, Palmgren reading): its local sensitivities side by side with the
-# values the source states (rvmodel.analysis.readings).
+# values the source states (rvmodel.study.readings).
 
 
 rule source_readings:

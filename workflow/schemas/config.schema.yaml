@@ -4,7 +4,7 @@ description: >
   config/full.yaml): which scenarios to run, how to split and parallelise the
   work, where files go.  What a scenario contains is checked against
   workflow/schemas/scenario.schema.yaml and then by
-  rvmodel.analysis.scenario.Scenario.
+  rvmodel.study.scenario.Scenario.
 type: object
 additionalProperties: false
 required: [scenarios]

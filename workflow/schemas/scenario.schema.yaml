@@ -3,7 +3,7 @@ description: >
   Basic structure of a tolerance scenario (config/scenarios/*.yaml) after the
   workflow's scenario_overrides are merged in.  Checked at parse time so that
   a malformed scenario fails before any job runs; the full check (power-of-two
-  n_base, distribution bounds, ...) is rvmodel.analysis.scenario.Scenario's.
+  n_base, distribution bounds, ...) is rvmodel.study.scenario.Scenario's.
 type: object
 additionalProperties: false
 required: [error_types]
@@ -55,7 +55,7 @@ properties:
     description: >
       Metric column (unit in its name) -> {min, max}, in that unit; with
       spec_metric/spec_limit_arcsec, the scenario's limits.  The column names
-      are checked by rvmodel (rvmodel.analysis.runner.LIMIT_METRICS).
+      are checked by rvmodel (rvmodel.study.runner.LIMIT_METRICS).
     type: object
     additionalProperties:
       type: object
@@ -64,7 +64,7 @@ properties:
       properties:
         min: {type: number}
         max: {type: number}
-  surrogate: {type: object}     # fields: rvmodel.analysis.scenario.DECIDE_DEFAULTS
+  surrogate: {type: object}     # fields: rvmodel.study.scenario.DECIDE_DEFAULTS
   rare_event: {type: object}
   allocation: {type: object}
   cam_missing_phase_deg: {type: number}

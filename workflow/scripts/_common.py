@@ -51,8 +51,8 @@ def start(snakemake) -> logging.Logger:
 
 def load_scenario(path, name):
     """The resolved scenario written by rule resolve_scenario."""
-    from rvmodel.analysis.scenario import Scenario
-    from rvmodel.validation import read_yaml
+    from rvmodel.study.scenario import Scenario
+    from rvmodel.io.validation import read_yaml
 
     return Scenario.from_dict(read_yaml(path, "scenario"), name=name)
 
@@ -65,7 +65,7 @@ def schema(obj, scenario):
 def metadata(scenario, kind=None, **extra) -> dict:
     """Provenance stored in every table: rvmodel's table_metadata (scenario name, hash,
     content, seed and size of ``kind``) plus ``extra`` as ``rvmodel.<key>``."""
-    from rvmodel.analysis.schemas import table_metadata
+    from rvmodel.io.schemas import table_metadata
 
     meta = table_metadata(scenario, kind)
     meta.update({f"rvmodel.{key}": value for key, value in extra.items()})

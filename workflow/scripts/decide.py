@@ -1,4 +1,4 @@
-"""Rules surrogate, rare_event and allocation: rvmodel.analysis.decide on one scenario."""
+"""Rules surrogate, rare_event and allocation: rvmodel.study.decide on one scenario."""
 
 import sys
 
@@ -8,8 +8,10 @@ from _common import cap_threads, load_scenario, metadata, schema, start  # noqa:
 cap_threads()
 log = start(snakemake)  # noqa: F821
 
-from rvmodel.analysis import decide, schemas  # noqa: E402
-from rvmodel.tables import read_table, write_table  # noqa: E402
+from rvmodel.study import decide  # noqa: E402
+
+from rvmodel.io import schemas
+from rvmodel.io.tables import read_table, write_table  # noqa: E402
 
 rule = snakemake.rule  # noqa: F821
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
@@ -39,7 +41,7 @@ elif rule == "rare_event":
                 metadata(scenario, "montecarlo", surrogate_validation=table.to_dict(orient="records")))
     log.info("rare event: ppm %s, CoV %s", result["out_of_spec_ppm"].round(3).tolist(), result["cov"].round(3).tolist())
 elif rule == "allocation":
-    from rvmodel.analysis.runner import evaluate_design
+    from rvmodel.study.runner import evaluate_design
 
     design = decide.allocation_design(scenario)
     results = evaluate_design(scenario, design, n_jobs=snakemake.threads)  # noqa: F821

@@ -10,8 +10,8 @@ log = start(snakemake)  # noqa: F821
 
 import pandas as pd  # noqa: E402
 
-from rvmodel.analysis import schemas  # noqa: E402
-from rvmodel.tables import read_table, write_table  # noqa: E402
+from rvmodel.io import schemas  # noqa: E402
+from rvmodel.io.tables import read_table, write_table  # noqa: E402
 
 kind = snakemake.wildcards.kind  # noqa: F821
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821

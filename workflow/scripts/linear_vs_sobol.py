@@ -8,9 +8,9 @@ from _common import cap_threads, load_scenario, metadata, schema, start  # noqa:
 cap_threads()
 log = start(snakemake)  # noqa: F821
 
-from rvmodel.analysis import schemas  # noqa: E402
-from rvmodel.analysis.globalsa import linear_vs_sobol  # noqa: E402
-from rvmodel.tables import read_table, write_table  # noqa: E402
+from rvmodel.io import schemas  # noqa: E402
+from rvmodel.study.globalsa import linear_vs_sobol  # noqa: E402
+from rvmodel.io.tables import read_table, write_table  # noqa: E402
 
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
 local_table, _ = read_table(snakemake.input.local)  # noqa: F821

@@ -8,9 +8,9 @@ from _common import cap_threads, load_scenario, metadata, schema, start  # noqa:
 cap_threads()
 log = start(snakemake)  # noqa: F821
 
-from rvmodel.analysis import schemas  # noqa: E402
-from rvmodel.analysis.local import local_sensitivity  # noqa: E402
-from rvmodel.tables import write_table  # noqa: E402
+from rvmodel.io import schemas  # noqa: E402
+from rvmodel.study.local import local_sensitivity  # noqa: E402
+from rvmodel.io.tables import write_table  # noqa: E402
 
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
 table = local_sensitivity(scenario, n_jobs=snakemake.threads, progress=False)  # noqa: F821

@@ -10,9 +10,9 @@ from _common import cap_threads, start  # noqa: E402
 cap_threads()
 log = start(snakemake)  # noqa: F821
 
-from rvmodel.measured import read_measurements, units_schema, units_table  # noqa: E402
+from rvmodel.io.measured import read_measurements, units_schema, units_table  # noqa: E402
 from rvmodel.simulation import SimulationConfig  # noqa: E402
-from rvmodel.tables import scenario_hash, write_table  # noqa: E402
+from rvmodel.io.tables import scenario_hash, write_table  # noqa: E402
 
 POOL_MIN_UNITS = 500  # measured: 100 units ran in 14 s in one process, 33 s with 2 loky workers
 
@@ -29,7 +29,7 @@ if snakemake.rule == "measured_units":  # noqa: F821
     write_table(table, snakemake.output[0], units_schema(), meta)  # noqa: F821
     log.info("%d measured units", len(table))
 else:
-    from rvmodel.analysis.selective import selective_assembly, write_selective
+    from rvmodel.study.selective import selective_assembly, write_selective
 
     limit = float(settings["spec_limit_arcsec"])
     result = selective_assembly(measurements, config, limit, metric=settings.get("spec_metric", "te_p2p"),

@@ -1,4 +1,4 @@
-"""Rule plot: one figure of a scenario ({plot}), drawn by rvmodel.analysis.plots."""
+"""Rule plot: one figure of a scenario ({plot}), drawn by rvmodel.io.plots."""
 
 import sys
 
@@ -12,8 +12,8 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 
-from rvmodel.analysis import plots  # noqa: E402
-from rvmodel.tables import read_table  # noqa: E402
+from rvmodel.io import plots  # noqa: E402
+from rvmodel.io.tables import read_table  # noqa: E402
 
 figure = snakemake.wildcards.plot  # noqa: F821
 inputs = snakemake.input  # noqa: F821

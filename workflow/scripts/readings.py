@@ -9,9 +9,9 @@ from _common import cap_threads, load_scenario, metadata, start  # noqa: E402
 cap_threads()
 log = start(snakemake)  # noqa: F821
 
-from rvmodel.analysis import schemas  # noqa: E402
-from rvmodel.analysis.readings import closest_readings, reproduction_markdown, reproduction_table  # noqa: E402
-from rvmodel.tables import atomic_write, write_table  # noqa: E402
+from rvmodel.io import schemas  # noqa: E402
+from rvmodel.study.readings import closest_readings, reproduction_markdown, reproduction_table  # noqa: E402
+from rvmodel.io.tables import atomic_write, write_table  # noqa: E402
 
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
 magnitude = scenario.compare_readings_um

@@ -1,4 +1,4 @@
-"""Rule report: the Markdown summary of one scenario, assembled by rvmodel.analysis.report."""
+"""Rule report: the Markdown summary of one scenario, assembled by rvmodel.study.report."""
 
 import sys
 
@@ -10,9 +10,9 @@ log = start(snakemake)  # noqa: F821
 
 import os  # noqa: E402
 
-from rvmodel.analysis.decide import report_sections  # noqa: E402
-from rvmodel.analysis.report import scenario_report, write_report  # noqa: E402
-from rvmodel.tables import read_table  # noqa: E402
+from rvmodel.study.decide import report_sections  # noqa: E402
+from rvmodel.study.report import scenario_report, write_report  # noqa: E402
+from rvmodel.io.tables import read_table  # noqa: E402
 
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
 out = snakemake.output[0]  # noqa: F821

@@ -10,8 +10,8 @@ log = start(snakemake)  # noqa: F821
 
 import yaml  # noqa: E402
 
-from rvmodel.analysis.scenario import Scenario  # noqa: E402
-from rvmodel.tables import atomic_write  # noqa: E402
+from rvmodel.study.scenario import Scenario  # noqa: E402
+from rvmodel.io.tables import atomic_write  # noqa: E402
 
 name = snakemake.wildcards.scenario  # noqa: F821
 scenario = Scenario.from_dict(snakemake.params.scenario, name=name)  # noqa: F821  (validates again)

@@ -8,9 +8,9 @@ from _common import cap_threads, load_scenario, metadata, schema, seed_of, start
 cap_threads()
 log = start(snakemake)  # noqa: F821
 
-from rvmodel.analysis import schemas  # noqa: E402
-from rvmodel.analysis.design import sample_design  # noqa: E402
-from rvmodel.tables import write_table  # noqa: E402
+from rvmodel.io import schemas  # noqa: E402
+from rvmodel.study.design import sample_design  # noqa: E402
+from rvmodel.io.tables import write_table  # noqa: E402
 
 kind = snakemake.wildcards.kind  # noqa: F821
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821

@@ -8,9 +8,9 @@ from _common import cap_threads, load_scenario, metadata, schema, start  # noqa:
 cap_threads()
 log = start(snakemake)  # noqa: F821
 
-from rvmodel.analysis import schemas  # noqa: E402
-from rvmodel.analysis.runner import evaluate_design  # noqa: E402
-from rvmodel.tables import read_table, write_table  # noqa: E402
+from rvmodel.io import schemas  # noqa: E402
+from rvmodel.study.runner import evaluate_design  # noqa: E402
+from rvmodel.io.tables import read_table, write_table  # noqa: E402
 
 kind = snakemake.wildcards.kind  # noqa: F821
 chunk = int(snakemake.wildcards.chunk)  # noqa: F821

@@ -8,9 +8,9 @@ from _common import cap_threads, load_scenario, metadata, schema, start  # noqa:
 cap_threads()
 log = start(snakemake)  # noqa: F821
 
-from rvmodel.analysis import schemas  # noqa: E402
-from rvmodel.analysis.globalsa import sobol_indices  # noqa: E402
-from rvmodel.tables import read_table, write_table  # noqa: E402
+from rvmodel.io import schemas  # noqa: E402
+from rvmodel.study.globalsa import sobol_indices  # noqa: E402
+from rvmodel.io.tables import read_table, write_table  # noqa: E402
 
 scenario = load_scenario(snakemake.input.scenario, snakemake.wildcards.scenario)  # noqa: F821
 design, _ = read_table(snakemake.input.design)  # noqa: F821

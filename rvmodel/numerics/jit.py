@@ -1,0 +1,128 @@
+"""How the compiled kernels are compiled, in one place.
+
+``kernel`` is ``numba.njit`` with the on-disk cache and numpy's error model:
+a float division by zero gives inf or nan (which the Newton loop's finiteness
+checks catch) instead of a Python ZeroDivisionError.  The Python error model
+puts a branch before every division, and that branch stops LLVM from
+vectorising the loops over the pins.
+
+``FAST`` are the fast-math flags of the assembly loops: reassociation (so that
+sums over pins vectorise) and fused multiply-add; NaN and infinity keep their
+IEEE meaning.
+
+``high_word`` and ``from_high_word`` read the upper 32 bits of a float64 (sign,
+exponent and the top 20 bits of the mantissa) as an int32, and make a float64 of
+an int32 upper word with a zero lower word: bit operations, for the initial guess
+of :func:`rvmodel.reducer.laws.inverse_root18`.  Only 32-bit integers take part, because
+only they convert to and from float64 on SIMD lanes without AVX-512: with 64-bit
+words (a conversion of the whole bit pattern) the pin loop left its SIMD lanes for
+four scalar conversions each way per vector of pins on an AVX2 machine.
+
+``unsigned_index`` makes an array index unsigned.  numba tests a signed index
+for a negative value (to count it from the end); where the index is not the loop
+counter itself (the pins of disc j are columns 40 j + k), LLVM cannot see through
+that test, and a loop over the pins is either not vectorised at all (the
+geometry's loops were scalar code) or loads its arrays element by element (the pin
+contacts' loop over a window).  An unsigned index has no such test.
+
+SLP vectorisation.  The lockstep kernels (:mod:`rvmodel.numerics.lanes`) work on vectors
+of one value per error set, written as short loops that LLVM unrolls; only its
+SLP ("superword") vectoriser packs those into SIMD registers, and numba leaves
+it off.  :func:`slp_vectorization` turns it on for what is compiled inside it:
+the dynamic solver's lockstep sweep (2x faster with it).  The one-set kernels
+are compiled without it (it made the quasi-static solver 8-11 % slower): the
+warm-up (:mod:`rvmodel.numerics.warmup`) compiles them first, outside.
+
+Loop interleaving.  LLVM's loop vectoriser runs several vectors of a loop per
+iteration (independent chains in flight) only in loops whose cost is below
+``-small-loop-cost`` (20).  The pins' loops are far above it, and ran one vector
+of 4 pins at a time: the roots' loop one chain of some thirty dependent
+operations.  Inside :func:`slp_vectorization` the limit is 500: LLVM then runs
+the roots' loop four vectors at a time and leaves the force loops at one.  What
+a window leaves over, up to 12 pins, gets a vector loop of its own
+(``-epilogue-vectorization-force-VF=4``), not scalar iterations.  A stand-alone
+pin window (24 or 28 pins): 0.89-0.91x the time without the tangent,
+0.96-0.97x with it; the dynamic batch 0.95-0.96x on the tight Monte Carlo sets
+and 0.97x on the cam case, with bit-identical results (A/B, docs/model.md).
+Forcing two vectors in every loop (``-force-vector-interleave=2``) slowed the
+tangent's loop and windows of 28 pins: 0.97-0.99x.  These are process-wide
+LLVM options: set on entry, LLVM's defaults restored on exit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+
+import numba
+import numpy as np
+import llvmlite.binding as llvm
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+from numba.np.unsafe.ndarray import to_fixed_tuple
+
+__all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "slp_vectorization", "LANES", "lanes_of"]
+
+kernel = functools.partial(njit, cache=True, error_model="numpy")
+FAST = {"reassoc", "contract", "arcp", "nsz"}
+
+
+@intrinsic
+def high_word(typingctx, x):
+    """The upper 32 bits of a float64's IEEE-754 bits, as an int32."""
+    def codegen(context, builder, signature, args):
+        bits = builder.bitcast(args[0], ir.IntType(64))
+        return builder.trunc(builder.lshr(bits, ir.Constant(ir.IntType(64), 32)), ir.IntType(32))
+    return types.int32(types.float64), codegen
+
+
+@intrinsic
+def from_high_word(typingctx, word):
+    """The float64 whose upper 32 IEEE-754 bits are the int32 ``word`` and whose lower 32 are zero."""
+    def codegen(context, builder, signature, args):
+        bits = builder.shl(builder.zext(args[0], ir.IntType(64)), ir.Constant(ir.IntType(64), 32))
+        return builder.bitcast(bits, ir.DoubleType())
+    return types.float64(types.int32), codegen
+
+
+@kernel(inline="always")
+def unsigned_index(k):
+    """k (>= 0) as an unsigned array index, which numba does not test for a negative value."""
+    return np.uint64(k)
+
+
+#: Error sets per lockstep batch (:mod:`rvmodel.numerics.lanes`): 8 doubles, one AVX-512 register or two AVX2 ones.
+LANES = 8
+
+
+@kernel(inline="always")
+def lanes_of(x):
+    """The LANES values of a lane vector (a 1-d view) as a tuple: loaded together, before
+    anything is stored, so that LLVM's SLP vectoriser can pack them into SIMD registers
+    (it cannot prove that a store to one array leaves another unchanged, and so would
+    keep loads that follow a store in their scalar order)."""
+    return to_fixed_tuple(x, LANES)
+
+
+# the loop vectoriser's options inside slp_vectorization (see the module docstring), and
+# LLVM's defaults, restored after
+_LOOP_OPTIONS = ("-small-loop-cost=500", "-epilogue-vectorization-force-VF=4")
+_LOOP_DEFAULTS = ("-small-loop-cost=20", "-epilogue-vectorization-force-VF=1")
+
+
+@contextlib.contextmanager
+def slp_vectorization():
+    """Kernels compiled inside this context get LLVM's SLP vectoriser, and its loop
+    vectoriser interleaves the pins' loops (a kernel compiled before, or loaded from the
+    cache, is as it was)."""
+    before = numba.config.SLP_VECTORIZE
+    numba.config.SLP_VECTORIZE = 1
+    for option in _LOOP_OPTIONS:
+        llvm.set_option("", option)
+    try:
+        yield
+    finally:
+        numba.config.SLP_VECTORIZE = before
+        for option in _LOOP_DEFAULTS:
+            llvm.set_option("", option)

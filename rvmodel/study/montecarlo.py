@@ -1,0 +1,166 @@
+"""Monte Carlo tolerance result: the spread of the TE metrics over a population of reducers.
+
+From the results of a plain random draw of the scenario's errors
+(:func:`~rvmodel.study.design.sample_design` (scenario, 'montecarlo'),
+never the Saltelli cross rows, which are not a random sample), per metric
+(``te_max_abs``, ``te_p2p``, arcsec): mean, standard deviation, the 0.135 %,
+50 % and 99.865 % percentiles (the non-parametric mean -+ 3 sigma), and
+against the upper spec limit ``scenario.spec_limit_arcsec`` the yield, the
+empirical and normal-fit ppm out of spec and ``Cpk = (USL - mean) / (3 sd)``
+(:func:`rvmodel.methods.tolerance.tolerance_summary`).  A metric's row is
+judged (column ``spec_metric``) when the scenario sets an upper limit on its
+column (:attr:`~rvmodel.study.scenario.Scenario.limits`); the other
+metric's row has its spread but NaN limit, yield, ppm and Cpk, since a limit
+set for the peak-to-peak means nothing for max |TE|, which contains the wind-up.
+
+:func:`limit_yields` gives, for every limit of the scenario (any metric
+column, lower and/or upper) and for all of them jointly (row ``all``), the
+yield with its exact binomial interval, the ppm out of spec with its
+interval, and Cpk with its interval (:func:`rvmodel.methods.tolerance.limit_yield`).
+
+Beside it, the designer's linear stacks from the local sensitivities
+(when a local table with nominal-set rows is given): the metric at the
+nominal set plus
+
+* worst case: ``sum_i |S_i| t_i``, ``t_i`` the tolerance half-width of type i
+  about its nominal (:attr:`~rvmodel.study.scenario.Distribution.half_width_um`);
+* RSS: ``3 sqrt(sum_i (S_i sigma_i)**2)``, ``sigma_i`` the standard deviation
+  of type i's distribution (the +3 sigma point of the linearised metric).
+
+``S_i`` are the nominal-set sensitivities (``'nominal:<type>'`` rows of
+:func:`~rvmodel.study.local.local_sensitivity`), i.e. of each type's pattern
+at the nominal set; without such rows the stack columns are NaN.  For
+unit-mode types the pattern sensitivity is a proxy, so the stacks are the
+source's (pattern) view beside the population's.
+
+Reference: Montgomery (2013), Introduction to Statistical Quality Control,
+7th ed., section 8.3; Fortini (1967), Dimensioning for Interchangeable
+Manufacture (worst-case and RSS stacks).
+
+Example
+-------
+>>> import pandas as pd
+>>> from rvmodel.study.scenario import EXAMPLE_SCENARIO, Scenario
+>>> scenario = Scenario.from_dict(EXAMPLE_SCENARIO)        # spec limit 150 arcsec
+>>> results = pd.DataFrame({"te_max_abs_arcsec": [140.0, 145.0, 155.0, 130.0],
+...                         "te_p2p_arcsec": [20.0, 25.0, 30.0, 15.0]})
+>>> summary = monte_carlo_summary(scenario, results)
+>>> summary.loc[0, "metric"], float(summary.loc[0, "yield_pct"])
+('te_max_abs', 75.0)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from rvmodel.study.local import NOMINAL_PREFIX
+from rvmodel.methods.tolerance import limit_yield, rss_stack, tolerance_summary, worst_case_stack
+
+__all__ = ["LIMIT_YIELD_COLUMNS", "MONTE_CARLO_COLUMNS", "JOINT", "conforming", "limit_yields", "monte_carlo_summary"]
+
+METRICS = ("te_max_abs", "te_p2p")
+MONTE_CARLO_COLUMNS = ["metric", "spec_metric", "n_samples", "mean_arcsec", "std_arcsec", "p0_135_arcsec",
+                       "p50_arcsec", "p99_865_arcsec", "spec_limit_arcsec", "yield_pct", "out_of_spec_ppm",
+                       "out_of_spec_normal_ppm", "cpk", "nominal_arcsec", "worst_case_arcsec", "rss_arcsec"]
+#: Columns of :func:`limit_yields`; ``lower_limit`` and ``upper_limit`` are in the unit
+#: that the ``metric`` column's name ends in (NaN: no such side).
+LIMIT_YIELD_COLUMNS = ["metric", "lower_limit", "upper_limit", "n_samples", "n_out_of_spec", "yield_pct",
+                       "yield_low_pct", "yield_high_pct", "out_of_spec_ppm", "out_of_spec_low_ppm", "out_of_spec_high_ppm", "cpk",
+                       "cpk_low", "cpk_high"]
+#: The ``metric`` of the joint row: every limit met at once.
+JOINT = "all"
+
+
+def _stacks(scenario, local_table: pd.DataFrame | None, metric: str) -> tuple[float, float, float]:
+    """(metric at the nominal set, worst-case stack, RSS stack), arcsec; NaN without nominal rows."""
+    if local_table is None:
+        return math.nan, math.nan, math.nan
+    types = list(scenario.error_types)
+    rows = local_table.set_index("error_type")
+    wanted = [NOMINAL_PREFIX + t for t in types]
+    if not all(w in rows.index for w in wanted):
+        return math.nan, math.nan, math.nan
+    slopes = rows.loc[wanted, f"s_{metric}_arcsec_per_um"].to_numpy(dtype=float)
+    nominal = float(rows.loc[wanted[0], f"{metric}_arcsec"])
+    distributions = [scenario.error_types[t].distribution for t in types]
+    half_widths = np.array([d.half_width_um for d in distributions])
+    stds = np.array([d.std_um for d in distributions])
+    worst = worst_case_stack(slopes, half_widths, nominal=nominal)
+    # tolerances = 3 sigma with tolerance_sigmas = 3: each type with its own distribution's sigma
+    rss = rss_stack(slopes, 3.0 * stds, nominal=nominal, tolerance_sigmas=3.0, result_sigmas=3.0)
+    return nominal, worst, rss
+
+
+def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per metric (``te_max_abs``, ``te_p2p``): the statistics above (columns
+    :data:`MONTE_CARLO_COLUMNS`)."""
+    rows = []
+    for metric in METRICS:
+        column = f"{metric}_arcsec"
+        samples = _finite_column(results, column)
+        limit = scenario.limits.get(column)
+        judged = limit is not None and limit.upper is not None
+        summary = tolerance_summary(samples, usl=limit.upper if judged else float(np.max(samples)))
+        nominal, worst, rss = _stacks(scenario, local_table, metric)
+        rows.append({
+            "metric": metric, "spec_metric": judged, "n_samples": summary.n,
+            "mean_arcsec": summary.mean, "std_arcsec": summary.std, "p0_135_arcsec": summary.p0_135,
+            "p50_arcsec": summary.p50, "p99_865_arcsec": summary.p99_865,
+            "spec_limit_arcsec": summary.usl if judged else np.nan,
+            "yield_pct": 100.0 * summary.yield_fraction if judged else np.nan,
+            "out_of_spec_ppm": summary.ppm_out_of_spec if judged else np.nan,
+            "out_of_spec_normal_ppm": summary.ppm_out_of_spec_normal if judged else np.nan,
+            "cpk": summary.cpk if judged else np.nan,
+            "nominal_arcsec": nominal, "worst_case_arcsec": worst, "rss_arcsec": rss,
+        })
+    return pd.DataFrame(rows, columns=MONTE_CARLO_COLUMNS).astype({"n_samples": "int64", "spec_metric": "bool"})
+
+
+def _finite_column(results: pd.DataFrame, column: str) -> np.ndarray:
+    if column not in results.columns:
+        raise ValueError(f"results: missing column {column!r}")
+    values = results[column].to_numpy(dtype=float)
+    failed = int((~np.isfinite(values)).sum())
+    if failed:
+        raise ValueError(f"results.{column}: {failed} failed runs (NaN); rerun or drop them explicitly")
+    return values
+
+
+def conforming(limits, results: pd.DataFrame) -> np.ndarray:
+    """Boolean matrix (runs x limits): does each run meet each limit (a dict of
+    :class:`~rvmodel.study.scenario.Limit`, in its order)."""
+    columns = []
+    for limit in limits.values():
+        values = _finite_column(results, limit.metric)
+        ok = np.ones(values.size, dtype=bool)
+        if limit.upper is not None:
+            ok &= values <= limit.upper
+        if limit.lower is not None:
+            ok &= values >= limit.lower
+        columns.append(ok)
+    return np.column_stack(columns)
+
+
+def limit_yields(scenario, results: pd.DataFrame, conf_level: float = 0.95) -> pd.DataFrame:
+    """Yield, ppm and Cpk with intervals for each limit of the scenario, and jointly (columns
+    :data:`LIMIT_YIELD_COLUMNS`; the last row, metric ``all``, is the joint yield)."""
+    limits = scenario.limits
+    rows = []
+    for limit in limits.values():
+        y = limit_yield(_finite_column(results, limit.metric), limit.lower, limit.upper, conf_level)
+        rows.append(_yield_row(limit.metric, limit.lower, limit.upper, y))
+    joint = limit_yield(None, conforming=conforming(limits, results).all(axis=1), conf_level=conf_level)
+    rows.append(_yield_row(JOINT, None, None, joint))
+    return pd.DataFrame(rows, columns=LIMIT_YIELD_COLUMNS).astype({"n_samples": "int64", "n_out_of_spec": "int64"})
+
+
+def _yield_row(metric, lower, upper, y) -> dict:
+    nan = math.nan
+    return {"metric": metric, "lower_limit": nan if lower is None else lower,
+            "upper_limit": nan if upper is None else upper, "n_samples": y.n, "n_out_of_spec": y.n_out,
+            "yield_pct": 100 * y.yield_fraction, "yield_low_pct": 100 * y.yield_low,
+            "yield_high_pct": 100 * y.yield_high, "out_of_spec_ppm": y.ppm, "out_of_spec_low_ppm": y.ppm_low,
+            "out_of_spec_high_ppm": y.ppm_high, "cpk": y.cpk, "cpk_low": y.cpk_low, "cpk_high": y.cpk_high}

@@ -1,0 +1,283 @@
+"""The Markdown report of one scenario: the rankings of the analyses side by side.
+
+:func:`scenario_report` assembles, from the tables the analyses write, a
+short Markdown text with these sections:
+
+* a header line: scenario name and hash, number of error types, operating
+  point, solver and resolution, Sobol' base sample N, number of Monte Carlo
+  units and the limits (:attr:`~rvmodel.study.scenario.Scenario.limits`);
+* **Local sensitivity ranking** (:func:`local_ranking`, from
+  :func:`~rvmodel.study.local.local_sensitivity`): per error type, the
+  mean ``|S|`` of ``max |TE|`` and of the peak-to-peak TE over the
+  magnitude sweep (the source's pattern of one type at a time, the
+  ``nominal:<type>`` rows left out), in arcsec/um, and the p2p one in
+  urad/um too, each metric ranked on its own, and how many stencils of the
+  sweep straddle a kink (``reliable_*`` false: the ``h`` and ``h/2``
+  estimates disagree);
+* **Global (Sobol') ranking** (:func:`sobol_ranking`, from
+  :func:`~rvmodel.study.globalsa.sobol_indices`): total (``st``) and
+  first-order (``s1``) indices per error type and metric, dimensionless,
+  ranked by ``st``;
+* **Linearised variance shares vs Sobol'** (from
+  :func:`~rvmodel.study.globalsa.linear_vs_sobol`): the RSS designer's
+  percentage of variance beside the Sobol' total-index share, in percent,
+  ``disagree`` where they differ by more than 10 points, or where one is at
+  least twice the other and they are 3 points or more apart (the report
+  says so under the table);
+* **Monte Carlo against the specification** (from
+  :func:`~rvmodel.study.montecarlo.monte_carlo_summary`): mean, 99.865 %
+  percentile, yield (percent), Cpk and the worst-case and RSS linear stacks,
+  in arcsec, per metric; and, when given, the yield of each limit and of all
+  jointly with their intervals (:func:`~rvmodel.study.montecarlo.limit_yields`);
+* the sections of the decision analyses, when given (surrogate, rare-event
+  yield, tolerance allocation: :mod:`rvmodel.study.decide`);
+* **Plots**: links to the figures, when given.
+
+Every table is sorted by its peak-to-peak rank (ties by error type) and
+carries the ``max |TE|`` rank beside it.
+
+How to read the two rankings.  ``max |TE|`` under load includes the
+wind-up of the reducer, which an error shifts as a whole: an offset-like
+error (a bore clearance, say) moves ``max |TE|`` a lot and the
+peak-to-peak hardly at all.  The peak-to-peak TE excludes the wind-up, so
+it ranks the errors that make the output *wander* within a revolution.  A
+type ranked high on ``max_abs`` but low on ``p2p`` mostly offsets the
+output; high on both, it also shapes the error curve.  The local ranking is
+the slope of each type's fixed pattern alone; the Sobol' ranking is the
+share of the variance over the scenario's distributions, all types varying
+together (interactions and unit-to-unit variation included), so the two
+need not agree; the linear-vs-Sobol' table says where they do not.
+
+Numbers are printed with three significant digits.
+
+Example
+-------
+>>> import pandas as pd
+>>> local_table = pd.DataFrame({
+...     "error_type": ["a", "a", "b", "b"], "magnitude_um": [1.0, 2.0, 1.0, 2.0],
+...     "s_te_max_abs_arcsec_per_um": [1.0, 1.0, 3.0, 3.0], "s_te_p2p_arcsec_per_um": [2.0, 2.0, 0.5, 0.5],
+...     "s_te_p2p_urad_per_um": [9.7, 9.7, 2.4, 2.4],
+...     "reliable_te_max_abs": [True, True, True, False], "reliable_te_p2p": [True] * 4})
+>>> ranking = local_ranking(local_table)
+>>> ranking["error_type"].tolist(), ranking["rank max_abs"].tolist(), ranking["kinks max_abs/p2p"].tolist()
+(['a', 'b'], [2, 1], ['0/0 of 2', '1/0 of 2'])
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Iterable
+
+import pandas as pd
+
+from rvmodel.io.tables import atomic_write
+from rvmodel.study.globalsa import INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, METRICS
+from rvmodel.study.local import LOCAL_COLUMNS, NOMINAL_PREFIX
+from rvmodel.study.montecarlo import LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
+
+__all__ = ["limits_text", "local_ranking", "markdown_table", "sobol_ranking", "scenario_report", "write_report"]
+
+# Columns read from the local and Sobol' tables, and those of the linear-vs-Sobol' and
+# Monte Carlo tables shown as they are.
+_LOCAL_USED = ["error_type", "s_te_max_abs_arcsec_per_um", "s_te_p2p_arcsec_per_um", "s_te_p2p_urad_per_um",
+               "reliable_te_max_abs", "reliable_te_p2p"]
+_INDEX_USED = ["error_type", "metric", "s1", "st"]
+_LINEAR_SHOWN = ["error_type", "metric", "mode", "linear_pct", "sobol_share_pct", "disagree"]
+_MONTE_CARLO_SHOWN = ["metric", "spec_metric", "n_samples", "mean_arcsec", "p99_865_arcsec", "spec_limit_arcsec",
+                      "yield_pct", "cpk", "worst_case_arcsec", "rss_arcsec"]
+for _used, _schema_columns in ((_LOCAL_USED, LOCAL_COLUMNS), (_INDEX_USED, INDEX_COLUMNS),
+                               (_LINEAR_SHOWN, LINEAR_VS_SOBOL_COLUMNS), (_MONTE_CARLO_SHOWN, MONTE_CARLO_COLUMNS)):
+    assert set(_used) <= set(_schema_columns), sorted(set(_used) - set(_schema_columns))
+del _used, _schema_columns
+
+
+def _require(frame: pd.DataFrame, columns: Iterable[str], what: str) -> None:
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{what}: missing columns {missing}")
+
+
+def _rank(values: pd.Series) -> pd.Series:
+    """1 = largest; ties share the better rank."""
+    return values.rank(ascending=False, method="min").astype(int)
+
+
+def markdown_table(frame: pd.DataFrame, digits: int = 3) -> str:
+    """``frame`` as a Markdown pipe table, floats to ``digits`` significant digits
+    (NaN, a figure that does not apply, as a dash)."""
+    def cell(value):
+        if isinstance(value, float):
+            return "-" if value != value else f"{value:.{digits}g}"
+        return str(value)
+    lines = ["| " + " | ".join(map(str, frame.columns)) + " |", "|" + "---|" * len(frame.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def local_ranking(local_table: pd.DataFrame) -> pd.DataFrame:
+    """Per error type: mean |S| over the magnitude sweep for both metrics, ranked, with the
+    number of stencils flagged as straddling a kink.
+
+    ``local_table`` has the columns of :data:`~rvmodel.study.local.LOCAL_COLUMNS`
+    (the ``nominal:<type>`` rows are ignored).  Returns the columns ``error_type``,
+    ``rank p2p``, ``rank max_abs``, ``S te_max_abs (arcsec/um)``, ``S te_p2p (arcsec/um)``,
+    ``S te_p2p (urad/um)`` and ``kinks max_abs/p2p`` (``"<n>/<m> of <stencils>"``),
+    sorted by ``rank p2p`` then ``error_type``.
+    """
+    _require(local_table, _LOCAL_USED, "local_table")
+    sweep = local_table[~local_table["error_type"].str.startswith(NOMINAL_PREFIX)]
+    if sweep.empty:
+        raise ValueError("local_table: no single-type rows (only nominal-set rows) to rank")
+    rows = []
+    for type_id, group in sweep.groupby("error_type", sort=False):
+        rows.append({
+            "error_type": type_id,
+            "S te_max_abs (arcsec/um)": group["s_te_max_abs_arcsec_per_um"].abs().mean(),
+            "S te_p2p (arcsec/um)": group["s_te_p2p_arcsec_per_um"].abs().mean(),
+            "S te_p2p (urad/um)": group["s_te_p2p_urad_per_um"].abs().mean(),
+            "kinks max_abs/p2p": f"{int((~group['reliable_te_max_abs']).sum())}/"
+                                 f"{int((~group['reliable_te_p2p']).sum())} of {len(group)}",
+        })
+    table = pd.DataFrame(rows)
+    table.insert(1, "rank p2p", _rank(table["S te_p2p (arcsec/um)"]))
+    table.insert(2, "rank max_abs", _rank(table["S te_max_abs (arcsec/um)"]))
+    return table.sort_values(["rank p2p", "error_type"]).reset_index(drop=True)
+
+
+def sobol_ranking(indices: pd.DataFrame) -> pd.DataFrame:
+    """Total-order and first-order Sobol' indices per error type, one column pair per metric.
+
+    ``indices`` has the columns of :data:`~rvmodel.study.globalsa.INDEX_COLUMNS`
+    with rows for both metrics.  Returns ``error_type``, ``rank p2p``, ``rank max_abs``
+    (ranks of ``st``), then ``st <metric>``, ``s1 <metric>`` for ``te_max_abs`` and
+    ``te_p2p``, sorted by ``rank p2p`` then ``error_type``.
+    """
+    _require(indices, _INDEX_USED, "indices")
+    missing = [m for m in METRICS if m not in set(indices["metric"])]
+    if missing:
+        raise ValueError(f"indices: no rows for metric(s) {missing}")
+    frames = []
+    for metric in METRICS:
+        part = indices[indices["metric"] == metric].set_index("error_type")[["st", "s1"]]
+        if part.index.has_duplicates:
+            raise ValueError(f"indices: repeated error types for metric {metric!r}")
+        part.columns = [f"{c} {metric}" for c in part.columns]
+        frames.append(part)
+    table = pd.concat(frames, axis=1)
+    if table.isna().any().any():
+        raise ValueError("indices: the metrics do not have the same error types")
+    table = table.rename_axis("error_type").reset_index()
+    table.insert(1, "rank p2p", _rank(table["st te_p2p"]))
+    table.insert(2, "rank max_abs", _rank(table["st te_max_abs"]))
+    return table.sort_values(["rank p2p", "error_type"]).reset_index(drop=True)
+
+
+def limits_text(scenario) -> str:
+    """The scenario's limits in words, e.g. ``te_p2p_arcsec <= 60, torsional_rigidity_n_m_per_arcmin >= 117``."""
+    parts = []
+    for limit in scenario.limits.values():
+        if limit.lower is not None and limit.upper is not None:
+            parts.append(f"{limit.lower:g} <= {limit.metric} <= {limit.upper:g}")
+        elif limit.upper is not None:
+            parts.append(f"{limit.metric} <= {limit.upper:g}")
+        else:
+            parts.append(f"{limit.metric} >= {limit.lower:g}")
+    return ", ".join(parts)
+
+
+def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, linear_vs_sobol: pd.DataFrame,
+                    monte_carlo_summary: pd.DataFrame, plots: Iterable[str] = (),
+                    limit_yields: pd.DataFrame | None = None, sections: Iterable[str] = ()) -> str:
+    """The Markdown report of ``scenario`` (see the module docstring for its sections).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario the tables were computed for.
+    local_table, indices, linear_vs_sobol, monte_carlo_summary : DataFrame
+        The tables of :func:`~rvmodel.study.local.local_sensitivity`,
+        :func:`~rvmodel.study.globalsa.sobol_indices` (the indices),
+        :func:`~rvmodel.study.globalsa.linear_vs_sobol` and
+        :func:`~rvmodel.study.montecarlo.monte_carlo_summary`.
+    plots : iterable of str, optional
+        Figure paths as they are to appear in the Markdown (relative to the
+        report's directory); each becomes an image link named after its file
+        stem, under a "Plots" heading.  Without plots there is no such section.
+    limit_yields : DataFrame, optional
+        :func:`~rvmodel.study.montecarlo.limit_yields` (columns
+        :data:`~rvmodel.study.montecarlo.LIMIT_YIELD_COLUMNS`).
+    sections : iterable of str, optional
+        Further Markdown sections (each starting with its ``##`` heading), put
+        before the plots: those of :mod:`rvmodel.study.decide`.
+
+    Returns
+    -------
+    str
+        The Markdown text, ending with a newline.
+    """
+    _require(linear_vs_sobol, _LINEAR_SHOWN, "linear_vs_sobol")
+    _require(monte_carlo_summary, _MONTE_CARLO_SHOWN, "monte_carlo_summary")
+    magnitudes = scenario.local.magnitudes_um
+    text = [
+        f"# Tolerance study `{scenario.name}`",
+        "",
+        f"Scenario hash `{scenario.hash()}`; {len(scenario.error_types)} error types; load "
+        f"{scenario.load_torque_n_m:g} N m at {scenario.output_speed_rpm:g} rpm; {scenario.solver} solver, "
+        f"{scenario.steps_per_crank_rev} steps per crank revolution; Sobol' N = {scenario.sobol.n_base}; "
+        f"{scenario.n_montecarlo} Monte Carlo units; limits {limits_text(scenario)}.",
+        "",
+        "## Local sensitivity ranking (one error type at a time, source's patterns)",
+        "",
+        f"Mean |dMetric/de| over the sweep {min(magnitudes):g}..{max(magnitudes):g} um "
+        f"({len(magnitudes)} magnitudes, five-point stencil h = {scenario.local.rel_step:g} e). "
+        "max |TE| includes the load's wind-up, so an offset moves it but not the peak-to-peak; "
+        "'kinks' counts stencils whose h and h/2 estimates disagree.",
+        "",
+        markdown_table(local_ranking(local_table)),
+        "",
+        "## Global (Sobol') ranking",
+        "",
+        markdown_table(sobol_ranking(indices)),
+        "",
+        "## Linearised variance shares vs Sobol'",
+        "",
+        markdown_table(linear_vs_sobol[_LINEAR_SHOWN]),
+        "",
+        "`disagree`: the linear share and the Sobol' share differ by more than 10 percentage points, or one "
+        "is at least twice the other and they are 3 points or more apart. The linearisation (one slope per "
+        "type, at the nominal set) then misses curvature, a kink of a max over peaks, or interactions, so the "
+        "RSS budget should not be trusted for that type; for unit-mode types the pattern's slope is only a "
+        "proxy and a flag is expected.",
+        "",
+        "## Monte Carlo against the specification",
+        "",
+        markdown_table(monte_carlo_summary[_MONTE_CARLO_SHOWN]),
+        "",
+    ]
+    if limit_yields is not None:
+        _require(limit_yields, LIMIT_YIELD_COLUMNS, "limit_yields")
+        text += ["Yield of each limit and of all jointly (`all`), exact binomial interval "
+                 f"({scenario.sobol.conf_level:g}); Cpk with its normal-theory interval:", "",
+                 markdown_table(limit_yields[["metric", "lower_limit", "upper_limit", "n_out_of_spec", "yield_pct",
+                                               "yield_low_pct", "yield_high_pct", "cpk", "cpk_low", "cpk_high"]]),
+                 ""]
+    for section in sections:
+        text += [section.rstrip("\n"), ""]
+    plots = [str(p) for p in plots]
+    if plots:
+        text += ["## Plots", "", *[f"![{os.path.splitext(os.path.basename(p))[0]}]({p})" for p in plots], ""]
+    return "\n".join(text)
+
+
+def write_report(path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically and return the path.
+
+    The text goes to a temporary file in the same directory (created if
+    needed), flushed to disk, then renamed over ``path`` with
+    :func:`os.replace`, so an interrupted write never leaves a partial
+    report; the temporary file is removed on failure.
+    """
+    if not isinstance(text, str):
+        raise ValueError(f"text must be a str, got {type(text).__name__}")
+    return atomic_write(path, lambda sink: sink.write(text), mode="w")
