@@ -9,8 +9,11 @@
 # if missing (apt-get), and the rvmodel test environment with the slurm extra
 # (pip install -e ".[test,slurm]").  slurmdbd keeps its accounting in MariaDB, so that
 # sacct (which the plugin polls) works.  CONFIGFILE defaults to .test/config/config.yaml.  Everything the cluster writes goes under $STATE
-# (default /tmp/rvmodel-slurm); the configs go to /etc/slurm.  Exit status 0 only if
-# every table of the cluster run equals the local run's byte for byte.
+# (default /tmp/rvmodel-slurm); the configs go to /etc/slurm for the run and are taken
+# away again when it stops (any configs found there are put back): a slurm.conf naming
+# a stopped controller would make every later `scontrol`, and so the SLURM plugin's
+# import in every snakemake start, wait 9 s for it.  Exit status 0 only if every table
+# of the cluster run equals the local run's byte for byte.
 set -euo pipefail
 
 REPO=$(cd "$(dirname "$0")/../../.." && pwd)
@@ -34,6 +37,8 @@ fi
 rm -rf "$STATE" && mkdir -p "$STATE"/{spool,state,log,db,work-slurm,work-local}
 chown -R slurm:slurm "$STATE"/{spool,state,log}
 
+CONFIGS="/etc/slurm/slurm.conf /etc/slurm/slurmdbd.conf"
+for conf in $CONFIGS; do [ -f "$conf" ] && mv "$conf" "$conf.before-local-cluster"; done
 stop() {
     log "stopping the cluster"
     scontrol shutdown >/dev/null 2>&1 || true
@@ -43,6 +48,11 @@ stop() {
     done
     mysqladmin --socket="$STATE/db/mysqld.sock" shutdown 2>/dev/null || true
     [ -f "$STATE/munged.pid" ] && kill "$(cat "$STATE/munged.pid")" 2>/dev/null || true
+    for conf in $CONFIGS; do
+        rm -f "$conf"
+        [ -f "$conf.before-local-cluster" ] && mv "$conf.before-local-cluster" "$conf"
+    done
+    return 0
 }
 trap stop EXIT
 
