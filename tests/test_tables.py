@@ -332,3 +332,50 @@ def test_check_unit_suffixes():
         check_unit_suffixes(schema, unitless=["S1", "ST", "S2"])
     with pytest.raises(ValueError, match="schema must be"):
         check_unit_suffixes(["te_p2p_arcsec"])
+
+
+_KILLED_WRITER = """
+import os, signal, sys
+import pandas as pd, pyarrow as pa
+from rvmodel.io import tables
+# SIGKILL between the write of the temporary file and its rename
+tables.os.replace = lambda src, dst: os.kill(os.getpid(), signal.SIGKILL)
+schema = pa.schema([pa.field("te_p2p_arcsec", pa.float64(), nullable=False)])
+tables.write_table(pd.DataFrame({"te_p2p_arcsec": [1.5, 2.5]}), sys.argv[1], schema, {"rvmodel.seed": 1})
+"""
+
+
+def test_a_killed_writer_leaves_a_temporary_that_the_next_write_removes(tmp_path):
+    """A process SIGKILLed between write and rename leaves its hidden temporary file; the
+    next write of the same target removes it and gives the table a clean write gives."""
+    import signal
+    import subprocess
+    import sys
+
+    schema = pa.schema([pa.field("te_p2p_arcsec", pa.float64(), nullable=False)])
+    table = pd.DataFrame({"te_p2p_arcsec": [1.5, 2.5]})
+    clean = write_table(table, tmp_path / "clean" / "t.parquet", schema, {"rvmodel.seed": 1}).read_bytes()
+    target = tmp_path / "t.parquet"
+    done = subprocess.run([sys.executable, "-c", _KILLED_WRITER, str(target)], env={**os.environ,
+                          "PYTHONPATH": os.pathsep.join(sys.path)}, capture_output=True, text=True)
+    assert done.returncode == -signal.SIGKILL, done.stderr
+    left = [p.name for p in tmp_path.iterdir() if p.is_file()]
+    assert len(left) == 1 and left[0].startswith(".t.parquet.") and left[0].endswith(".tmp"), left
+    other = tmp_path / ".other.parquet.0123456789abcdef0123456789abcdef.tmp"   # another target's: kept
+    other.write_bytes(b"x")
+    write_table(table, target, schema, {"rvmodel.seed": 1})
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == [other.name, "t.parquet"]
+    assert target.read_bytes() == clean
+
+
+def test_remove_stale_temporaries_keeps_a_live_writers_and_other_files(tmp_path):
+    live = tmp_path / f".a.parquet.{os.getpid()}.{'0' * 32}.tmp"        # this process: writing
+    dead = tmp_path / "sub" / f".b.parquet.{2 ** 40}.{'1' * 32}.tmp"     # no such process
+    legacy = tmp_path / f".c.md.{'2' * 32}.tmp"                          # an earlier version's name
+    mine = tmp_path / "notes.tmp"                                        # not an atomic write's
+    for path in (live, dead, legacy, mine):
+        path.parent.mkdir(exist_ok=True)
+        path.write_bytes(b"x")
+    assert tables.remove_stale_temporaries(tmp_path) == sorted([dead, legacy])
+    assert live.exists() and mine.exists() and not dead.exists() and not legacy.exists()
+    assert tables.remove_stale_temporaries(tmp_path / "missing") == []

@@ -234,9 +234,14 @@ def test_interrupted_run_resumes_and_equals_clean_run(clean_run, tmp_path):
     # no half-written file is left behind
     assert not list((tmp_path / "results").rglob("*.tmp"))
 
-    # 3. rerun: only the missing chunks are computed
+    # 3. rerun: only the missing chunks are computed; the temporary file that a writer
+    #    killed outright leaves (here of a kept chunk, which no job rewrites) is removed
+    #    at the start
+    stale = first.with_name(f".{first.name}.{2 ** 40}.{'0' * 32}.tmp")
+    stale.write_bytes(b"PAR1 half a table")
     done = snakemake(tmp_path, "--cores", "2", configfile=config)
     log = done.stdout + done.stderr
+    assert not stale.exists() and "Removed the temporary file of a killed job" in log
     for path, mtime in kept.items():
         assert path.stat().st_mtime_ns == mtime, f"{path} was recomputed"
     # the chunk jobs the rerun started, read from their messages (rule simulate_chunk)
@@ -362,6 +367,8 @@ def test_a_hard_kill_at_any_point_recovers_to_the_clean_tables(clean_run, tmp_pa
         assert not (results / "report.md").exists(), name
         snakemake(tmp_path, *RECOVERY[0], configfile=config)
     snakemake(tmp_path, *RECOVERY[1], configfile=config)
+    # a job killed between a table's write and its rename left its temporary file: gone now
+    assert not list((tmp_path / "results").rglob("*.tmp"))
     clean, recovered = comparable_files(root), comparable_files(tmp_path)
     assert sorted(clean) == sorted(recovered)
     assert [name for name in clean if clean[name] != recovered[name]] == []

@@ -14,7 +14,11 @@ Every table of the project goes through :func:`write_table` and
   can be checked with a checksum);
 * are written atomically: a temporary file in the target directory is
   renamed over the target with :func:`os.replace`, so an interrupted run
-  leaves either the old table or the new one, never half of one.
+  leaves either the old table or the new one, never half of one.  A process
+  killed outright (SIGKILL) between the two leaves its temporary file; its
+  name, ``.<target>.<pid>.<random>.tmp``, says whose it is, and the next
+  write of the same target, or :func:`remove_stale_temporaries` over a folder
+  (the workflow's start), removes it once that process is gone.
 
 Column names end with their unit (snake_case suffix): ``te_p2p_arcsec``,
 ``te_max_abs_urad``, ``s_te_p2p_arcsec_per_um``, ``magnitude_um``,
@@ -32,6 +36,7 @@ import hashlib
 import importlib.metadata
 import json
 import os
+import re
 import uuid
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -49,6 +54,7 @@ __all__ = [
     "column_unit",
     "package_versions",
     "read_table",
+    "remove_stale_temporaries",
     "scenario_hash",
     "write_table",
 ]
@@ -409,12 +415,17 @@ def atomic_write(path, write, mode: str = "wb") -> Path:
     ``write(handle)`` fills a temporary file in the same directory, which is synced and
     renamed over ``path`` (the temporary file is removed on failure).  ``mode`` is "wb"
     or "w" (text, UTF-8).
+
+    The temporary file is ``.<name>.<pid>.<random>.tmp``; those of the same target
+    that a killed process left behind are removed first
+    (:func:`remove_stale_temporaries`).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale(path.parent, path.name)
     # Same directory, so os.replace is a rename within one filesystem;
     # O_EXCL with mode 0o666 gives a fresh file with the usual umask applied.
-    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp")
     descriptor = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
         text = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
@@ -428,6 +439,65 @@ def atomic_write(path, write, mode: str = "wb") -> Path:
         raise
     _fsync_directory(path.parent)
     return path
+
+
+# .<target>.<pid>.<32 hex>.tmp; the pid is absent from the names of earlier versions
+_TEMPORARY = re.compile(r"^\.(?P<target>.+?)\.(?:(?P<pid>\d+)\.)?[0-9a-f]{32}\.tmp$")
+
+
+def remove_stale_temporaries(directory) -> list[Path]:
+    """Remove the temporary files of :func:`atomic_write` under ``directory`` (recursively)
+    whose writer is no longer running, e.g. after a SIGKILL between write and rename;
+    return them.  Files of a live process, and every other file, are left alone.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     stale = Path(tmp, ".t.parquet.0123456789abcdef0123456789abcdef.tmp")
+    ...     _ = stale.write_bytes(b"PAR1 half a file")
+    ...     [p.name for p in remove_stale_temporaries(tmp)], stale.exists()
+    (['.t.parquet.0123456789abcdef0123456789abcdef.tmp'], False)
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    removed = []
+    for folder, _, names in os.walk(directory):
+        removed += _remove_stale(Path(folder), None, names)
+    return sorted(removed)
+
+
+def _remove_stale(folder: Path, target: str | None, names=None) -> list[Path]:
+    """The stale temporaries in ``folder`` (of ``target`` only, if given), removed."""
+    removed = []
+    try:
+        names = os.listdir(folder) if names is None else names
+    except OSError:
+        return removed
+    for name in names:
+        match = _TEMPORARY.match(name)
+        if match is None or (target is not None and match["target"] != target):
+            continue
+        if match["pid"] is not None and _running(int(match["pid"])):
+            continue
+        try:
+            (folder / name).unlink()
+        except FileNotFoundError:
+            continue
+        removed.append(folder / name)
+    return removed
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists on this machine (kill with signal 0 only asks)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except (ProcessLookupError, OverflowError):   # gone, or a pid this system cannot have
+        return False
+    except PermissionError:
+        return True   # another user's process
+    return True
 
 
 def _write_atomically(table: pa.Table, path: Path) -> None:
