@@ -81,10 +81,15 @@ def test_refuses_a_monte_carlo_design_and_failed_runs(scenario, run):
     mc = sample_design(scenario, "montecarlo")
     with pytest.raises(ValueError, match="design"):
         sobol_indices(scenario, mc, results)
+    # a failed run (NaN metrics, run record -1): the analysis is refused, not crashed
     broken = results.copy()
-    broken.loc[3, "te_p2p_arcsec"] = np.nan
-    with pytest.raises(ValueError, match="te_p2p_arcsec"):
-        sobol_indices(scenario, design, broken)
+    broken.loc[3, ["te_max_abs_arcsec", "te_p2p_arcsec"]] = np.nan
+    broken.loc[3, ["newton_iterations_max", "time_steps_per_crank_rev"]] = -1
+    with pytest.warns(RuntimeWarning, match=r"1 of the 80 runs of the Saltelli design failed \(sample_id 3\)"):
+        indices, convergence = sobol_indices(scenario, design, broken)
+    assert indices[["s1", "s1_conf", "st", "st_conf"]].isna().all().all() and convergence.empty
+    with pytest.raises(ValueError, match="design"):     # the refusal still checks the design
+        sobol_indices(scenario, mc, broken)
 
 
 def test_second_order_indices():

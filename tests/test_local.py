@@ -89,6 +89,7 @@ def test_kink_is_flagged(monkeypatch, scenario):
         p2p = 0.1 * e**2
         return pd.DataFrame({"te_max_abs_arcsec": max_abs, "te_p2p_arcsec": p2p,
                              "te_max_abs_urad": max_abs * URAD_PER_ARCSEC, "te_p2p_urad": p2p * URAD_PER_ARCSEC,
+                             "newton_iterations_max": 3, "failure_message": "",
                              "time_steps_per_crank_rev": simulation_kwargs["steps_per_crank_rev"]})
 
     monkeypatch.setattr(local, "evaluate_error_sets", fake)
@@ -116,7 +117,7 @@ def test_a_stencil_runs_at_one_time_step(monkeypatch):
         calls.append(dict(e=e, fixed=simulation_kwargs.get("min_refinements")))
         te = 3.0 * e + np.where(halvings > 0, 1.0, 0.0)
         return pd.DataFrame({"te_max_abs_arcsec": te, "te_p2p_arcsec": te, "te_max_abs_urad": te * URAD_PER_ARCSEC,
-                             "te_p2p_urad": te * URAD_PER_ARCSEC,
+                             "te_p2p_urad": te * URAD_PER_ARCSEC, "newton_iterations_max": 3, "failure_message": "",
                              "time_steps_per_crank_rev": steps * 2 ** np.broadcast_to(halvings, e.shape)})
 
     monkeypatch.setattr(local, "evaluate_error_sets", fake)

@@ -23,7 +23,7 @@ def _local_table():
     rows = []
     for t, label in [("cam_eccentricity", "Cam eccentricity error"), ("pin_radial", "Pin radial deviation")]:
         for e in (1.0, 5.0, 9.0):
-            rows.append([t, label, e, 0.05 * e, 110 + e, e, 2.0 - e / 5, 9.7 - e, -1.0, -4.8, e != 5.0, True])
+            rows.append([t, label, e, 0.05 * e, 110 + e, e, 2.0 - e / 5, 9.7 - e, -1.0, -4.8, e != 5.0, True, 0, ""])
     return pd.DataFrame(rows, columns=LOCAL_COLUMNS)
 
 

@@ -14,6 +14,7 @@ run's; a bad config or scenario fails before any job runs, naming the field;
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 import signal
@@ -33,6 +34,10 @@ SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 TABLES = ("design_sobol", "design_montecarlo", "results_sobol", "results_montecarlo", "local",
           "sobol_indices", "sobol_convergence", "linear_vs_sobol", "montecarlo_summary")
 PLOTS = ("local_ranking", "sensitivity_curves", "sobol_ranking", "te_distribution")
+# the decision analyses' (the tiny scenario has their sections)
+DECIDE_TABLES = ("surrogate", "surrogate_sobol", "rare_event", "allocation", "allocation_path",
+                 "allocation_surrogate")
+DECIDE_PLOTS = ("surrogate_sobol", "allocation_path")
 
 # The tests' config and scenario are the workflow's .test/ ones (also CI's).
 TEST_CONFIG = yaml.safe_load((REPO / ".test" / "config" / "config.yaml").read_text())
@@ -68,16 +73,43 @@ def snakemake(workdir: Path, *args, configfile: Path | None = None, check: bool 
     return done
 
 
+# One Monte Carlo run of the tiny study fails, as a run that does not converge does: the
+# test hook tests/failure_hook is on the PYTHONPATH of every workflow run here (job scripts
+# and their workers), so the workflow must finish with that run marked and listed.
+FAILED_MC_ROW = 9
+FAILURE_HOOK = Path(__file__).parent / "failure_hook"
+
+
+@functools.cache
+def _failing_run() -> str:
+    """The fingerprint of the tiny study's Monte Carlo row FAILED_MC_ROW (its error set)."""
+    import importlib.util
+
+    from rvmodel.study.design import row_error_set, sample_design
+    from rvmodel.study.scenario import Scenario
+
+    spec = importlib.util.spec_from_file_location("failure_hook", FAILURE_HOOK / "sitecustomize.py")
+    hook = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hook)
+    scenario = Scenario.from_dict(TINY_SCENARIO, name="tiny")
+    design = sample_design(scenario, "montecarlo")
+    inputs = [c for c in design.columns if c != "sample_id"]
+    return hook.fingerprint(row_error_set(scenario, dict(zip(inputs, design[inputs].iloc[FAILED_MC_ROW]))))
+
+
 def _env() -> dict:
     env = dict(os.environ)
     env.pop("SNAKEMAKE_PROFILE", None)
+    env["PYTHONPATH"] = os.pathsep.join([str(FAILURE_HOOK), *filter(None, [env.get("PYTHONPATH")])])
+    env["RVMODEL_TEST_FAIL_RUNS"] = _failing_run()
     return env
 
 
 def outputs(workdir: Path, name: str = "tiny") -> dict[str, Path]:
     base = workdir / "results" / name
     files = {table: base / f"{table}.parquet" for table in TABLES}
-    files.update({f"plot_{plot}": base / "plots" / f"{plot}.png" for plot in PLOTS})
+    files.update({table: base / f"{table}.parquet" for table in DECIDE_TABLES})
+    files.update({f"plot_{plot}": base / "plots" / f"{plot}.png" for plot in (*PLOTS, *DECIDE_PLOTS)})
     files["report"] = base / "report.md"
     return files
 
@@ -106,7 +138,7 @@ def clean_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("clean")
     config = tiny_config(root)
     started = time.monotonic()
-    done = snakemake(root, "--cores", "2", configfile=config)
+    done = snakemake(root, "--cores", "2", configfile=config, timeout=600)
     return root, config, done, time.monotonic() - started
 
 
@@ -140,6 +172,26 @@ def test_clean_run_produces_every_output_with_its_schema(clean_run):
     report = (root / "results" / "tiny" / "report.md").read_text()
     for type_id in TINY_SCENARIO["error_types"]:
         assert type_id in report
+
+
+def test_a_failed_run_is_marked_counted_and_listed(clean_run):
+    """The Monte Carlo run that the test hook fails: NaN metrics, -1 and its message in its
+    row; counted out of spec by the yields; listed by the report; the workflow finished."""
+    from rvmodel.io.tables import read_table
+
+    root, _, _, _ = clean_run
+    base = root / "results" / "tiny"
+    results, _ = read_table(base / "results_montecarlo.parquet")
+    failed = results[results["newton_iterations_max"] < 0]
+    assert failed["sample_id"].tolist() == [FAILED_MC_ROW] and failed["te_p2p_arcsec"].isna().all()
+    message = failed["failure_message"].iloc[0]
+    assert message.startswith("ConvergenceError: quasistatic solver: Newton failed")
+    yields, _ = read_table(base / "montecarlo_yield.parquet")
+    assert (yields["n_failed_runs"] == 1).all() and (yields["n_samples"] == 16).all()
+    report = (base / "report.md").read_text()
+    section = report[report.index("## Failed runs"):]
+    assert "1 model run failed" in section and f"| tiny | montecarlo | {FAILED_MC_ROW} | cam_eccentricity_um=" in section
+    assert message in section
 
 
 def test_workflow_numbers_equal_the_in_process_api(clean_run):
@@ -185,11 +237,15 @@ def test_report_html_has_the_captioned_figures_and_tables(clean_run):
     root, config, _, _ = clean_run
     snakemake(root, "--report", str(root / "report.html"), configfile=config, timeout=120)
     html = (root / "report.html").read_text()
-    for name in (*(f"{plot}.png" for plot in PLOTS), "sobol_indices.parquet", "montecarlo_summary.parquet",
-                 "report.md"):
+    for name in (*(f"{plot}.png" for plot in (*PLOTS, *DECIDE_PLOTS)), "sobol_indices.parquet",
+                 "montecarlo_summary.parquet", *(f"{table}.parquet" for table in DECIDE_TABLES), "report.md"):
         assert name in html, name
     for caption in ("stencil straddles a kink", "Sobol' total indices ST", "specification limit",
-                    "Monte Carlo summary (Parquet)", "Tolerance study of the RV-80E"):
+                    "Monte Carlo summary (Parquet)", "Tolerance study of the RV-80E",
+                    # the decision analyses' (rules surrogate, rare_event, allocation)
+                    "Polynomial-chaos surrogate of each metric", "Yield at ppm (Parquet)",
+                    "Tolerance allocation (Parquet)", "from the polynomial-chaos surrogate",
+                    "along the optimiser's iterates"):
         assert caption in html, caption
 
 

@@ -606,10 +606,11 @@ def write_measurements(tables: dict[str, pd.DataFrame], directory, decimals: int
 def units_schema():
     """The schema of :func:`units_table`: the assembly's id columns, then the results'."""
     import pyarrow as pa
-    from rvmodel.study.runner import RESULT_METRICS, RUN_RECORD
+    from rvmodel.study.runner import FAILURE_MESSAGE, RESULT_METRICS, RUN_RECORD
     return pa.schema([pa.field(c, pa.string(), nullable=False) for c in TABLES["assembly"].columns]
                      + [pa.field(c, pa.float64(), nullable=False) for c in RESULT_METRICS]
-                     + [pa.field(c, pa.int64(), nullable=False) for c in RUN_RECORD])
+                     + [pa.field(c, pa.int64(), nullable=False) for c in RUN_RECORD]
+                     + [pa.field(FAILURE_MESSAGE, pa.string(), nullable=False)])
 
 
 def units_table(m: Measurements, config, n_jobs: int = 1) -> pd.DataFrame:

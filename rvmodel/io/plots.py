@@ -137,6 +137,10 @@ def plot_sobol_ranking(indices: pd.DataFrame, path) -> Path:
         _bar_pair(axis, table["label"], (table["st"], table["st_conf"], "ST (total)", "tab:blue"),
                   (table["s1"], table["s1_conf"], "S1 (first order)", "tab:grey"), "Sobol' index",
                   _METRIC_TITLES[metric])
+        if table["st"].isna().all():   # refused: the Saltelli design has failed runs
+            axis.text(0.5, 0.5, "not computed:\nfailed runs in the design\n(report: Failed runs)",
+                      transform=axis.transAxes, ha="center", va="center")
+            continue
         axis.set_xlim(left=min(0.0, float((table[["s1", "st"]].min().min()))))
     axes[0].legend(fontsize=8, loc="lower right")
     figure.suptitle("Global sensitivity (bars: bootstrap confidence intervals)", fontsize=10)
@@ -147,6 +151,7 @@ def plot_te_distribution(results: pd.DataFrame, scenario, path) -> Path:
     """Histogram of the Monte Carlo spec metric (``max |TE|`` by default) with the spec limit."""
     column = f"{scenario.spec_metric}_arcsec"
     values = results[column].to_numpy(dtype=float)
+    n_failed = int((~np.isfinite(values)).sum())   # failed runs: no value to draw, counted in the title
     values = values[np.isfinite(values)]
     if values.size == 0:
         raise ValueError(f"results.{column}: no finite values to plot")
@@ -160,7 +165,8 @@ def plot_te_distribution(results: pd.DataFrame, scenario, path) -> Path:
         axis.legend()
     axis.set_xlabel(f"{_METRIC_TITLES[scenario.spec_metric]} (arcsec)")
     axis.set_ylabel("reducers")
-    axis.set_title(f"{scenario.name}: {values.size} Monte Carlo units, {out:.2f} % above the limit")
+    failed = f" ({n_failed} failed runs, not drawn)" if n_failed else ""
+    axis.set_title(f"{scenario.name}: {values.size} Monte Carlo units{failed}, {out:.2f} % above the limit")
     return _save(figure, path)
 
 

@@ -24,10 +24,10 @@ from rvmodel.study.decide import (ALLOCATION_COLUMNS, ALLOCATION_PATH_COLUMNS, R
                      SURROGATE_SOBOL_COLUMNS)
 from rvmodel.study.design import design_inputs
 from rvmodel.study.globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS
-from rvmodel.study.local import LOCAL_COLUMNS
+from rvmodel.study.local import LOCAL_COLUMNS, LOCAL_FLAGS, LOCAL_FLOATS
 from rvmodel.study.montecarlo import LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
 from rvmodel.study.readings import CLOSEST_COLUMNS, READINGS_COLUMNS
-from rvmodel.study.runner import RESULT_METRICS, RUN_RECORD
+from rvmodel.study.runner import FAILURE_MESSAGE, RESULT_METRICS, RUN_RECORD
 
 __all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "CONVERGENCE_SCHEMA",
            "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "LIMIT_YIELD_SCHEMA", "READINGS_SCHEMA",
@@ -49,11 +49,12 @@ def DESIGN_SCHEMA(scenario) -> pa.Schema:  # noqa: N802 (a schema "constant" bui
                      + [pa.field(name, _F, nullable=False) for name, _ in design_inputs(scenario)])
 
 
-RESULTS_SCHEMA = _schema(["sample_id", *RESULT_METRICS, *RUN_RECORD],
-                         {"sample_id": _I} | {m: _F for m in RESULT_METRICS} | {r: _I for r in RUN_RECORD})
+RESULTS_SCHEMA = _schema(["sample_id", *RESULT_METRICS, *RUN_RECORD, FAILURE_MESSAGE],
+                         {"sample_id": _I} | {m: _F for m in RESULT_METRICS} | {r: _I for r in RUN_RECORD}
+                         | {FAILURE_MESSAGE: _S})
 
-LOCAL_SCHEMA = _schema(LOCAL_COLUMNS, {c: _F for c in LOCAL_COLUMNS[2:10]} | {c: _B for c in LOCAL_COLUMNS[10:]}
-                       | {"error_type": _S, "label": _S})
+LOCAL_SCHEMA = _schema(LOCAL_COLUMNS, {c: _F for c in LOCAL_FLOATS} | {c: _B for c in LOCAL_FLAGS}
+                       | {"error_type": _S, "label": _S, "n_failed_runs": _I, "failure_message": _S})
 
 SOBOL_SCHEMA = _schema(INDEX_COLUMNS, {"error_type": _S, "label": _S, "metric": _S}
                        | {c: _F for c in ("s1", "s1_conf", "st", "st_conf")})
@@ -66,11 +67,11 @@ LINEAR_VS_SOBOL_SCHEMA = _schema(LINEAR_VS_SOBOL_COLUMNS,
                                  | {c: _F for c in ("s_arcsec_per_um", "std_um", "linear_pct", "st",
                                                     "sobol_share_pct")})
 
-MONTE_CARLO_SCHEMA = _schema(MONTE_CARLO_COLUMNS, {"metric": _S, "spec_metric": _B, "n_samples": _I}
-                             | {c: _F for c in MONTE_CARLO_COLUMNS[3:]})
+MONTE_CARLO_SCHEMA = _schema(MONTE_CARLO_COLUMNS, {c: _F for c in MONTE_CARLO_COLUMNS}
+                             | {"metric": _S, "spec_metric": _B, "n_samples": _I, "n_failed_runs": _I})
 
-LIMIT_YIELD_SCHEMA = _schema(LIMIT_YIELD_COLUMNS, {"metric": _S, "n_samples": _I, "n_out_of_spec": _I}
-                             | {c: _F for c in LIMIT_YIELD_COLUMNS if c not in ("metric", "n_samples", "n_out_of_spec")})
+LIMIT_YIELD_SCHEMA = _schema(LIMIT_YIELD_COLUMNS, {c: _F for c in LIMIT_YIELD_COLUMNS}
+                             | {"metric": _S, "n_samples": _I, "n_failed_runs": _I, "n_out_of_spec": _I})
 
 # the decision analyses (rvmodel.study.decide)
 SURROGATE_SCHEMA = _schema(SURROGATE_COLUMNS, {"metric": _S, "degree": _I, "n_terms": _I, "n_train": _I, "n_test": _I}

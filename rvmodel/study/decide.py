@@ -415,7 +415,9 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
                "relative_cost": result.cost, "predicted_yield": 1 - predicted(result.scales, smooth=False),
                "predicted_yield_smoothed": 1 - result.probability,
                "verified_yield": float(1 - verified.probability[-1]), "verified_yield_low": float(1 - high[-1]),
-               "verified_yield_high": float(1 - low[-1]), "verified_cov": float(verified.cov[-1]),
+               "verified_yield_high": float(1 - low[-1]),
+               # no out-of-spec run among the verification's: CoV undefined (None; JSON has no inf)
+               "verified_cov": float(verified.cov[-1]) if np.isfinite(verified.cov[-1]) else None,
                "verified_runs": int(options["n_verify"]), "verified_failed_runs": n_failed,
                # the whole interval at or above the target yield; the interval reaching it
                "verified_meets_target": bool(result.feasible and high[-1] <= target),
@@ -463,6 +465,7 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
             f"{a['message']}; relative cost {a['relative_cost']:.3g} "
             f"(today's widths: 1). Predicted yield (surrogate) {a['predicted_yield']:.6g}; verified on the true "
             f"model {a['verified_yield']:.6g} [{a['verified_yield_low']:.6g}, {a['verified_yield_high']:.6g}] "
-            f"(CoV {a['verified_cov']:.2g}, {a['verified_runs']} runs): {verdict}.", "",
+            f"(CoV {'-' if a['verified_cov'] is None else format(a['verified_cov'], '.2g')}, "
+            f"{a['verified_runs']} runs): {verdict}.", "",
             markdown_table(allocation), ""]))
     return sections

@@ -55,6 +55,15 @@ there.  For unit-mode types the pattern sensitivity is only a proxy of the
 type's per-element sensitivities, so a flag there is expected and says that
 the unit-to-unit variation is not the source's pattern.
 
+Failed runs.  Saltelli's estimators combine the rows of the design by
+position (each base row with its cross rows), so they need every row: a
+design with a failed run (:mod:`~rvmodel.study.runner`) cannot be analysed,
+and dropping or imputing rows would bias every index silently.
+:func:`sobol_indices` then refuses the scenario's Sobol' analysis: its
+indices are NaN, its convergence table empty, and :func:`saltelli_refusal`
+gives the message (which runs failed) that the report prints; the linear
+shares beside NaN indices have nothing to compare with (``disagree`` false).
+
 Reference: Saltelli et al. (2010), Comput. Phys. Commun. 181, 259-270;
 Saltelli et al. (2008), Global Sensitivity Analysis: The Primer, Wiley,
 chapter 4; Herman & Usher (2017), J. Open Source Softw. 2(9), 97.
@@ -74,16 +83,19 @@ Example
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pandas as pd
 
 from rvmodel.study.catalogue import ERROR_TYPES
 from rvmodel.study.design import design_problem
 from rvmodel.study.local import NOMINAL_PREFIX
+from rvmodel.study.runner import failed_runs
 from rvmodel.methods import sobol
 
 __all__ = ["INDEX_COLUMNS", "CONVERGENCE_COLUMNS", "LINEAR_VS_SOBOL_COLUMNS", "SECOND_ORDER_COLUMNS",
-           "sobol_indices", "sobol_second_order", "linear_vs_sobol"]
+           "saltelli_refusal", "sobol_indices", "sobol_second_order", "linear_vs_sobol"]
 
 METRICS = ("te_max_abs", "te_p2p")
 INDEX_COLUMNS = ["error_type", "label", "metric", "s1", "s1_conf", "st", "st_conf"]
@@ -104,7 +116,7 @@ def _outputs(scenario, design: pd.DataFrame, results: pd.DataFrame) -> dict[str,
     if len(design) != scenario.sobol.n_base * step:
         raise ValueError(f"design: expected n_base * {step} = {scenario.sobol.n_base * step} rows of the "
                          f"Saltelli design, got {len(design)} (a Monte Carlo design cannot be analysed here)")
-    merged = design[["sample_id"]].merge(results, on="sample_id", how="left", validate="one_to_one")
+    merged = _merged(design, results)
     outputs = {}
     for metric in METRICS:
         y = merged[f"{metric}_arcsec"].to_numpy(dtype=float)
@@ -113,6 +125,34 @@ def _outputs(scenario, design: pd.DataFrame, results: pd.DataFrame) -> dict[str,
                              "the Saltelli estimators need every row")
         outputs[metric] = y
     return outputs
+
+
+def _merged(design: pd.DataFrame, results: pd.DataFrame) -> pd.DataFrame:
+    return design[["sample_id"]].merge(results, on="sample_id", how="left", validate="one_to_one")
+
+
+def saltelli_refusal(design: pd.DataFrame, results: pd.DataFrame) -> str | None:
+    """Why the Sobol' analysis of these runs is refused (None: every row of the design
+    has a run that converged).
+
+    >>> design = pd.DataFrame({"sample_id": [0, 1, 2]})
+    >>> results = pd.DataFrame({"sample_id": [0, 1, 2], "newton_iterations_max": [5, -1, 4],
+    ...                         "time_steps_per_crank_rev": [8, -1, 8], "te_max_abs_arcsec": [1.0, np.nan, 2.0],
+    ...                         "te_p2p_arcsec": [0.5, np.nan, 0.7]})
+    >>> saltelli_refusal(design, results)
+    "Sobol' indices not computed: 1 of the 3 runs of the Saltelli design failed (sample_id 1); its estimators combine the rows by position and need every one"
+    """
+    merged = _merged(design, results)
+    metrics = merged[[f"{m}_arcsec" for m in METRICS]].to_numpy(dtype=float)
+    failed = ~np.isfinite(metrics).all(axis=1)
+    if "newton_iterations_max" in merged.columns:
+        failed |= failed_runs(merged.fillna({"newton_iterations_max": -1, "time_steps_per_crank_rev": -1}))
+    if not failed.any():
+        return None
+    ids = merged.loc[failed, "sample_id"].tolist()
+    shown = ", ".join(map(str, ids[:10])) + (", ..." if len(ids) > 10 else "")
+    return (f"Sobol' indices not computed: {len(ids)} of the {len(merged)} runs of the Saltelli design failed "
+            f"(sample_id {shown}); its estimators combine the rows by position and need every one")
 
 
 def _tidy(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
@@ -128,8 +168,22 @@ def sobol_indices(scenario, design: pd.DataFrame, results: pd.DataFrame) -> tupl
     Returns ``(indices, convergence)``: ``indices`` has :data:`INDEX_COLUMNS`,
     ``convergence`` adds ``n_base`` (N = 2**k prefixes from
     ``scenario.sobol.min_k`` up to the full design, whose rows equal ``indices``).
-    Bootstrap seeded by ``scenario.seed_sobol``.
+    Bootstrap seeded by ``scenario.seed_sobol``.  With a failed run in the design the
+    analysis is refused, with a RuntimeWarning: NaN indices, an empty convergence
+    table (:func:`saltelli_refusal` says why).
     """
+    refusal = saltelli_refusal(design, results)
+    if refusal is not None:
+        _outputs(scenario, design, results.fillna(0.0))   # the design is checked all the same
+        warnings.warn(refusal, RuntimeWarning, stacklevel=2)
+        types = list(scenario.error_types) * len(METRICS)
+        indices = pd.DataFrame({"error_type": types, "label": [ERROR_TYPES[t].label for t in types],
+                                "metric": np.repeat(METRICS, len(scenario.error_types))}
+                               | dict.fromkeys(["s1", "s1_conf", "st", "st_conf"], np.nan))
+        convergence = pd.DataFrame({c: pd.Series(dtype="int64" if c == "n_base" else
+                                                 (object if c in ("error_type", "label", "metric") else "float64"))
+                                    for c in CONVERGENCE_COLUMNS})
+        return indices[INDEX_COLUMNS], convergence
     problem = design_problem(scenario)
     settings = scenario.sobol
     indices, convergence = [], []
@@ -189,6 +243,8 @@ def linear_vs_sobol(scenario, local_table: pd.DataFrame, indices: pd.DataFrame,
     ``disagree`` is true where the two shares differ by more than
     ``threshold_pct`` percentage points, or where one is at least twice the other
     and they differ by 3 points or more (:func:`rvmodel.methods.sobol.flag_disagreement`).
+    A metric whose slopes or indices are NaN (failed runs) has NaN shares on that side
+    and ``disagree`` false.
     """
     rows = []
     types = list(scenario.error_types)
@@ -200,10 +256,14 @@ def linear_vs_sobol(scenario, local_table: pd.DataFrame, indices: pd.DataFrame,
         slopes = np.array([_local_slope(scenario, local_table, t, metric) for t in types])
         stds = np.array([scenario.error_types[t].distribution.std_um for t in types])
         st = st_table.loc[types, "st"].to_numpy(dtype=float)
-        linear_pct = sobol.linear_variance_contribution(slopes, stds)
-        disagree = sobol.flag_disagreement(linear_pct, st, threshold=threshold_pct)
+        # a failed local stencil (NaN slope) or a refused Sobol' analysis (NaN ST): the
+        # shares of that side are NaN, and nothing is compared
+        nan = np.full(len(types), np.nan)
+        linear_pct = sobol.linear_variance_contribution(slopes, stds) if np.isfinite(slopes).all() else nan
         clipped = np.clip(st, 0.0, None)
-        share = 100.0 * clipped / clipped.sum()
+        share = 100.0 * clipped / clipped.sum() if np.isfinite(st).all() else nan
+        disagree = (sobol.flag_disagreement(linear_pct, st, threshold=threshold_pct)
+                    if np.isfinite(linear_pct).all() and np.isfinite(share).all() else np.zeros(len(types), bool))
         for i, t in enumerate(types):
             rows.append({"error_type": t, "label": ERROR_TYPES[t].label, "metric": metric,
                          "mode": scenario.error_types[t].mode, "s_arcsec_per_um": slopes[i], "std_um": stds[i],

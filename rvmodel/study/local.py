@@ -35,6 +35,12 @@ those at 400, most within 0.5 %; the largest differences are where the peak
 that governs the maximum moves between sampled angles (cam eccentricity and
 pin pitch at 10 um).  Tests use a coarse resolution only to check the machinery.
 
+Failed runs.  A stencil one of whose runs failed (:mod:`~rvmodel.study.runner`:
+NaN metrics, a run record of -1) has no derivative: its sensitivities are NaN,
+both ``reliable_*`` false, ``n_failed_runs`` counts its failed runs and
+``failure_message`` keeps the first one's message (empty where every run
+converged).  The other stencils of the study are unaffected.
+
 All model runs of a study (7 per point: the stencils at ``h`` and ``h/2``
 share ``e +- h``, plus the centre) are gathered into one call of
 :func:`~rvmodel.study.runner.evaluate_error_sets`, so they run in parallel.
@@ -62,17 +68,21 @@ import pandas as pd
 
 from rvmodel.metrics import ARCSEC_PER_RAD, URAD_PER_RAD
 from rvmodel.study.catalogue import ERROR_TYPES, combine_errors, pattern_errors
-from rvmodel.study.runner import evaluate_error_sets
-from rvmodel.methods.stencil import derivative_with_kink_check
+from rvmodel.study.runner import FAILURE_MESSAGE, evaluate_error_sets, failed_runs
+from rvmodel.methods.stencil import derivative_with_kink_check, five_point_points
 
-__all__ = ["LOCAL_COLUMNS", "common_time_step", "local_sensitivity", "local_sensitivity_nominal", "NOMINAL_PREFIX"]
+__all__ = ["LOCAL_COLUMNS", "LOCAL_FLAGS", "LOCAL_FLOATS", "common_time_step", "local_sensitivity", "local_sensitivity_nominal", "NOMINAL_PREFIX"]
 
 NOMINAL_PREFIX = "nominal:"
 # Columns differentiated (one model run gives all four).
 _DIFFERENTIATED = ("te_max_abs_arcsec", "te_p2p_arcsec", "te_max_abs_urad", "te_p2p_urad")
 LOCAL_COLUMNS = ["error_type", "label", "magnitude_um", "step_um", "te_max_abs_arcsec", "te_p2p_arcsec",
                  "s_te_max_abs_arcsec_per_um", "s_te_max_abs_urad_per_um", "s_te_p2p_arcsec_per_um",
-                 "s_te_p2p_urad_per_um", "reliable_te_max_abs", "reliable_te_p2p"]
+                 "s_te_p2p_urad_per_um", "reliable_te_max_abs", "reliable_te_p2p", "n_failed_runs",
+                 "failure_message"]
+#: The float and the boolean columns of LOCAL_COLUMNS.
+LOCAL_FLOATS = LOCAL_COLUMNS[2:10]
+LOCAL_FLAGS = ["reliable_te_max_abs", "reliable_te_p2p"]
 # Kink test: the h and h/2 estimates may differ by 5 % (rtol); below 1e-4
 # arcsec/um (atol) a derivative is taken as zero: that is about 25 x the
 # metric's solver noise (~1e-7 arcsec) over the smallest step (0.025 um).
@@ -147,30 +157,37 @@ def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) 
                                lambda ids, fixed: evaluate_error_sets([runs[i] for i in ids], scenario, n_jobs=n_jobs,
                                                                       progress=progress,
                                                                       simulation_kwargs={**kwargs, **fixed}))
-    if results[list(_DIFFERENTIATED)].isna().any().any():
-        raise ValueError("local sensitivity: some model runs failed (NaN metrics); see the warning above")
     values = results[list(_DIFFERENTIATED)].to_numpy()
+    failed, messages = failed_runs(results), results[FAILURE_MESSAGE].to_numpy()
 
-    # Pass 2: the same stencils on the computed values.
+    # Pass 2: the same stencils on the computed values (a stencil with a failed run: none).
     rows = []
     for p, point in enumerate(points):
-        lookup = lambda abscissae, p=p: values[[index[(p, a)] for a in abscissae]]
-        result = derivative_with_kink_check(lookup, point.centre, rel_step=rel_step, rtol=_RTOL,
-                                            atol=0.0, vectorized=True)
-        allowed = _ATOL + _RTOL * np.maximum(np.abs(result.derivative), np.abs(result.derivative_half))
-        reliable = ((np.abs(result.derivative - result.derivative_half) <= allowed)
-                    & (np.abs(result.slope_jump) <= allowed))
         centre = values[index[(p, point.centre)]]
+        broken = [i for i in stencils[p] if failed[i]]
+        if broken:
+            derivative, reliable = np.full(len(_DIFFERENTIATED), np.nan), np.zeros(len(_DIFFERENTIATED), bool)
+            h = five_point_points(point.centre, rel_step)[1]
+        else:
+            lookup = lambda abscissae, p=p: values[[index[(p, a)] for a in abscissae]]
+            result = derivative_with_kink_check(lookup, point.centre, rel_step=rel_step, rtol=_RTOL,
+                                                atol=0.0, vectorized=True)
+            allowed = _ATOL + _RTOL * np.maximum(np.abs(result.derivative), np.abs(result.derivative_half))
+            reliable = ((np.abs(result.derivative - result.derivative_half) <= allowed)
+                        & (np.abs(result.slope_jump) <= allowed))
+            derivative, h = result.derivative, result.h
         rows.append({
             "error_type": point.error_type, "label": point.label, "magnitude_um": float(point.magnitude_um),
-            "step_um": float(result.h),
+            "step_um": float(h),
             "te_max_abs_arcsec": centre[0], "te_p2p_arcsec": centre[1],
-            "s_te_max_abs_arcsec_per_um": result.derivative[0], "s_te_max_abs_urad_per_um": result.derivative[2],
-            "s_te_p2p_arcsec_per_um": result.derivative[1], "s_te_p2p_urad_per_um": result.derivative[3],
+            "s_te_max_abs_arcsec_per_um": derivative[0], "s_te_max_abs_urad_per_um": derivative[2],
+            "s_te_p2p_arcsec_per_um": derivative[1], "s_te_p2p_urad_per_um": derivative[3],
             "reliable_te_max_abs": bool(reliable[0]), "reliable_te_p2p": bool(reliable[1]),
+            "n_failed_runs": len(broken), "failure_message": messages[broken[0]] if broken else "",
         })
     table = pd.DataFrame(rows, columns=LOCAL_COLUMNS)
-    return table.astype({c: "float64" for c in LOCAL_COLUMNS[2:10]} | {c: "bool" for c in LOCAL_COLUMNS[10:]})
+    return table.astype({c: "float64" for c in LOCAL_FLOATS} | {c: "bool" for c in LOCAL_FLAGS}
+                        | {"n_failed_runs": "int64", "failure_message": object})
 
 
 def common_time_step(results: pd.DataFrame, stencils: list[list[int]], steps_per_crank_rev: int,

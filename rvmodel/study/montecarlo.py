@@ -18,6 +18,14 @@ column, lower and/or upper) and for all of them jointly (row ``all``), the
 yield with its exact binomial interval, the ppm out of spec with its
 interval, and Cpk with its interval (:func:`rvmodel.methods.tolerance.limit_yield`).
 
+Failed runs.  A run that failed (:mod:`~rvmodel.study.runner`: NaN metrics, a
+run record of -1) has no metric value, but it is a unit of the population:
+it is counted in ``n_failed_runs`` and as *out of spec* in the yield and the
+empirical ppm (of every limit and of the joint row), so a failure never raises
+the yield.  The spread (mean, standard deviation, percentiles), the normal-fit
+ppm and Cpk are those of the ``n_samples - n_failed_runs`` runs that converged
+(NaN if fewer than two did).  ``n_samples`` counts every run.
+
 Beside it, the designer's linear stacks from the local sensitivities
 (when a local table with nominal-set rows is given): the metric at the
 nominal set plus
@@ -51,23 +59,26 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pandas as pd
 
 from rvmodel.study.local import NOMINAL_PREFIX
+from rvmodel.study.runner import RUN_RECORD, failed_runs
 from rvmodel.methods.tolerance import limit_yield, rss_stack, tolerance_summary, worst_case_stack
 
 __all__ = ["LIMIT_YIELD_COLUMNS", "MONTE_CARLO_COLUMNS", "JOINT", "conforming", "limit_yields", "monte_carlo_summary"]
 
 METRICS = ("te_max_abs", "te_p2p")
-MONTE_CARLO_COLUMNS = ["metric", "spec_metric", "n_samples", "mean_arcsec", "std_arcsec", "p0_135_arcsec",
+MONTE_CARLO_COLUMNS = ["metric", "spec_metric", "n_samples", "n_failed_runs", "mean_arcsec", "std_arcsec", "p0_135_arcsec",
                        "p50_arcsec", "p99_865_arcsec", "spec_limit_arcsec", "yield_pct", "out_of_spec_ppm",
                        "out_of_spec_normal_ppm", "cpk", "nominal_arcsec", "worst_case_arcsec", "rss_arcsec"]
 #: Columns of :func:`limit_yields`; ``lower_limit`` and ``upper_limit`` are in the unit
 #: that the ``metric`` column's name ends in (NaN: no such side).
-LIMIT_YIELD_COLUMNS = ["metric", "lower_limit", "upper_limit", "n_samples", "n_out_of_spec", "yield_pct",
+LIMIT_YIELD_COLUMNS = ["metric", "lower_limit", "upper_limit", "n_samples", "n_failed_runs", "n_out_of_spec",
+                       "yield_pct",
                        "yield_low_pct", "yield_high_pct", "out_of_spec_ppm", "out_of_spec_low_ppm", "out_of_spec_high_ppm", "cpk",
                        "cpk_low", "cpk_high"]
 #: The ``metric`` of the joint row: every limit met at once.
@@ -96,46 +107,54 @@ def _stacks(scenario, local_table: pd.DataFrame | None, metric: str) -> tuple[fl
 
 def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per metric (``te_max_abs``, ``te_p2p``): the statistics above (columns
-    :data:`MONTE_CARLO_COLUMNS`)."""
+    :data:`MONTE_CARLO_COLUMNS`); failed runs out of spec, left out of the spread."""
     rows = []
     for metric in METRICS:
         column = f"{metric}_arcsec"
-        samples = _finite_column(results, column)
+        values, failed = _column_and_failures(results, column)
+        samples = values[~failed]
         limit = scenario.limits.get(column)
         judged = limit is not None and limit.upper is not None
-        summary = tolerance_summary(samples, usl=limit.upper if judged else float(np.max(samples)))
         nominal, worst, rss = _stacks(scenario, local_table, metric)
-        rows.append({
-            "metric": metric, "spec_metric": judged, "n_samples": summary.n,
-            "mean_arcsec": summary.mean, "std_arcsec": summary.std, "p0_135_arcsec": summary.p0_135,
-            "p50_arcsec": summary.p50, "p99_865_arcsec": summary.p99_865,
-            "spec_limit_arcsec": summary.usl if judged else np.nan,
-            "yield_pct": 100.0 * summary.yield_fraction if judged else np.nan,
-            "out_of_spec_ppm": summary.ppm_out_of_spec if judged else np.nan,
-            "out_of_spec_normal_ppm": summary.ppm_out_of_spec_normal if judged else np.nan,
-            "cpk": summary.cpk if judged else np.nan,
-            "nominal_arcsec": nominal, "worst_case_arcsec": worst, "rss_arcsec": rss,
-        })
-    return pd.DataFrame(rows, columns=MONTE_CARLO_COLUMNS).astype({"n_samples": "int64", "spec_metric": "bool"})
+        row = dict.fromkeys(MONTE_CARLO_COLUMNS, math.nan)
+        row |= {"metric": metric, "spec_metric": judged, "n_samples": values.size, "n_failed_runs": int(failed.sum()),
+                "nominal_arcsec": nominal, "worst_case_arcsec": worst, "rss_arcsec": rss}
+        if samples.size >= 2:
+            summary = tolerance_summary(samples, usl=limit.upper if judged else float(np.max(samples)))
+            row |= {"mean_arcsec": summary.mean, "std_arcsec": summary.std, "p0_135_arcsec": summary.p0_135,
+                    "p50_arcsec": summary.p50, "p99_865_arcsec": summary.p99_865}
+            if judged:
+                row |= {"out_of_spec_normal_ppm": summary.ppm_out_of_spec_normal, "cpk": summary.cpk}
+        if judged:
+            in_spec = int(np.sum(samples <= limit.upper))       # a failed run is out of spec
+            row |= {"spec_limit_arcsec": limit.upper, "yield_pct": 100.0 * in_spec / values.size,
+                    "out_of_spec_ppm": 1e6 * (values.size - in_spec) / values.size}
+        rows.append(row)
+    return pd.DataFrame(rows, columns=MONTE_CARLO_COLUMNS).astype({"n_samples": "int64", "n_failed_runs": "int64",
+                                                                   "spec_metric": "bool"})
 
 
-def _finite_column(results: pd.DataFrame, column: str) -> np.ndarray:
+def _column_and_failures(results: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray]:
+    """A metric column's values and which runs failed: a run record of -1 (when the table
+    has one) or a missing value, never a number taken for NaN."""
     if column not in results.columns:
         raise ValueError(f"results: missing column {column!r}")
     values = results[column].to_numpy(dtype=float)
-    failed = int((~np.isfinite(values)).sum())
-    if failed:
-        raise ValueError(f"results.{column}: {failed} failed runs (NaN); rerun or drop them explicitly")
-    return values
+    failed = ~np.isfinite(values)
+    if all(name in results.columns for name in RUN_RECORD):
+        failed |= failed_runs(results)
+    if values.size == 0:
+        raise ValueError(f"results.{column}: no runs")
+    return values, failed
 
 
 def conforming(limits, results: pd.DataFrame) -> np.ndarray:
     """Boolean matrix (runs x limits): does each run meet each limit (a dict of
-    :class:`~rvmodel.study.scenario.Limit`, in its order)."""
+    :class:`~rvmodel.study.scenario.Limit`, in its order); a failed run meets none."""
     columns = []
     for limit in limits.values():
-        values = _finite_column(results, limit.metric)
-        ok = np.ones(values.size, dtype=bool)
+        values, failed = _column_and_failures(results, limit.metric)
+        ok = ~failed
         if limit.upper is not None:
             ok &= values <= limit.upper
         if limit.lower is not None:
@@ -148,19 +167,30 @@ def limit_yields(scenario, results: pd.DataFrame, conf_level: float = 0.95) -> p
     """Yield, ppm and Cpk with intervals for each limit of the scenario, and jointly (columns
     :data:`LIMIT_YIELD_COLUMNS`; the last row, metric ``all``, is the joint yield)."""
     limits = scenario.limits
+    ok = conforming(limits, results)
     rows = []
+    for j, limit in enumerate(limits.values()):
+        values, failed = _column_and_failures(results, limit.metric)
+        # yield and ppm over every run (a failed one out of spec); Cpk of the converged runs
+        y = limit_yield(None, conforming=ok[:, j], conf_level=conf_level)
+        if (~failed).sum() >= 2:
+            capability = limit_yield(values[~failed], limit.lower, limit.upper, conf_level)
+            y = dataclasses.replace(y, cpk=capability.cpk, cpk_low=capability.cpk_low, cpk_high=capability.cpk_high)
+        rows.append(_yield_row(limit.metric, limit.lower, limit.upper, y, int(failed.sum())))
+    failed = np.zeros(len(results), dtype=bool)
     for limit in limits.values():
-        y = limit_yield(_finite_column(results, limit.metric), limit.lower, limit.upper, conf_level)
-        rows.append(_yield_row(limit.metric, limit.lower, limit.upper, y))
-    joint = limit_yield(None, conforming=conforming(limits, results).all(axis=1), conf_level=conf_level)
-    rows.append(_yield_row(JOINT, None, None, joint))
-    return pd.DataFrame(rows, columns=LIMIT_YIELD_COLUMNS).astype({"n_samples": "int64", "n_out_of_spec": "int64"})
+        failed |= _column_and_failures(results, limit.metric)[1]
+    joint = limit_yield(None, conforming=ok.all(axis=1), conf_level=conf_level)
+    rows.append(_yield_row(JOINT, None, None, joint, int(failed.sum())))
+    return pd.DataFrame(rows, columns=LIMIT_YIELD_COLUMNS).astype({"n_samples": "int64", "n_failed_runs": "int64",
+                                                                   "n_out_of_spec": "int64"})
 
 
-def _yield_row(metric, lower, upper, y) -> dict:
+def _yield_row(metric, lower, upper, y, n_failed: int) -> dict:
     nan = math.nan
     return {"metric": metric, "lower_limit": nan if lower is None else lower,
-            "upper_limit": nan if upper is None else upper, "n_samples": y.n, "n_out_of_spec": y.n_out,
+            "upper_limit": nan if upper is None else upper, "n_samples": y.n, "n_failed_runs": n_failed,
+            "n_out_of_spec": y.n_out,
             "yield_pct": 100 * y.yield_fraction, "yield_low_pct": 100 * y.yield_low,
             "yield_high_pct": 100 * y.yield_high, "out_of_spec_ppm": y.ppm, "out_of_spec_low_ppm": y.ppm_low,
             "out_of_spec_high_ppm": y.ppm_high, "cpk": y.cpk, "cpk_low": y.cpk_low, "cpk_high": y.cpk_high}

@@ -29,6 +29,11 @@ short Markdown text with these sections:
   percentile, yield (percent), Cpk and the worst-case and RSS linear stacks,
   in arcsec, per metric; and, when given, the yield of each limit and of all
   jointly with their intervals (:func:`~rvmodel.study.montecarlo.limit_yields`);
+* **Failed runs** (:func:`failed_runs_table`): every model run that failed, with
+  its design, ``sample_id``, the error set's magnitudes and the failure
+  message (or the count of runs that all converged), and what each analysis
+  did with them: Monte Carlo counted them out of spec, a local stencil with
+  one has NaN sensitivities, a Saltelli design with one has no Sobol' indices;
 * the sections of the decision analyses, when given (surrogate, rare-event
   yield, tolerance allocation: :mod:`rvmodel.study.decide`);
 * **Plots**: links to the figures, when given.
@@ -69,14 +74,18 @@ import os
 from pathlib import Path
 from typing import Iterable
 
+import numpy as np
 import pandas as pd
 
 from rvmodel.io.tables import atomic_write
+from rvmodel.study.design import design_inputs
+from rvmodel.study.runner import FAILURE_MESSAGE, failed_runs
 from rvmodel.study.globalsa import INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, METRICS
 from rvmodel.study.local import LOCAL_COLUMNS, NOMINAL_PREFIX
 from rvmodel.study.montecarlo import LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
 
-__all__ = ["limits_text", "local_ranking", "markdown_table", "sobol_ranking", "scenario_report", "write_report"]
+__all__ = ["FAILED_RUNS_COLUMNS", "failed_runs_table", "limits_text", "local_ranking", "markdown_table",
+           "sobol_ranking", "scenario_report", "write_report"]
 
 # Columns read from the local and Sobol' tables, and those of the linear-vs-Sobol' and
 # Monte Carlo tables shown as they are.
@@ -84,7 +93,7 @@ _LOCAL_USED = ["error_type", "s_te_max_abs_arcsec_per_um", "s_te_p2p_arcsec_per_
                "reliable_te_max_abs", "reliable_te_p2p"]
 _INDEX_USED = ["error_type", "metric", "s1", "st"]
 _LINEAR_SHOWN = ["error_type", "metric", "mode", "linear_pct", "sobol_share_pct", "disagree"]
-_MONTE_CARLO_SHOWN = ["metric", "spec_metric", "n_samples", "mean_arcsec", "p99_865_arcsec", "spec_limit_arcsec",
+_MONTE_CARLO_SHOWN = ["metric", "spec_metric", "n_samples", "n_failed_runs", "mean_arcsec", "p99_865_arcsec", "spec_limit_arcsec",
                       "yield_pct", "cpk", "worst_case_arcsec", "rss_arcsec"]
 for _used, _schema_columns in ((_LOCAL_USED, LOCAL_COLUMNS), (_INDEX_USED, INDEX_COLUMNS),
                                (_LINEAR_SHOWN, LINEAR_VS_SOBOL_COLUMNS), (_MONTE_CARLO_SHOWN, MONTE_CARLO_COLUMNS)):
@@ -109,7 +118,8 @@ def markdown_table(frame: pd.DataFrame, digits: int = 3) -> str:
     def cell(value):
         if isinstance(value, float):
             return "-" if value != value else f"{value:.{digits}g}"
-        return str(value)
+        # a failure message may hold a pipe or a line break: kept in its cell
+        return " ".join(str(value).split()).replace("|", "\\|")
     lines = ["| " + " | ".join(map(str, frame.columns)) + " |", "|" + "---|" * len(frame.columns)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
     return "\n".join(lines)
@@ -131,6 +141,9 @@ def local_ranking(local_table: pd.DataFrame) -> pd.DataFrame:
         raise ValueError("local_table: no single-type rows (only nominal-set rows) to rank")
     rows = []
     for type_id, group in sweep.groupby("error_type", sort=False):
+        if "n_failed_runs" in group.columns:   # a failed stencil is not a kink (its S is NaN)
+            group = group.assign(**{f"reliable_{m}": group[f"reliable_{m}"] | (group["n_failed_runs"] > 0)
+                                    for m in ("te_max_abs", "te_p2p")})
         rows.append({
             "error_type": type_id,
             "S te_max_abs (arcsec/um)": group["s_te_max_abs_arcsec_per_um"].abs().mean(),
@@ -173,6 +186,75 @@ def sobol_ranking(indices: pd.DataFrame) -> pd.DataFrame:
     return table.sort_values(["rank p2p", "error_type"]).reset_index(drop=True)
 
 
+#: Columns of :func:`failed_runs_table`.
+FAILED_RUNS_COLUMNS = ["scenario", "design", "sample_id", "magnitudes", "failure_message"]
+
+
+def failed_runs_table(scenario, designs: dict | None = None, local_table: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Every failed model run of a scenario, one row each (columns :data:`FAILED_RUNS_COLUMNS`).
+
+    ``designs`` maps a design's name ('sobol', 'montecarlo') to its ``(design, results)``
+    tables; ``magnitudes`` lists the row's inputs in um (``name=value``, phases left
+    out).  A local stencil with failed runs (``n_failed_runs`` of ``local_table``) is
+    one row of design 'local', ``sample_id`` -1 and its error type and magnitude.
+
+    >>> from rvmodel.study.scenario import EXAMPLE_SCENARIO, Scenario
+    >>> scenario = Scenario.from_dict({**EXAMPLE_SCENARIO, "error_types": {
+    ...     "cam_eccentricity": {"mode": "pattern", "distribution": {"kind": "uniform", "low": 0, "high": 10}}}})
+    >>> design = pd.DataFrame({"sample_id": [0, 1], "cam_eccentricity_um": [1.0, 2.5]})
+    >>> results = pd.DataFrame({"sample_id": [0, 1], "newton_iterations_max": [6, -1],
+    ...     "time_steps_per_crank_rev": [8, -1], "failure_message": ["", "ConvergenceError: no convergence"]})
+    >>> failed = failed_runs_table(scenario, {"montecarlo": (design, results)})
+    >>> failed[["design", "magnitudes", "failure_message"]].iloc[0].tolist(), failed["sample_id"].tolist()
+    (['montecarlo', 'cam_eccentricity_um=2.5', 'ConvergenceError: no convergence'], [1])
+    """
+    rows = []
+    magnitudes = [name for name, _ in design_inputs(scenario) if name.endswith("_um")]
+    for kind, (design, results) in (designs or {}).items():
+        failed = results[failed_runs(results)]
+        inputs = design.set_index("sample_id")
+        for sample_id, message in zip(failed["sample_id"], failed[FAILURE_MESSAGE]):
+            row = inputs.loc[sample_id]
+            rows.append({"scenario": scenario.name, "design": kind, "sample_id": int(sample_id),
+                         "magnitudes": ", ".join(f"{name}={row[name]:.3g}" for name in magnitudes),
+                         "failure_message": message})
+    if local_table is not None and "n_failed_runs" in local_table.columns:
+        for _, row in local_table[local_table["n_failed_runs"] > 0].iterrows():
+            rows.append({"scenario": scenario.name, "design": "local", "sample_id": -1,
+                         "magnitudes": f"{row['error_type']} at {row['magnitude_um']:.3g} um "
+                                       f"({int(row['n_failed_runs'])} of its stencil's runs)",
+                         "failure_message": row["failure_message"]})
+    return pd.DataFrame(rows, columns=FAILED_RUNS_COLUMNS).astype({"sample_id": "int64"})
+
+
+def _failed_runs_section(failed: pd.DataFrame) -> list[str]:
+    text = ["## Failed runs", ""]
+    if failed.empty:
+        return text + ["None: every model run converged.", ""]
+    return text + [
+        f"{len(failed)} model run{'' if len(failed) == 1 else 's'} failed; their metrics are NaN and their run record -1 in the results tables "
+        "(`failure_message` says why). Monte Carlo counts each as out of spec in the yields (and leaves it out "
+        "of the spread); a local stencil with one has NaN sensitivities (`n_failed_runs`); a Saltelli design "
+        "with one has no Sobol' indices.", "",
+        markdown_table(failed), ""]
+
+
+def _local_failures(local_table: pd.DataFrame) -> list[str]:
+    if "n_failed_runs" not in local_table.columns or not (local_table["n_failed_runs"] > 0).any():
+        return []
+    broken = local_table[local_table["n_failed_runs"] > 0]
+    return [f"{len(broken)} stencils had a failed run (NaN sensitivity, left out of the means above): "
+            + ", ".join(f"{t} at {m:g} um" for t, m in zip(broken["error_type"], broken["magnitude_um"]))
+            + "; see Failed runs.", ""]
+
+
+def _sobol_section(indices: pd.DataFrame, refusal: str | None) -> list[str]:
+    if refusal is None and not indices[["s1", "st"]].isna().all().all():
+        return [markdown_table(sobol_ranking(indices)), ""]
+    return [(refusal or "Sobol' indices not computed: the Saltelli design has failed runs") + ". "
+            "The linear-vs-Sobol' shares below have no Sobol' side; see Failed runs.", ""]
+
+
 def limits_text(scenario) -> str:
     """The scenario's limits in words, e.g. ``te_p2p_arcsec <= 60, torsional_rigidity_n_m_per_arcmin >= 117``."""
     parts = []
@@ -188,7 +270,8 @@ def limits_text(scenario) -> str:
 
 def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, linear_vs_sobol: pd.DataFrame,
                     monte_carlo_summary: pd.DataFrame, plots: Iterable[str] = (),
-                    limit_yields: pd.DataFrame | None = None, sections: Iterable[str] = ()) -> str:
+                    limit_yields: pd.DataFrame | None = None, sections: Iterable[str] = (),
+                    failed_runs: pd.DataFrame | None = None, sobol_refusal: str | None = None) -> str:
     """The Markdown report of ``scenario`` (see the module docstring for its sections).
 
     Parameters
@@ -210,6 +293,11 @@ def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, 
     sections : iterable of str, optional
         Further Markdown sections (each starting with its ``##`` heading), put
         before the plots: those of :mod:`rvmodel.study.decide`.
+    failed_runs : DataFrame, optional
+        :func:`failed_runs_table`; without it there is no "Failed runs" section.
+    sobol_refusal : str, optional
+        :func:`~rvmodel.study.globalsa.saltelli_refusal` of the Saltelli runs, printed
+        in place of the Sobol' ranking (whose indices are then NaN).
 
     Returns
     -------
@@ -236,10 +324,10 @@ def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, 
         "",
         markdown_table(local_ranking(local_table)),
         "",
+        *_local_failures(local_table),
         "## Global (Sobol') ranking",
         "",
-        markdown_table(sobol_ranking(indices)),
-        "",
+        *_sobol_section(indices, sobol_refusal),
         "## Linearised variance shares vs Sobol'",
         "",
         markdown_table(linear_vs_sobol[_LINEAR_SHOWN]),
@@ -262,6 +350,8 @@ def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, 
                  markdown_table(limit_yields[["metric", "lower_limit", "upper_limit", "n_out_of_spec", "yield_pct",
                                                "yield_low_pct", "yield_high_pct", "cpk", "cpk_low", "cpk_high"]]),
                  ""]
+    if failed_runs is not None:
+        text += _failed_runs_section(failed_runs)
     for section in sections:
         text += [section.rstrip("\n"), ""]
     plots = [str(p) for p in plots]

@@ -23,9 +23,12 @@ Batching.  A quasi-static run costs about 0.4 ms per step per crank revolution
 at small S.  Tasks are sent in batches of about 0.2 s of work, but small
 enough that every worker gets several batches (load balance at the end).
 
-A run that fails to converge gives NaN metrics and a RUN_RECORD of -1, with a
-warning, so one bad corner of a large design does not discard the rest; the
-analyses refuse NaN outputs with a clear message.
+A failed run.  A run that fails to converge (or raises a FloatingPointError or
+LinAlgError) gives NaN metrics, a RUN_RECORD of -1 and its message in the
+``failure_message`` column (empty for a run that converged), with a warning,
+so one bad corner of a large design does not discard the rest.  The analyses
+handle the failed rows explicitly (:func:`failed_runs` finds them; how each
+analysis treats them is in docs/analyses.md) and the report lists them.
 
 Example
 -------
@@ -48,7 +51,8 @@ import pandas as pd
 
 from rvmodel.reducer.errors import ErrorSet
 
-__all__ = ["LIMIT_METRICS", "RESULT_METRICS", "RUN_RECORD", "evaluate_design", "evaluate_error_sets"]
+__all__ = ["FAILURE_MESSAGE", "LIMIT_METRICS", "RESULT_METRICS", "RUN_RECORD", "evaluate_design",
+           "evaluate_error_sets", "failed_runs"]
 
 #: Metric columns of a results table, in order (RUN_RECORD follows).
 RESULT_METRICS = ("te_max_abs_arcsec", "te_p2p_arcsec", "te_mean_arcsec", "te_rms_arcsec",
@@ -61,6 +65,8 @@ LIMIT_METRICS = RESULT_METRICS + ("lost_motion_arcmin", "torsional_rigidity_n_m_
 #: step, and the time steps per crank revolution the solver took (the dynamic solver
 #: refines where its resolution check asks).
 RUN_RECORD = ("newton_iterations_max", "time_steps_per_crank_rev")
+#: The string column, after RUN_RECORD, of why a run failed ("" for a run that converged).
+FAILURE_MESSAGE = "failure_message"
 
 _SECONDS_PER_STEP = 4e-4   # measured cost of one quasi-static run per step per crank revolution
 _TARGET_BATCH_SECONDS = 0.2
@@ -155,7 +161,20 @@ def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, p
     table = pd.DataFrame(values, columns=list(RESULT_METRICS) + list(RUN_RECORD))
     table = table.astype({name: "float64" for name in RESULT_METRICS} | {name: "int64" for name in RUN_RECORD})
     table.insert(0, "sample_id", np.arange(len(table), dtype=np.int64))
+    table[FAILURE_MESSAGE] = pd.Series([message or "" for _, message in outputs], dtype=object)
     return table
+
+
+def failed_runs(results: pd.DataFrame) -> np.ndarray:
+    """Boolean mask of the failed rows of a results table (a RUN_RECORD of -1).
+
+    >>> failed_runs(pd.DataFrame({"newton_iterations_max": [4, -1], "time_steps_per_crank_rev": [8, -1]}))
+    array([False,  True])
+    """
+    missing = [name for name in RUN_RECORD if name not in results.columns]
+    if missing:
+        raise ValueError(f"results: missing run-record columns {missing} (a table of evaluate_design)")
+    return results["newton_iterations_max"].to_numpy() < 0
 
 
 def _with_progress(iterable, total: int, progress: bool, size: int = 1):

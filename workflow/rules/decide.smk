@@ -5,7 +5,8 @@
 #               model around the surrogate's FORM design points;
 #   allocation  least-cost widths meeting the target on a surrogate over a range of
 #               scales (its own design of runs), verified on the true model.
-# Their figures (surrogate_sobol, allocation_path) are rule plot's (plots.smk).
+# Their figures (surrogate_sobol, allocation_path) are rule plot's (plots.smk); tables and
+# figures are in the HTML report (snakemake --report), captioned by workflow/report/.
 
 
 rule surrogate:
@@ -19,8 +20,18 @@ rule surrogate:
         results_montecarlo=f"{RESULTS}/{{scenario}}/results_montecarlo.parquet",
         indices=rules.sobol.output.indices,
     output:
-        table=f"{RESULTS}/{{scenario}}/surrogate.parquet",
-        sobol=f"{RESULTS}/{{scenario}}/surrogate_sobol.parquet",
+        table=report(
+            f"{RESULTS}/{{scenario}}/surrogate.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Decisions",
+        ),
+        sobol=report(
+            f"{RESULTS}/{{scenario}}/surrogate_sobol.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Decisions",
+        ),
     log:
         f"{LOGS}/{{scenario}}/surrogate.log",
     conda:
@@ -39,7 +50,12 @@ rule rare_event:
         design_montecarlo=f"{RESULTS}/{{scenario}}/design_montecarlo.parquet",
         results_montecarlo=f"{RESULTS}/{{scenario}}/results_montecarlo.parquet",
     output:
-        f"{RESULTS}/{{scenario}}/rare_event.parquet",
+        report(
+            f"{RESULTS}/{{scenario}}/rare_event.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Decisions",
+        ),
     threads: config["threads"]["simulate"]
     log:
         f"{LOGS}/{{scenario}}/rare_event.log",
@@ -57,9 +73,24 @@ rule allocation:
     input:
         scenario=rules.resolve_scenario.output[0],
     output:
-        table=f"{RESULTS}/{{scenario}}/allocation.parquet",
-        path=f"{RESULTS}/{{scenario}}/allocation_path.parquet",
-        surrogate=f"{RESULTS}/{{scenario}}/allocation_surrogate.parquet",
+        table=report(
+            f"{RESULTS}/{{scenario}}/allocation.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Decisions",
+        ),
+        path=report(
+            f"{RESULTS}/{{scenario}}/allocation_path.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Decisions",
+        ),
+        surrogate=report(
+            f"{RESULTS}/{{scenario}}/allocation_surrogate.parquet",
+            caption="../report/table.rst",
+            category="{scenario}",
+            subcategory="Decisions",
+        ),
     threads: config["threads"]["simulate"]
     log:
         f"{LOGS}/{{scenario}}/allocation.log",

@@ -31,8 +31,10 @@ if list(results["sample_id"]) != list(design["sample_id"]):
 write_table(results, snakemake.output[0], schema(schemas.RESULTS_SCHEMA, scenario),  # noqa: F821
             metadata(scenario, kind, n_rows=len(results)))
 log.info("gathered %d chunks, %d rows", len(frames), len(results))
-# a failed run is marked, never a silent NaN: -1 in its run record; the analyses refuse it
-failed = results.loc[results["newton_iterations_max"] < 0, "sample_id"].tolist()
+# a failed run is marked, never a silent NaN: -1 in its run record and its failure_message;
+# the analyses handle it and the report lists it (section "Failed runs")
+from rvmodel.study.runner import failed_runs  # noqa: E402
+
+failed = results.loc[failed_runs(results), "sample_id"].tolist()
 if failed:
-    log.warning("%d failed runs (-1 in newton_iterations_max), sample_ids %s; their messages are in the chunk "
-                "logs", len(failed), failed[:20])
+    log.warning("%d failed runs, sample_ids %s (failure_message says why)", len(failed), failed[:20])
