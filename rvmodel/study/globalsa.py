@@ -181,7 +181,7 @@ def sobol_indices(scenario, design: pd.DataFrame, results: pd.DataFrame) -> tupl
                                 "metric": np.repeat(METRICS, len(scenario.error_types))}
                                | dict.fromkeys(["s1", "s1_conf", "st", "st_conf"], np.nan))
         convergence = pd.DataFrame({c: pd.Series(dtype="int64" if c == "n_base" else
-                                                 (object if c in ("error_type", "label", "metric") else "float64"))
+                                                 ("str" if c in ("error_type", "label", "metric") else "float64"))
                                     for c in CONVERGENCE_COLUMNS})
         return indices[INDEX_COLUMNS], convergence
     problem = design_problem(scenario)

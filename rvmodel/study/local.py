@@ -187,7 +187,7 @@ def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) 
         })
     table = pd.DataFrame(rows, columns=LOCAL_COLUMNS)
     return table.astype({c: "float64" for c in LOCAL_FLOATS} | {c: "bool" for c in LOCAL_FLAGS}
-                        | {"n_failed_runs": "int64", "failure_message": object})
+                        | {"n_failed_runs": "int64"})
 
 
 def common_time_step(results: pd.DataFrame, stencils: list[list[int]], steps_per_crank_rev: int,

@@ -161,7 +161,7 @@ def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, p
     table = pd.DataFrame(values, columns=list(RESULT_METRICS) + list(RUN_RECORD))
     table = table.astype({name: "float64" for name in RESULT_METRICS} | {name: "int64" for name in RUN_RECORD})
     table.insert(0, "sample_id", np.arange(len(table), dtype=np.int64))
-    table[FAILURE_MESSAGE] = pd.Series([message or "" for _, message in outputs], dtype=object)
+    table[FAILURE_MESSAGE] = [message or "" for _, message in outputs]
     return table
 
 
