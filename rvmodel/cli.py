@@ -152,14 +152,9 @@ def _assemble(args) -> int:
 
 def _run_torsion(config, data, out) -> tuple[dict, dict]:
     """The torsion test of ``config`` (its torsion section), written to ``out``: (row, paths)."""
-    from rvmodel.reducer.model import build_model
     from rvmodel.io.outputs import write_torsion
-    from rvmodel.solvers.torsion import solve_torsion, torsion_load_path
-    settings = config.torsion
-    rated = settings.rated_torque(config.operating)
-    torques = torsion_load_path(rated, settings.points_per_quarter)
-    model = build_model(config.parameters, config.errors, config.operating)
-    result = solve_torsion(model, torques, settings.angles_deg())
+    from rvmodel.simulation import torsion_test
+    result, rated = torsion_test(config.errors, config.parameters, config.operating, config.torsion)
     return write_torsion(result, rated, out, data)
 
 

@@ -19,8 +19,8 @@ from rvmodel.study.torsion import TorsionSettings
 from rvmodel.solvers import ConvergenceError, SolverResult, solve_dynamic, solve_dynamic_batch, solve_quasistatic
 from rvmodel.io.validation import choice, integer, mapping, number, read_yaml
 
-__all__ = ["SOLVERS", "simulate", "run_metrics", "run_metrics_batch", "SimulationConfig", "load_simulation_config",
-           "normalised_config"]
+__all__ = ["SOLVERS", "simulate", "run_metrics", "run_metrics_batch", "torsion_test", "torsion_metrics",
+           "SimulationConfig", "load_simulation_config", "normalised_config"]
 
 SOLVERS = {"quasistatic": solve_quasistatic, "dynamic": solve_dynamic}
 
@@ -40,18 +40,26 @@ def simulate(errors: ErrorSet | None = None, parameters: ReducerParameters | Non
 
 
 def run_metrics(errors: ErrorSet | None = None, parameters: ReducerParameters | None = None,
-                operating: OperatingPoint | None = None, solver: str = "quasistatic", **options) -> dict:
+                operating: OperatingPoint | None = None, solver: str = "quasistatic",
+                acceptance: TorsionSettings | None = None, **options) -> dict:
     """The TE metrics (arcsec and urad) of one run, plus its Newton record and the time
-    step it took (``time_steps_per_crank_rev``)."""
-    return _result_metrics(simulate(errors, parameters, operating, solver, **options))
+    step it took (``time_steps_per_crank_rev``); with ``acceptance`` (the torsion test's
+    settings) also the catalogue's figures of :func:`torsion_metrics` for the same model."""
+    metrics = _result_metrics(simulate(errors, parameters, operating, solver, **options))
+    if acceptance is not None:
+        metrics.update(torsion_metrics(errors, parameters, operating, acceptance))
+    return metrics
 
 
 def run_metrics_batch(error_sets: list[ErrorSet], parameters: ReducerParameters | None = None,
-                      operating: OperatingPoint | None = None, solver: str = "quasistatic", **options) -> list:
+                      operating: OperatingPoint | None = None, solver: str = "quasistatic",
+                      acceptance: TorsionSettings | None = None, **options) -> list:
     """:func:`run_metrics` for many error sets: one entry per set, its metrics or the
     :class:`~rvmodel.solvers.ConvergenceError` of its run.  The dynamic solver
     integrates the sets together, in lockstep (:func:`~rvmodel.solvers.solve_dynamic_batch`);
-    each set's numbers are the ones :func:`run_metrics` gives it.
+    each set's numbers are the ones :func:`run_metrics` gives it.  With ``acceptance``,
+    each set's model also takes the torsion test (:func:`torsion_metrics`, quasi-static
+    whatever ``solver``); a set whose test fails to converge gives its ConvergenceError.
 
     >>> [sorted(m)[:2] for m in run_metrics_batch([None, None], steps_per_crank_rev=8)]
     [['newton_iterations_max', 'te_max_abs_arcsec'], ['newton_iterations_max', 'te_max_abs_arcsec']]
@@ -68,7 +76,62 @@ def run_metrics_batch(error_sets: list[ErrorSet], parameters: ReducerParameters 
                 results.append(solve_quasistatic(model, **options))
             except ConvergenceError as error:
                 results.append(error)
-    return [result if isinstance(result, ConvergenceError) else _result_metrics(result) for result in results]
+    outcomes = []
+    for model, result in zip(models, results):
+        if isinstance(result, ConvergenceError):
+            outcomes.append(result)
+            continue
+        metrics = _result_metrics(result)
+        if acceptance is not None:
+            try:
+                metrics.update(_model_torsion_metrics(model, acceptance))
+            except ConvergenceError as error:
+                outcomes.append(error)
+                continue
+        outcomes.append(metrics)
+    return outcomes
+
+
+def torsion_test(errors: ErrorSet | None = None, parameters: ReducerParameters | None = None,
+                 operating: OperatingPoint | None = None, settings: TorsionSettings | None = None):
+    """The catalogue's torsion test of one reducer: the input locked at each of the settings'
+    output angles, the output torque taken 0 -> +T_r -> -T_r -> +T_r
+    (:func:`rvmodel.solvers.torsion.torsion_load_path`, T_r from ``settings`` or the
+    operating load).  Returns (the :class:`~rvmodel.solvers.torsion.TorsionResult`, T_r in N m).
+
+    >>> result, rated = torsion_test(settings=TorsionSettings(points_per_quarter=2))
+    >>> result.torque.size, rated
+    (16, 784.0)
+    """
+    model = build_model(parameters, errors, operating)
+    return _model_torsion_test(model, settings if settings is not None else TorsionSettings())
+
+
+def torsion_metrics(errors: ErrorSet | None = None, parameters: ReducerParameters | None = None,
+                    operating: OperatingPoint | None = None, settings: TorsionSettings | None = None) -> dict:
+    """The figures of :func:`torsion_test` (:func:`rvmodel.study.torsion.torsion_figures` of the
+    curve averaged over the output angles): ``lost_motion_arcmin``,
+    ``torsional_rigidity_n_m_per_arcmin``, ``hysteresis_loss_arcmin``.  ``rvmodel torsion``
+    writes the same numbers to its metrics.parquet.
+
+    >>> sorted(torsion_metrics(settings=TorsionSettings(points_per_quarter=2)))[0]
+    'hysteresis_loss_arcmin'
+    """
+    model = build_model(parameters, errors, operating)
+    return _model_torsion_metrics(model, settings if settings is not None else TorsionSettings())
+
+
+def _model_torsion_test(model, settings: TorsionSettings):
+    from rvmodel.solvers.torsion import solve_torsion, torsion_load_path
+    rated = settings.rated_torque(model.operating)
+    result = solve_torsion(model, torsion_load_path(rated, settings.points_per_quarter), settings.angles_deg())
+    return result, rated
+
+
+def _model_torsion_metrics(model, settings: TorsionSettings) -> dict:
+    from rvmodel.study.torsion import torsion_figures
+    result, rated = _model_torsion_test(model, settings)
+    return torsion_figures(result.torque, result.mean_twist, rated)
 
 
 def _result_metrics(result: SolverResult) -> dict:

@@ -14,6 +14,11 @@
   along the allocation optimiser's iterates, with the target.
 * :func:`plot_te_distribution`: histogram of the Monte Carlo ``max |TE|``
   (the scenario's spec metric) with the spec limit.
+* :func:`plot_acceptance_distribution`: histograms of the Monte Carlo lost
+  motion and torsional rigidity with their limits (an ``acceptance`` scenario).
+
+The local and Sobol' figures draw a panel per metric of their table: the TE
+metrics, and lost motion and torsional rigidity where the table has them.
 
 Every function writes ``path`` (format from its suffix) and returns it.
 
@@ -42,10 +47,29 @@ import pandas as pd  # noqa: E402
 from rvmodel.study.local import NOMINAL_PREFIX  # noqa: E402
 from rvmodel.io.tables import atomic_write  # noqa: E402
 
-__all__ = ["plot_allocation_path", "plot_local_ranking", "plot_sensitivity_curves", "plot_sobol_ranking",
-           "plot_surrogate_sobol", "plot_te_distribution", "plot_assembly_comparison"]
+__all__ = ["plot_acceptance_distribution", "plot_allocation_path", "plot_local_ranking", "plot_sensitivity_curves",
+           "plot_sobol_ranking", "plot_surrogate_sobol", "plot_te_distribution", "plot_assembly_comparison"]
 
 _METRIC_TITLES = {"te_max_abs": "max |TE|", "te_p2p": "peak-to-peak TE"}
+#: The acceptance metrics' panels, drawn where a table has them (an ``acceptance`` scenario):
+#: title, the results column, and the unit of the metric.
+_ACCEPTANCE_PANELS = {"lost_motion": ("lost motion", "lost_motion_arcmin", "arcmin"),
+                      "torsional_rigidity": ("torsional rigidity", "torsional_rigidity_n_m_per_arcmin", "N m/arcmin")}
+
+
+def _local_metrics(table: pd.DataFrame) -> dict[str, tuple[str, str, str]]:
+    """The metrics of a local table, name -> (title, slope column, unit of the slope)."""
+    metrics = {m: (t, f"s_{m}_arcsec_per_um", "arcsec/um") for m, t in _METRIC_TITLES.items()}
+    for name, (title, column, unit) in _ACCEPTANCE_PANELS.items():
+        if f"s_{column}_per_um" in table.columns:
+            metrics[name] = (title, f"s_{column}_per_um", f"{unit} per um")
+    return metrics
+
+
+def _index_metrics(indices: pd.DataFrame) -> dict[str, str]:
+    """The metrics of a Sobol' table, name -> title: the TE metrics and the acceptance ones it has."""
+    present = set(indices["metric"])
+    return dict(_METRIC_TITLES) | {m: p[0] for m, p in _ACCEPTANCE_PANELS.items() if m in present}
 
 
 def _save(figure, path) -> Path:
@@ -58,6 +82,16 @@ def _save(figure, path) -> Path:
     finally:
         plt.close(figure)
     return path
+
+
+def _panels(count: int, width: float, height: float):
+    """A figure of ``count`` panels, two a row; the unused last one hidden."""
+    rows = (count + 1) // 2
+    figure, axes = plt.subplots(rows, 2, figsize=(2 * width, rows * height), constrained_layout=True, squeeze=False)
+    axes = axes.ravel()
+    for axis in axes[count:]:
+        axis.set_visible(False)
+    return figure, axes
 
 
 def _single(local_table: pd.DataFrame) -> pd.DataFrame:
@@ -75,18 +109,19 @@ def plot_local_ranking(local_table: pd.DataFrame, path, magnitude_um: float | No
     target = float(np.median(grid)) if magnitude_um is None else float(magnitude_um)
     reference = grid[np.argmin(np.abs(grid - target))]
     at = single[single["magnitude_um"] == reference]
-    figure, axes = plt.subplots(1, 2, figsize=(11, 0.45 * len(at) + 1.8), constrained_layout=True)
-    for axis, metric in zip(axes, _METRIC_TITLES):
-        ranked = at.assign(size=at[f"s_{metric}_arcsec_per_um"].abs()).sort_values("size")
+    metrics = _local_metrics(local_table)
+    figure, axes = _panels(len(metrics), 5.5, 0.45 * len(at) + 1.8)
+    for axis, (metric, (title, column, unit)) in zip(axes, metrics.items()):
+        ranked = at.assign(size=at[column].abs()).sort_values("size")
         reliable = ranked[f"reliable_{metric}"].to_numpy()
         bars = axis.barh(ranked["label"], ranked["size"],
-                         color=np.where(ranked[f"s_{metric}_arcsec_per_um"] >= 0, "tab:blue", "tab:orange"))
+                         color=np.where(ranked[column] >= 0, "tab:blue", "tab:orange"))
         for bar, ok in zip(bars, reliable):
             if not ok:
                 bar.set_hatch("//")
                 bar.set_edgecolor("black")
-        axis.set_xlabel("|S| (arcsec/um)")
-        axis.set_title(f"{_METRIC_TITLES[metric]} at e = {reference:g} um")
+        axis.set_xlabel(f"|S| ({unit})")
+        axis.set_title(f"{title} at e = {reference:g} um")
         axis.grid(axis="x", alpha=0.3)
     figure.suptitle("Local sensitivity (blue: S > 0, orange: S < 0, hatched: stencil straddles a kink)",
                     fontsize=10)
@@ -96,9 +131,9 @@ def plot_local_ranking(local_table: pd.DataFrame, path, magnitude_um: float | No
 def plot_sensitivity_curves(local_table: pd.DataFrame, path) -> Path:
     """S(e) of every error type, one panel per metric; open markers where unreliable."""
     single = _single(local_table)
-    figure, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
-    for axis, metric in zip(axes, _METRIC_TITLES):
-        column = f"s_{metric}_arcsec_per_um"
+    metrics = _local_metrics(local_table)
+    figure, axes = _panels(len(metrics), 6, 4.5)
+    for axis, (metric, (title, column, unit)) in zip(axes, metrics.items()):
         for type_id, curve in single.groupby("error_type", sort=False):
             curve = curve.sort_values("magnitude_um")
             line, = axis.plot(curve["magnitude_um"], curve[column], "-", label=curve["label"].iloc[0])
@@ -107,10 +142,10 @@ def plot_sensitivity_curves(local_table: pd.DataFrame, path) -> Path:
             axis.plot(curve["magnitude_um"][bad], curve[column][bad], "o", ms=5, mfc="none", color=line.get_color())
         axis.axhline(0.0, color="grey", lw=0.8)
         axis.set_xlabel("error magnitude e (um)")
-        axis.set_ylabel(f"S of {_METRIC_TITLES[metric]} (arcsec/um)")
-        axis.set_title(_METRIC_TITLES[metric])
+        axis.set_ylabel(f"S of {title} ({unit})")
+        axis.set_title(title)
         axis.grid(alpha=0.3)
-    axes[1].legend(fontsize=7, loc="best")
+    axes[len(metrics) - 1].legend(fontsize=7, loc="best")
     figure.suptitle("Five-point sensitivity S(e), open markers: unreliable (kink)", fontsize=10)
     return _save(figure, path)
 
@@ -128,15 +163,14 @@ def _bar_pair(axis, labels, upper, lower, xlabel: str, title: str) -> None:
 
 def plot_sobol_ranking(indices: pd.DataFrame, path) -> Path:
     """Total indices ST with confidence bars and first-order S1, ranked by ST, both metrics."""
-    figure, axes = plt.subplots(1, 2, figsize=(11, 0.45 * indices["error_type"].nunique() + 1.8),
-                                constrained_layout=True)
-    for axis, metric in zip(axes, _METRIC_TITLES):
+    metrics = _index_metrics(indices)
+    figure, axes = _panels(len(metrics), 5.5, 0.45 * indices["error_type"].nunique() + 1.8)
+    for axis, (metric, title) in zip(axes, metrics.items()):
         table = indices[indices["metric"] == metric].sort_values("st")
         if table.empty:
             raise ValueError(f"indices: no rows for metric {metric!r}")
         _bar_pair(axis, table["label"], (table["st"], table["st_conf"], "ST (total)", "tab:blue"),
-                  (table["s1"], table["s1_conf"], "S1 (first order)", "tab:grey"), "Sobol' index",
-                  _METRIC_TITLES[metric])
+                  (table["s1"], table["s1_conf"], "S1 (first order)", "tab:grey"), "Sobol' index", title)
         if table["st"].isna().all():   # refused: the Saltelli design has failed runs
             axis.text(0.5, 0.5, "not computed:\nfailed runs in the design\n(report: Failed runs)",
                       transform=axis.transAxes, ha="center", va="center")
@@ -167,6 +201,32 @@ def plot_te_distribution(results: pd.DataFrame, scenario, path) -> Path:
     axis.set_ylabel("reducers")
     failed = f" ({n_failed} failed runs, not drawn)" if n_failed else ""
     axis.set_title(f"{scenario.name}: {values.size} Monte Carlo units{failed}, {out:.2f} % above the limit")
+    return _save(figure, path)
+
+
+def plot_acceptance_distribution(results: pd.DataFrame, scenario, path) -> Path:
+    """Histograms of the Monte Carlo lost motion and torsional rigidity (an ``acceptance``
+    scenario's runs), with the scenario's limits on them."""
+    figure, axes = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
+    for axis, (title, column, unit) in zip(axes, _ACCEPTANCE_PANELS.values()):
+        if column not in results.columns:
+            raise ValueError(f"results: missing column {column!r} (a scenario without an acceptance section?)")
+        values = results[column].to_numpy(dtype=float)
+        values = values[np.isfinite(values)]
+        if values.size == 0:
+            raise ValueError(f"results.{column}: no finite values to plot")
+        axis.hist(values, bins=max(10, min(60, int(np.sqrt(values.size)) * 2)), color="tab:blue", alpha=0.8)
+        limit = scenario.limits.get(column)
+        for side, value in (("min", None if limit is None else limit.lower),
+                            ("max", None if limit is None else limit.upper)):
+            if value is not None:
+                axis.axvline(value, color="tab:red", lw=2, label=f"{side} {value:g} {unit}")
+        if limit is not None:
+            axis.legend()
+        axis.set_xlabel(f"{title} ({unit})")
+        axis.set_ylabel("reducers")
+        axis.set_title(title)
+    figure.suptitle(f"{scenario.name}: {len(results)} Monte Carlo units, the torsion test's figures", fontsize=10)
     return _save(figure, path)
 
 

@@ -24,13 +24,14 @@ from rvmodel.study.decide import (ALLOCATION_COLUMNS, ALLOCATION_PATH_COLUMNS, R
                      SURROGATE_SOBOL_COLUMNS)
 from rvmodel.study.design import design_inputs
 from rvmodel.study.globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS
-from rvmodel.study.local import LOCAL_COLUMNS, LOCAL_FLAGS, LOCAL_FLOATS
-from rvmodel.study.montecarlo import LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
+from rvmodel.study.local import local_columns
+from rvmodel.study.montecarlo import ACCEPTANCE_SUMMARY_COLUMNS, LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
 from rvmodel.study.readings import CLOSEST_COLUMNS, READINGS_COLUMNS
-from rvmodel.study.runner import FAILURE_MESSAGE, RESULT_METRICS, RUN_RECORD
+from rvmodel.study.runner import FAILURE_MESSAGE, RUN_RECORD, result_metrics
 
 __all__ = ["DESIGN_SCHEMA", "RESULTS_SCHEMA", "LOCAL_SCHEMA", "SOBOL_SCHEMA", "CONVERGENCE_SCHEMA",
-           "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "LIMIT_YIELD_SCHEMA", "READINGS_SCHEMA",
+           "LINEAR_VS_SOBOL_SCHEMA", "MONTE_CARLO_SCHEMA", "ACCEPTANCE_SUMMARY_SCHEMA", "LIMIT_YIELD_SCHEMA",
+           "READINGS_SCHEMA",
            "CLOSEST_READINGS_SCHEMA", "SURROGATE_SCHEMA", "SURROGATE_SOBOL_SCHEMA", "RARE_EVENT_SCHEMA",
            "ALLOCATION_SCHEMA", "ALLOCATION_PATH_SCHEMA", "UNITLESS", "table_metadata", "write_analysis_table"]
 
@@ -49,12 +50,21 @@ def DESIGN_SCHEMA(scenario) -> pa.Schema:  # noqa: N802 (a schema "constant" bui
                      + [pa.field(name, _F, nullable=False) for name, _ in design_inputs(scenario)])
 
 
-RESULTS_SCHEMA = _schema(["sample_id", *RESULT_METRICS, *RUN_RECORD, FAILURE_MESSAGE],
-                         {"sample_id": _I} | {m: _F for m in RESULT_METRICS} | {r: _I for r in RUN_RECORD}
-                         | {FAILURE_MESSAGE: _S})
+def RESULTS_SCHEMA(scenario) -> pa.Schema:  # noqa: N802 (a schema "constant" built per scenario)
+    """``sample_id``, the scenario's metric columns (:func:`~rvmodel.study.runner.result_metrics`:
+    the acceptance figures too where it has an ``acceptance`` section), the run record and
+    the failure's message."""
+    metrics = result_metrics(scenario)
+    return _schema(["sample_id", *metrics, *RUN_RECORD, FAILURE_MESSAGE],
+                   {"sample_id": _I} | {m: _F for m in metrics} | {r: _I for r in RUN_RECORD} | {FAILURE_MESSAGE: _S})
 
-LOCAL_SCHEMA = _schema(LOCAL_COLUMNS, {c: _F for c in LOCAL_FLOATS} | {c: _B for c in LOCAL_FLAGS}
-                       | {"error_type": _S, "label": _S, "n_failed_runs": _I, "failure_message": _S})
+
+def LOCAL_SCHEMA(scenario) -> pa.Schema:  # noqa: N802
+    """The columns of :func:`~rvmodel.study.local.local_columns`: floats, the ``reliable_*`` flags
+    boolean, the failed runs' count and first message."""
+    columns = local_columns(scenario)
+    return _schema(columns, {c: _B if c.startswith("reliable_") else _F for c in columns}
+                   | {"error_type": _S, "label": _S, "n_failed_runs": _I, "failure_message": _S})
 
 SOBOL_SCHEMA = _schema(INDEX_COLUMNS, {"error_type": _S, "label": _S, "metric": _S}
                        | {c: _F for c in ("s1", "s1_conf", "st", "st_conf")})
@@ -72,6 +82,9 @@ MONTE_CARLO_SCHEMA = _schema(MONTE_CARLO_COLUMNS, {c: _F for c in MONTE_CARLO_CO
 
 LIMIT_YIELD_SCHEMA = _schema(LIMIT_YIELD_COLUMNS, {c: _F for c in LIMIT_YIELD_COLUMNS}
                              | {"metric": _S, "n_samples": _I, "n_failed_runs": _I, "n_out_of_spec": _I})
+
+ACCEPTANCE_SUMMARY_SCHEMA = _schema(ACCEPTANCE_SUMMARY_COLUMNS, {c: _F for c in ACCEPTANCE_SUMMARY_COLUMNS}
+                                    | {"metric": _S, "n_samples": _I, "n_failed_runs": _I})
 
 # the decision analyses (rvmodel.study.decide)
 SURROGATE_SCHEMA = _schema(SURROGATE_COLUMNS, {"metric": _S, "degree": _I, "n_terms": _I, "n_train": _I, "n_test": _I}
@@ -105,6 +118,7 @@ UNITLESS = {"design": [], "results": [], "local": [], "sobol": ["s1", "s1_conf",
             "readings": [], "closest_readings": ["relative_difference"],
             # limits in the unit the metric column's name ends in
             "limit_yield": ["lower_limit", "upper_limit", "cpk", "cpk_low", "cpk_high"],
+            "acceptance_summary": ACCEPTANCE_SUMMARY_COLUMNS[3:],
             # errors in the unit the metric column's name ends in
             "surrogate": ["q_norm", "loo_q2", "q2", "rmse", "max_abs_error"],
             "surrogate_sobol": SURROGATE_SOBOL_COLUMNS[3:-1],

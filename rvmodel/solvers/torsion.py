@@ -40,6 +40,9 @@ __all__ = ["TorsionResult", "solve_torsion", "torsion_load_path", "DEFAULT_POINT
 DEFAULT_POINTS_PER_QUARTER = 16
 #: How many times a torque step whose Newton iteration fails is halved before giving up.
 MAX_STEP_HALVINGS = 6
+#: The iteration budget, in multiples of max_iter, of the slow fallback (_continue): a point
+#: near zero torque with a floating crank shaft converges, slowly.
+SLOW_ITERATIONS = 20
 
 
 def torsion_load_path(rated_torque: float, points_per_quarter: int = DEFAULT_POINTS_PER_QUARTER) -> np.ndarray:
@@ -140,8 +143,11 @@ def solve_torsion(model: ReducerModel, torques, output_angles_deg=0.0, *, xtol: 
         A, b = model.geometry_at(theta)
         q = np.zeros(N_DOF)
         previous = 0.0
+        solved = {}  # torque -> the equilibrium found there (a start where continuation crawls)
         for p, torque in enumerate(torques):
-            q, iterations[a, p] = _continue(model, q, A, b, direction, previous, torque, theta, xtol, ftol, max_iter)
+            q, iterations[a, p] = _continue(model, q, A, b, direction, previous, torque, theta, xtol, ftol, max_iter,
+                                            solved)
+            solved[float(torque)] = q
             previous = torque
             q_all[a, p] = q
             twist[a, p] = -model.output_twist(q[CARRIER_DOFS[2]], torque)
@@ -149,13 +155,33 @@ def solve_torsion(model: ReducerModel, torques, output_angles_deg=0.0, *, xtol: 
                          model=model, options=dict(xtol=xtol, ftol=ftol, max_iter=max_iter))
 
 
-def _continue(model, q, A, b, direction, start, end, theta, xtol, ftol, max_iter):
-    """Equilibrium at torque ``end`` from the one at ``start`` (state q): one Newton solve,
-    or, where that fails, the step taken in halves (down to 2^-MAX_STEP_HALVINGS of it)."""
-    pieces = 1
+def _continue(model, q, A, b, direction, start, end, theta, xtol, ftol, max_iter, solved):
+    """Equilibrium at torque ``end`` from the one at ``start`` (state q): one Newton solve;
+    where that fails, Newton from the equilibrium already found at the nearest torque of
+    ``solved`` (torque -> q); then Newton from q with SLOW_ITERATIONS x ``max_iter``
+    iterations; then the step taken in halves (down to 2^-MAX_STEP_HALVINGS of it).
+
+    The other start finds the same point: without friction the static problem is convex,
+    with one solution per torque.  The fallbacks are needed near zero torque with a crank
+    shaft free in both its bearings' clearances (cam bore and crank hole): only the
+    regularisation springs hold it there, and Newton takes a few hundred iterations to
+    the equilibrium (270 for 5 um of cam bore and crank-hole clearance, backlash and cam
+    eccentricity together); from the same torque's equilibrium found before it takes none."""
+    trial = q.copy()
+    status, iters, _ = static_newton(model, trial, A, b, end * direction, xtol, ftol, max_iter)
+    if status == NEWTON_CONVERGED:
+        return trial, iters
+    total = iters
+    starts = [solved[min(solved, key=lambda torque: abs(torque - end))]] if solved else []
+    for begin, budget in [(s, max_iter) for s in starts] + [(q, SLOW_ITERATIONS * max_iter)]:
+        trial = begin.copy()
+        status, iters, _ = static_newton(model, trial, A, b, end * direction, xtol, ftol, budget)
+        total += iters
+        if status == NEWTON_CONVERGED:
+            return trial, total
+    pieces = 2
     while True:
         trial = q.copy()
-        total = 0
         for k in range(1, pieces + 1):
             torque = start + (end - start) * k / pieces
             status, iters, res = static_newton(model, trial, A, b, torque * direction, xtol, ftol, max_iter)

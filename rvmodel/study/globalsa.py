@@ -38,6 +38,10 @@ There is one index per error type, whatever its mode.
   ``conf_level``.  Small negative estimates, and ``S1`` slightly above
   ``ST``, are Monte Carlo noise around zero or around equality; read the
   convergence table before trusting differences smaller than the intervals.
+* With the scenario's ``acceptance`` section the indices of the lost motion
+  (``lost_motion``) and of the torsional rigidity (``torsional_rigidity``)
+  are given beside the TE metrics', from the same runs (each ran the torsion
+  test).  :func:`linear_vs_sobol` stays with the TE metrics.
 * ``max |TE|`` under load contains the wind-up, which errors shift as a
   whole (a constant offset); ``te_p2p`` does not.  Ranking by both shows
   which errors make the output wander and which only offset it.
@@ -91,13 +95,13 @@ import pandas as pd
 from rvmodel.study.catalogue import ERROR_TYPES
 from rvmodel.study.design import design_problem
 from rvmodel.study.local import NOMINAL_PREFIX
-from rvmodel.study.runner import failed_runs
+from rvmodel.study.runner import analysed_metrics, failed_runs
 from rvmodel.methods import sobol
 
 __all__ = ["INDEX_COLUMNS", "CONVERGENCE_COLUMNS", "LINEAR_VS_SOBOL_COLUMNS", "SECOND_ORDER_COLUMNS",
            "saltelli_refusal", "sobol_indices", "sobol_second_order", "linear_vs_sobol"]
 
-METRICS = ("te_max_abs", "te_p2p")
+METRICS = ("te_max_abs", "te_p2p")  # the TE metrics, always analysed (linear_vs_sobol: these only)
 INDEX_COLUMNS = ["error_type", "label", "metric", "s1", "s1_conf", "st", "st_conf"]
 CONVERGENCE_COLUMNS = ["n_base"] + INDEX_COLUMNS
 SECOND_ORDER_COLUMNS = ["error_type_1", "error_type_2", "metric", "s2", "s2_conf"]
@@ -118,10 +122,12 @@ def _outputs(scenario, design: pd.DataFrame, results: pd.DataFrame) -> dict[str,
                          f"Saltelli design, got {len(design)} (a Monte Carlo design cannot be analysed here)")
     merged = _merged(design, results)
     outputs = {}
-    for metric in METRICS:
-        y = merged[f"{metric}_arcsec"].to_numpy(dtype=float)
+    for metric, column in analysed_metrics(scenario).items():
+        if column not in merged.columns:
+            raise ValueError(f"results: missing column {column!r} (the scenario's acceptance section asks for it)")
+        y = merged[column].to_numpy(dtype=float)
         if not np.all(np.isfinite(y)):
-            raise ValueError(f"results.{metric}_arcsec: {int((~np.isfinite(y)).sum())} missing or failed runs; "
+            raise ValueError(f"results.{column}: {int((~np.isfinite(y)).sum())} missing or failed runs; "
                              "the Saltelli estimators need every row")
         outputs[metric] = y
     return outputs

@@ -16,6 +16,13 @@ more than 5 % or a slope jump is seen at ``e``
 (:func:`~rvmodel.methods.stencil.derivative_with_kink_check`).  S is given
 in arcsec/um and urad/um (the source's unit is ambiguous).
 
+Acceptance metrics.  With the scenario's ``acceptance`` section every run also
+takes the torsion test, and the lost motion (arcmin) and the torsional rigidity
+(N m/arcmin) are differentiated alike, with their own kink flags
+(``reliable_lost_motion``, ``reliable_torsional_rigidity``; columns
+:data:`ACCEPTANCE_LOCAL_COLUMNS`): a clearance's slope of lost motion is
+about twice the clearance's angle at the output per um.
+
 Nominal set.  The same derivatives are also taken around the scenario's
 nominal set: every error type of the scenario present at once, each at its
 pattern with the nominal magnitude (the mean of its distribution), and one
@@ -66,12 +73,13 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from rvmodel.metrics import ARCSEC_PER_RAD, URAD_PER_RAD
+from rvmodel.metrics import ARCMIN_PER_RAD, ARCSEC_PER_RAD, URAD_PER_RAD
 from rvmodel.study.catalogue import ERROR_TYPES, combine_errors, pattern_errors
-from rvmodel.study.runner import FAILURE_MESSAGE, evaluate_error_sets, failed_runs
+from rvmodel.study.runner import ACCEPTANCE_ANALYSED, FAILURE_MESSAGE, evaluate_error_sets, failed_runs
 from rvmodel.methods.stencil import derivative_with_kink_check, five_point_points
 
-__all__ = ["LOCAL_COLUMNS", "LOCAL_FLAGS", "LOCAL_FLOATS", "common_time_step", "local_sensitivity", "local_sensitivity_nominal", "NOMINAL_PREFIX"]
+__all__ = ["LOCAL_COLUMNS", "LOCAL_FLAGS", "LOCAL_FLOATS", "ACCEPTANCE_LOCAL_COLUMNS", "common_time_step",
+           "local_columns", "local_sensitivity", "local_sensitivity_nominal", "NOMINAL_PREFIX"]
 
 NOMINAL_PREFIX = "nominal:"
 # Columns differentiated (one model run gives all four).
@@ -83,12 +91,29 @@ LOCAL_COLUMNS = ["error_type", "label", "magnitude_um", "step_um", "te_max_abs_a
 #: The float and the boolean columns of LOCAL_COLUMNS.
 LOCAL_FLOATS = LOCAL_COLUMNS[2:10]
 LOCAL_FLAGS = ["reliable_te_max_abs", "reliable_te_p2p"]
+#: The columns an ``acceptance`` scenario adds after LOCAL_COLUMNS, per acceptance metric
+#: (:data:`~rvmodel.study.runner.ACCEPTANCE_ANALYSED`): its value at the point, its slope
+#: per um of the error, and its kink flag.
+ACCEPTANCE_LOCAL_COLUMNS = ([column for column in ACCEPTANCE_ANALYSED.values()]
+                            + [f"s_{column}_per_um" for column in ACCEPTANCE_ANALYSED.values()]
+                            + [f"reliable_{name}" for name in ACCEPTANCE_ANALYSED])
 # Kink test: the h and h/2 estimates may differ by 5 % (rtol); below 1e-4
 # arcsec/um (atol) a derivative is taken as zero: that is about 25 x the
 # metric's solver noise (~1e-7 arcsec) over the smallest step (0.025 um).
+# The lost motion is an angle too (the same atol, in arcmin/um); the torsion test's
+# Newton tolerance (xtol 1e-14 m) puts its noise far below.  The rigidity's: its noise
+# is the twist's over the 50-100 % span, ~1e-9 of it (~5e-7 N m/arcmin), so 1e-4
+# N m/arcmin per um is, as for TE, far above the noise and far below any real slope.
 _RTOL, _ATOL_ARCSEC_PER_UM = 0.05, 1e-4
 _URAD_PER_ARCSEC = URAD_PER_RAD / ARCSEC_PER_RAD  # 4.848
 _ATOL = _ATOL_ARCSEC_PER_UM * np.array([1.0, 1.0, _URAD_PER_ARCSEC, _URAD_PER_ARCSEC])  # per _DIFFERENTIATED
+_ACCEPTANCE_ATOL = np.array([_ATOL_ARCSEC_PER_UM * ARCMIN_PER_RAD / ARCSEC_PER_RAD, 1e-4])  # per ACCEPTANCE_ANALYSED
+
+
+def local_columns(scenario) -> list[str]:
+    """The columns of the scenario's local table: LOCAL_COLUMNS, then
+    ACCEPTANCE_LOCAL_COLUMNS when the scenario has an ``acceptance`` section."""
+    return LOCAL_COLUMNS + (ACCEPTANCE_LOCAL_COLUMNS if scenario.acceptance is not None else [])
 
 
 @dataclass(frozen=True)
@@ -132,12 +157,15 @@ def _nominal_points(scenario) -> list[_Point]:
 
 def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) -> pd.DataFrame:
     rel_step = scenario.local.rel_step
+    acceptance = scenario.acceptance is not None
+    differentiated = list(_DIFFERENTIATED) + (list(ACCEPTANCE_ANALYSED.values()) if acceptance else [])
+    atol = np.concatenate([_ATOL, _ACCEPTANCE_ATOL]) if acceptance else _ATOL
     # Pass 1: record the abscissae each stencil asks for (the stencil code decides them).
     requests: list[np.ndarray] = []
 
     def record(abscissae):
         requests.append(np.array(abscissae, dtype=float))
-        return np.zeros((len(abscissae), len(_DIFFERENTIATED)))
+        return np.zeros((len(abscissae), len(differentiated)))
 
     for point in points:
         derivative_with_kink_check(record, point.centre, rel_step=rel_step, vectorized=True)
@@ -157,7 +185,7 @@ def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) 
                                lambda ids, fixed: evaluate_error_sets([runs[i] for i in ids], scenario, n_jobs=n_jobs,
                                                                       progress=progress,
                                                                       simulation_kwargs={**kwargs, **fixed}))
-    values = results[list(_DIFFERENTIATED)].to_numpy()
+    values = results[differentiated].to_numpy()
     failed, messages = failed_runs(results), results[FAILURE_MESSAGE].to_numpy()
 
     # Pass 2: the same stencils on the computed values (a stencil with a failed run: none).
@@ -166,17 +194,17 @@ def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) 
         centre = values[index[(p, point.centre)]]
         broken = [i for i in stencils[p] if failed[i]]
         if broken:
-            derivative, reliable = np.full(len(_DIFFERENTIATED), np.nan), np.zeros(len(_DIFFERENTIATED), bool)
+            derivative, reliable = np.full(len(differentiated), np.nan), np.zeros(len(differentiated), bool)
             h = five_point_points(point.centre, rel_step)[1]
         else:
             lookup = lambda abscissae, p=p: values[[index[(p, a)] for a in abscissae]]
             result = derivative_with_kink_check(lookup, point.centre, rel_step=rel_step, rtol=_RTOL,
                                                 atol=0.0, vectorized=True)
-            allowed = _ATOL + _RTOL * np.maximum(np.abs(result.derivative), np.abs(result.derivative_half))
+            allowed = atol + _RTOL * np.maximum(np.abs(result.derivative), np.abs(result.derivative_half))
             reliable = ((np.abs(result.derivative - result.derivative_half) <= allowed)
                         & (np.abs(result.slope_jump) <= allowed))
             derivative, h = result.derivative, result.h
-        rows.append({
+        row = {
             "error_type": point.error_type, "label": point.label, "magnitude_um": float(point.magnitude_um),
             "step_um": float(h),
             "te_max_abs_arcsec": centre[0], "te_p2p_arcsec": centre[1],
@@ -184,10 +212,14 @@ def _stencil_table(scenario, points: list[_Point], n_jobs: int, progress: bool) 
             "s_te_p2p_arcsec_per_um": derivative[1], "s_te_p2p_urad_per_um": derivative[3],
             "reliable_te_max_abs": bool(reliable[0]), "reliable_te_p2p": bool(reliable[1]),
             "n_failed_runs": len(broken), "failure_message": messages[broken[0]] if broken else "",
-        })
-    table = pd.DataFrame(rows, columns=LOCAL_COLUMNS)
-    return table.astype({c: "float64" for c in LOCAL_FLOATS} | {c: "bool" for c in LOCAL_FLAGS}
-                        | {"n_failed_runs": "int64"})
+        }
+        for k, (name, column) in enumerate(ACCEPTANCE_ANALYSED.items() if acceptance else (), start=len(_ATOL)):
+            row |= {column: centre[k], f"s_{column}_per_um": derivative[k], f"reliable_{name}": bool(reliable[k])}
+        rows.append(row)
+    columns = local_columns(scenario)
+    table = pd.DataFrame(rows, columns=columns)
+    return table.astype({c: "float64" for c in columns if c in LOCAL_FLOATS or c in ACCEPTANCE_LOCAL_COLUMNS}
+                        | {c: "bool" for c in columns if c.startswith("reliable_")} | {"n_failed_runs": "int64"})
 
 
 def common_time_step(results: pd.DataFrame, stencils: list[list[int]], steps_per_crank_rev: int,

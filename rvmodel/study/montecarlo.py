@@ -13,6 +13,12 @@ column (:attr:`~rvmodel.study.scenario.Scenario.limits`); the other
 metric's row has its spread but NaN limit, yield, ppm and Cpk, since a limit
 set for the peak-to-peak means nothing for max |TE|, which contains the wind-up.
 
+:func:`acceptance_summary` gives the same spread (mean, standard deviation,
+percentiles) of the acceptance metrics where the runs have them (a scenario
+with an ``acceptance`` section): ``lost_motion_arcmin`` and
+``torsional_rigidity_n_m_per_arcmin``, each in its own unit; their limits are
+judged by :func:`limit_yields`.
+
 :func:`limit_yields` gives, for every limit of the scenario (any metric
 column, lower and/or upper) and for all of them jointly (row ``all``), the
 yield with its exact binomial interval, the ppm out of spec with its
@@ -66,15 +72,19 @@ import numpy as np
 import pandas as pd
 
 from rvmodel.study.local import NOMINAL_PREFIX
-from rvmodel.study.runner import RUN_RECORD, failed_runs
+from rvmodel.study.runner import RUN_RECORD, TE_ANALYSED, analysed_metrics, failed_runs
 from rvmodel.methods.tolerance import limit_yield, rss_stack, tolerance_summary, worst_case_stack
 
-__all__ = ["LIMIT_YIELD_COLUMNS", "MONTE_CARLO_COLUMNS", "JOINT", "conforming", "limit_yields", "monte_carlo_summary"]
+__all__ = ["ACCEPTANCE_SUMMARY_COLUMNS", "LIMIT_YIELD_COLUMNS", "MONTE_CARLO_COLUMNS", "JOINT", "acceptance_summary",
+           "conforming", "limit_yields", "monte_carlo_summary"]
 
 METRICS = ("te_max_abs", "te_p2p")
 MONTE_CARLO_COLUMNS = ["metric", "spec_metric", "n_samples", "n_failed_runs", "mean_arcsec", "std_arcsec", "p0_135_arcsec",
                        "p50_arcsec", "p99_865_arcsec", "spec_limit_arcsec", "yield_pct", "out_of_spec_ppm",
                        "out_of_spec_normal_ppm", "cpk", "nominal_arcsec", "worst_case_arcsec", "rss_arcsec"]
+#: Columns of :func:`acceptance_summary`: the figures are in the unit that the ``metric``
+#: column's name ends in (``lost_motion_arcmin``: arcmin).
+ACCEPTANCE_SUMMARY_COLUMNS = ["metric", "n_samples", "n_failed_runs", "mean", "std", "p0_135", "p50", "p99_865"]
 #: Columns of :func:`limit_yields`; ``lower_limit`` and ``upper_limit`` are in the unit
 #: that the ``metric`` column's name ends in (NaN: no such side).
 LIMIT_YIELD_COLUMNS = ["metric", "lower_limit", "upper_limit", "n_samples", "n_failed_runs", "n_out_of_spec",
@@ -132,6 +142,37 @@ def monte_carlo_summary(scenario, results: pd.DataFrame, local_table: pd.DataFra
         rows.append(row)
     return pd.DataFrame(rows, columns=MONTE_CARLO_COLUMNS).astype({"n_samples": "int64", "n_failed_runs": "int64",
                                                                    "spec_metric": "bool"})
+
+
+def acceptance_summary(scenario, results: pd.DataFrame) -> pd.DataFrame:
+    """One row per acceptance metric of the scenario (none without an ``acceptance``
+    section): the Monte Carlo spread of the runs that did not fail, in the metric's unit
+    (columns :data:`ACCEPTANCE_SUMMARY_COLUMNS`; NaN with fewer than two).
+
+    >>> import pandas as pd
+    >>> from rvmodel.study.scenario import EXAMPLE_SCENARIO, Scenario
+    >>> scenario = Scenario.from_dict({**EXAMPLE_SCENARIO, "acceptance": {}})
+    >>> results = pd.DataFrame({"lost_motion_arcmin": [0.5, 0.75, 1.0],
+    ...                         "torsional_rigidity_n_m_per_arcmin": [450.0, 440.0, 430.0]})
+    >>> acceptance_summary(scenario, results)[["metric", "mean"]].values.tolist()
+    [['lost_motion_arcmin', 0.75], ['torsional_rigidity_n_m_per_arcmin', 440.0]]
+    """
+    rows = []
+    for column in analysed_metrics(scenario).values():
+        if column in TE_ANALYSED.values():
+            continue
+        values, failed = _column_and_failures(results, column)
+        samples = values[~failed]
+        row = dict.fromkeys(ACCEPTANCE_SUMMARY_COLUMNS, math.nan)
+        row |= {"metric": column, "n_samples": values.size, "n_failed_runs": int(failed.sum())}
+        if samples.size >= 2:
+            spread = tolerance_summary(samples, usl=float(np.max(samples)))
+            row |= {"mean": spread.mean, "std": spread.std, "p0_135": spread.p0_135, "p50": spread.p50,
+                    "p99_865": spread.p99_865}
+        rows.append(row)
+    return pd.DataFrame(rows, columns=ACCEPTANCE_SUMMARY_COLUMNS).astype(
+        {c: "float64" for c in ACCEPTANCE_SUMMARY_COLUMNS[3:]} | {"n_samples": "int64", "n_failed_runs": "int64",
+                                                                 "metric": "object"})
 
 
 def _column_and_failures(results: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray]:

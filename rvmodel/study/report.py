@@ -18,6 +18,13 @@ short Markdown text with these sections:
   :func:`~rvmodel.study.globalsa.sobol_indices`): total (``st``) and
   first-order (``s1``) indices per error type and metric, dimensionless,
   ranked by ``st``;
+* **Acceptance ranking** (:func:`acceptance_ranking`), where the scenario has an
+  ``acceptance`` section: per error type, the Sobol' total index of each of the
+  catalogue's three figures (peak-to-peak TE, lost motion, torsional rigidity),
+  ranked each on its own, and the mean ``|S|`` of lost motion (arcmin/um) and
+  rigidity (N m/arcmin per um) over the local sweep with their kink counts;
+  sorted by the lost-motion rank; and the Monte Carlo spread of the two
+  acceptance figures (:func:`~rvmodel.study.montecarlo.acceptance_summary`);
 * **Linearised variance shares vs Sobol'** (from
   :func:`~rvmodel.study.globalsa.linear_vs_sobol`): the RSS designer's
   percentage of variance beside the Sobol' total-index share, in percent,
@@ -82,10 +89,11 @@ from rvmodel.study.design import design_inputs
 from rvmodel.study.runner import FAILURE_MESSAGE, failed_runs
 from rvmodel.study.globalsa import INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS, METRICS
 from rvmodel.study.local import LOCAL_COLUMNS, NOMINAL_PREFIX
-from rvmodel.study.montecarlo import LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
+from rvmodel.study.montecarlo import ACCEPTANCE_SUMMARY_COLUMNS, LIMIT_YIELD_COLUMNS, MONTE_CARLO_COLUMNS
+from rvmodel.study.runner import ACCEPTANCE_ANALYSED
 
-__all__ = ["FAILED_RUNS_COLUMNS", "failed_runs_table", "limits_text", "local_ranking", "markdown_table",
-           "sobol_ranking", "scenario_report", "write_report"]
+__all__ = ["FAILED_RUNS_COLUMNS", "acceptance_ranking", "failed_runs_table", "limits_text", "local_ranking",
+           "markdown_table", "sobol_ranking", "scenario_report", "write_report"]
 
 # Columns read from the local and Sobol' tables, and those of the linear-vs-Sobol' and
 # Monte Carlo tables shown as they are.
@@ -255,6 +263,53 @@ def _sobol_section(indices: pd.DataFrame, refusal: str | None) -> list[str]:
             "The linear-vs-Sobol' shares below have no Sobol' side; see Failed runs.", ""]
 
 
+def acceptance_ranking(local_table: pd.DataFrame, indices: pd.DataFrame) -> pd.DataFrame:
+    """The tolerances ranked by the catalogue's three acceptance figures.
+
+    ``indices`` (:func:`~rvmodel.study.globalsa.sobol_indices` of an ``acceptance``
+    scenario) has rows for ``te_p2p``, ``lost_motion`` and ``torsional_rigidity``;
+    ``local_table`` the acceptance columns of :func:`~rvmodel.study.local.local_columns`
+    (its ``nominal:<type>`` rows are left out).  Returns ``error_type``, the ranks of
+    ``st`` for each figure (``rank p2p``, ``rank lost_motion``, ``rank rigidity``), the
+    three ``st``, the mean ``|S|`` of lost motion and rigidity over the sweep and their
+    kink counts (``"<n>/<m> of <stencils>"``), sorted by ``rank lost_motion`` then
+    ``error_type``.
+
+    >>> indices = pd.DataFrame({"error_type": ["a", "b"] * 3, "metric": ["te_p2p"] * 2 + ["lost_motion"] * 2
+    ...                         + ["torsional_rigidity"] * 2, "s1": [0.9, 0.1, 0.2, 0.8, 0.5, 0.5],
+    ...                         "st": [0.9, 0.1, 0.2, 0.8, 0.6, 0.4]})
+    >>> local_table = pd.DataFrame({"error_type": ["a", "b"], "s_lost_motion_arcmin_per_um": [0.01, 0.2],
+    ...     "s_torsional_rigidity_n_m_per_arcmin_per_um": [-1.0, -0.5], "reliable_lost_motion": [True, False],
+    ...     "reliable_torsional_rigidity": [True, True]})
+    >>> acceptance_ranking(local_table, indices)[["error_type", "rank p2p", "rank lost_motion"]].values.tolist()
+    [['b', 2, 1], ['a', 1, 2]]
+    """
+    names = {"te_p2p": "p2p", "lost_motion": "lost_motion", "torsional_rigidity": "rigidity"}
+    _require(indices, _INDEX_USED, "indices")
+    slopes = {name: f"s_{column}_per_um" for name, column in ACCEPTANCE_ANALYSED.items()}
+    _require(local_table, ["error_type", *slopes.values(), *(f"reliable_{n}" for n in ACCEPTANCE_ANALYSED)],
+             "local_table")
+    frames = []
+    for metric, short in names.items():
+        part = indices[indices["metric"] == metric].set_index("error_type")["st"]
+        if part.empty:
+            raise ValueError(f"indices: no rows for metric {metric!r} (a scenario without an acceptance section?)")
+        frames.append(part.rename(f"st {metric}"))
+    table = pd.concat(frames, axis=1).rename_axis("error_type").reset_index()
+    for position, (metric, short) in enumerate(names.items(), start=1):
+        table.insert(position, f"rank {short}", _rank(table[f"st {metric}"]))
+    sweep = local_table[~local_table["error_type"].str.startswith(NOMINAL_PREFIX)]
+    units = {"lost_motion": "arcmin/um", "torsional_rigidity": "N m/arcmin per um"}
+    for name, column in slopes.items():
+        mean = sweep.groupby("error_type", sort=False)[column].apply(lambda s: s.abs().mean())
+        table[f"S {name} ({units[name]})"] = table["error_type"].map(mean)
+    flags = sweep.groupby("error_type", sort=False).apply(
+        lambda g: f"{int((~g['reliable_lost_motion']).sum())}/{int((~g['reliable_torsional_rigidity']).sum())} "
+                  f"of {len(g)}", include_groups=False)
+    table["kinks lost_motion/rigidity"] = table["error_type"].map(flags)
+    return table.sort_values(["rank lost_motion", "error_type"]).reset_index(drop=True)
+
+
 def limits_text(scenario) -> str:
     """The scenario's limits in words, e.g. ``te_p2p_arcsec <= 60, torsional_rigidity_n_m_per_arcmin >= 117``."""
     parts = []
@@ -271,7 +326,8 @@ def limits_text(scenario) -> str:
 def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, linear_vs_sobol: pd.DataFrame,
                     monte_carlo_summary: pd.DataFrame, plots: Iterable[str] = (),
                     limit_yields: pd.DataFrame | None = None, sections: Iterable[str] = (),
-                    failed_runs: pd.DataFrame | None = None, sobol_refusal: str | None = None) -> str:
+                    failed_runs: pd.DataFrame | None = None, sobol_refusal: str | None = None,
+                    acceptance_summary: pd.DataFrame | None = None) -> str:
     """The Markdown report of ``scenario`` (see the module docstring for its sections).
 
     Parameters
@@ -298,6 +354,9 @@ def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, 
     sobol_refusal : str, optional
         :func:`~rvmodel.study.globalsa.saltelli_refusal` of the Saltelli runs, printed
         in place of the Sobol' ranking (whose indices are then NaN).
+    acceptance_summary : DataFrame, optional
+        :func:`~rvmodel.study.montecarlo.acceptance_summary`, shown under the acceptance
+        ranking (a scenario with an ``acceptance`` section has both).
 
     Returns
     -------
@@ -328,6 +387,29 @@ def scenario_report(scenario, local_table: pd.DataFrame, indices: pd.DataFrame, 
         "## Global (Sobol') ranking",
         "",
         *_sobol_section(indices, sobol_refusal),
+    ]
+    if scenario.acceptance is not None:
+        settings = scenario.acceptance
+        angles = ", ".join(f"{a:g}" for a in settings.angles_deg())
+        text += [
+            "## Acceptance ranking (TE peak to peak, lost motion, torsional rigidity)",
+            "",
+            f"Each run also took the catalogue's torsion test (input locked at {angles} deg, output torque "
+            f"0 -> +T_r -> -T_r -> +T_r, T_r = {settings.rated_torque(scenario.simulation_kwargs()['operating']):g} N m, "
+            f"{settings.points_per_quarter} steps per quarter; compliance set `{scenario.compliance}`). "
+            "Ranks of the Sobol' total index of each figure (all types varying together); mean |S| over the "
+            "local sweep (each type's pattern alone). Without friction the hysteresis loss is zero and is not "
+            "ranked.",
+            "",
+            *([markdown_table(acceptance_ranking(local_table, indices)), ""]
+              if sobol_refusal is None and not indices["st"].isna().all()
+              else ["Not ranked: the Sobol' indices were not computed; see Failed runs.", ""]),
+        ]
+        if acceptance_summary is not None:
+            _require(acceptance_summary, ACCEPTANCE_SUMMARY_COLUMNS, "acceptance_summary")
+            text += ["Monte Carlo spread of the acceptance figures (each in the unit its name ends in):", "",
+                     markdown_table(acceptance_summary), ""]
+    text += [
         "## Linearised variance shares vs Sobol'",
         "",
         markdown_table(linear_vs_sobol[_LINEAR_SHOWN]),

@@ -51,16 +51,24 @@ import pandas as pd
 
 from rvmodel.reducer.errors import ErrorSet
 
-__all__ = ["FAILURE_MESSAGE", "LIMIT_METRICS", "RESULT_METRICS", "RUN_RECORD", "evaluate_design",
-           "evaluate_error_sets", "failed_runs"]
+__all__ = ["ACCEPTANCE_ANALYSED", "ACCEPTANCE_METRICS", "FAILURE_MESSAGE", "LIMIT_METRICS", "RESULT_METRICS",
+           "RUN_RECORD", "TE_ANALYSED", "analysed_metrics", "result_metrics", "evaluate_design", "evaluate_error_sets",
+           "failed_runs"]
 
 #: Metric columns of a results table, in order (RUN_RECORD follows).
 RESULT_METRICS = ("te_max_abs_arcsec", "te_p2p_arcsec", "te_mean_arcsec", "te_rms_arcsec",
                   "te_max_abs_urad", "te_p2p_urad", "te_mean_urad", "te_rms_urad")
+#: The catalogue's acceptance figures a run adds when its scenario has an ``acceptance``
+#: section: one torsion test per error set (:func:`rvmodel.simulation.torsion_metrics`).
+#: The hysteresis loss is left out: without friction it is zero (docs/model.md).
+ACCEPTANCE_METRICS = ("lost_motion_arcmin", "torsional_rigidity_n_m_per_arcmin")
 #: Metric columns a scenario's ``limits`` may name: the runs' metrics and the acceptance
-#: metrics (lost motion, torsional rigidity) that the acceptance runs add.  The one list
-#: the scenario checks a limit against.
-LIMIT_METRICS = RESULT_METRICS + ("lost_motion_arcmin", "torsional_rigidity_n_m_per_arcmin")
+#: metrics.  The one list the scenario checks a limit against.
+LIMIT_METRICS = RESULT_METRICS + ACCEPTANCE_METRICS
+#: The metrics the analyses study (local slopes, Sobol' indices, rankings), by name, with
+#: the results column each is read from; the acceptance ones where the runs have them.
+TE_ANALYSED = {"te_max_abs": "te_max_abs_arcsec", "te_p2p": "te_p2p_arcsec"}
+ACCEPTANCE_ANALYSED = {"lost_motion": "lost_motion_arcmin", "torsional_rigidity": "torsional_rigidity_n_m_per_arcmin"}
 #: How each run went (integers, -1 for a failed run): the most Newton iterations of a
 #: step, and the time steps per crank revolution the solver took (the dynamic solver
 #: refines where its resolution check asks).
@@ -76,6 +84,18 @@ _TARGET_BATCH_SECONDS = 0.2
 _RUN_ERRORS = (FloatingPointError, np.linalg.LinAlgError)
 
 
+def result_metrics(scenario) -> tuple[str, ...]:
+    """The metric columns of the scenario's results table: :data:`RESULT_METRICS`, then
+    :data:`ACCEPTANCE_METRICS` when it has an ``acceptance`` section."""
+    return RESULT_METRICS + (ACCEPTANCE_METRICS if scenario.acceptance is not None else ())
+
+
+def analysed_metrics(scenario) -> dict[str, str]:
+    """The metrics the analyses of the scenario study, name -> results column:
+    :data:`TE_ANALYSED`, then :data:`ACCEPTANCE_ANALYSED` when it has an ``acceptance`` section."""
+    return TE_ANALYSED | (ACCEPTANCE_ANALYSED if scenario.acceptance is not None else {})
+
+
 def _chunk_outcomes(error_sets: list[ErrorSet], kwargs: dict) -> list:
     """run_metrics_batch on a chunk, with a FloatingPointError or LinAlgError raised outside
     the solver's own checks kept to the set that raised it: the chunk's sets are then run
@@ -89,18 +109,18 @@ def _chunk_outcomes(error_sets: list[ErrorSet], kwargs: dict) -> list:
         return [_chunk_outcomes([errors], kwargs)[0] for errors in error_sets]
 
 
-def _run_chunk(error_sets: list[ErrorSet], kwargs: dict) -> list[tuple]:
-    """The model runs of a chunk of error sets (in a worker): per set, the metric values in
-    RESULT_METRICS order and the run record, and the failure's message (None if none)."""
+def _run_chunk(error_sets: list[ErrorSet], kwargs: dict, metrics: tuple[str, ...] = RESULT_METRICS) -> list[tuple]:
+    """The model runs of a chunk of error sets (in a worker): per set, the values of
+    ``metrics`` and the run record, and the failure's message (None if none)."""
     from rvmodel.solvers import ConvergenceError
     outcomes = _chunk_outcomes(error_sets, kwargs)
     rows = []
     for outcome in outcomes:
         if isinstance(outcome, (ConvergenceError, *_RUN_ERRORS)):
-            rows.append(((math.nan,) * len(RESULT_METRICS) + (-1,) * len(RUN_RECORD),
+            rows.append(((math.nan,) * len(metrics) + (-1,) * len(RUN_RECORD),
                          f"{type(outcome).__name__}: {outcome}"))
         else:
-            rows.append((tuple(float(outcome[name]) for name in RESULT_METRICS)
+            rows.append((tuple(float(outcome[name]) for name in metrics)
                          + tuple(int(outcome[name]) for name in RUN_RECORD), None))
     return rows
 
@@ -127,7 +147,9 @@ def _batch_size(n_tasks: int, n_jobs: int, steps: int) -> int:
 
 def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, progress: bool = False,
                         simulation_kwargs: dict | None = None) -> pd.DataFrame:
-    """Run the model once per error set: ``sample_id`` (0..n-1, the list order) and the metrics.
+    """Run the model once per error set: ``sample_id`` (0..n-1, the list order) and the metrics
+    (:func:`result_metrics`: with the scenario's ``acceptance`` section, each set also takes
+    the torsion test, whose figures are those of ``rvmodel torsion`` for the same set).
 
     ``simulation_kwargs`` (default ``scenario.simulation_kwargs()``) are passed to
     :func:`rvmodel.run_metrics`."""
@@ -137,19 +159,20 @@ def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, p
         if not isinstance(errors, ErrorSet):
             raise ValueError(f"error_sets[{index}]: expected an ErrorSet, got {type(errors).__name__}")
     kwargs = scenario.simulation_kwargs() if simulation_kwargs is None else simulation_kwargs
+    metrics = RESULT_METRICS + (ACCEPTANCE_METRICS if kwargs.get("acceptance") is not None else ())
 
     # chunks in input order, whatever n_jobs: a run's numbers never depend on the workers
     size = _chunk_size(kwargs)
     chunks = [error_sets[k:k + size] for k in range(0, len(error_sets), size)]
     if n_jobs == 1:
-        outputs = (_run_chunk(chunk, kwargs) for chunk in chunks)
+        outputs = (_run_chunk(chunk, kwargs, metrics) for chunk in chunks)
         outputs = list(_with_progress(outputs, len(chunks), progress, size))
     else:
         from joblib import Parallel, delayed, parallel_config
         batch = _batch_size(len(chunks), n_jobs, kwargs["steps_per_crank_rev"] * size)
         with parallel_config(backend="loky", inner_max_num_threads=1):
             parallel = Parallel(n_jobs=n_jobs, batch_size=batch, return_as="generator")
-            outputs = parallel(delayed(_run_chunk)(chunk, kwargs) for chunk in chunks)
+            outputs = parallel(delayed(_run_chunk)(chunk, kwargs, metrics) for chunk in chunks)
             outputs = list(_with_progress(outputs, len(chunks), progress, size))
     outputs = [row for chunk in outputs for row in chunk]
 
@@ -158,8 +181,8 @@ def evaluate_error_sets(error_sets: list[ErrorSet], scenario, n_jobs: int = 1, p
         warnings.warn(f"{len(failures)} of {len(outputs)} model runs failed (NaN metrics), first: "
                       f"sample {failures[0][0]}: {failures[0][1]}", RuntimeWarning, stacklevel=2)
     values = [row for row, _ in outputs]
-    table = pd.DataFrame(values, columns=list(RESULT_METRICS) + list(RUN_RECORD))
-    table = table.astype({name: "float64" for name in RESULT_METRICS} | {name: "int64" for name in RUN_RECORD})
+    table = pd.DataFrame(values, columns=list(metrics) + list(RUN_RECORD))
+    table = table.astype({name: "float64" for name in metrics} | {name: "int64" for name in RUN_RECORD})
     table.insert(0, "sample_id", np.arange(len(table), dtype=np.int64))
     table[FAILURE_MESSAGE] = [message or "" for _, message in outputs]
     return table

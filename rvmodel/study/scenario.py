@@ -28,6 +28,8 @@ Format (every section but ``error_types`` and a limit has defaults):
     spec_limit_arcsec: 150             # upper limit of te_max_abs (spec_metric)
     spec_metric: te_max_abs            # or te_p2p
     limits: {lost_motion_arcmin: {max: 1.0}}   # more limits: metric column -> min and/or max
+    acceptance: {points_per_quarter: 16, output_angle_deg: 0}   # optional: a torsion test per run
+    compliance: contact_only           # or rv80e_estimate (parameters.compliance)
     cam_missing_phase_deg: 0           # the source's missing cam phase
     readings:                          # the source's open readings (docs/model.md)
       cam_phases: disc1_cams_1_and_2   # or disc2_is_disc1_plus_180, or a 2 x 3 table (deg)
@@ -44,8 +46,18 @@ Format (every section but ``error_types`` and a limit has defaults):
 
 Limits.  ``spec_metric`` and ``spec_limit_arcsec`` are one upper limit, on the
 column ``<spec_metric>_arcsec``; ``limits`` adds others, each on a metric
-column the runs produce (:data:`~rvmodel.study.runner.LIMIT_METRICS`), in
+column the runs produce (:func:`~rvmodel.study.runner.result_metrics`), in
 that column's unit.  :attr:`Scenario.limits` holds them all.
+
+Acceptance.  With an ``acceptance`` section (the fields of
+:class:`~rvmodel.study.torsion.TorsionSettings`; ``{}`` for its defaults) every
+run also takes the catalogue's torsion test, quasi-static, with the input locked,
+and the analyses study ``lost_motion_arcmin`` and
+``torsional_rigidity_n_m_per_arcmin`` beside the TE metrics
+(:func:`~rvmodel.study.runner.analysed_metrics`).  Without it a run costs what a
+TE run costs, and a limit on those columns is refused.  ``compliance`` chooses the
+parameter set of the parts between the contacts (a name of
+:data:`~rvmodel.reducer.parameters.COMPLIANCE_SETS`).
 
 Meaning of a distribution (um).  In ``pattern`` mode it is the distribution
 of the pattern's magnitude ``e`` (:func:`~rvmodel.study.catalogue.pattern_error_set`).
@@ -86,13 +98,14 @@ from scipy import stats
 
 from rvmodel.reducer.errors import error_bound
 from rvmodel.reducer.geometry import RVGeometry
-from rvmodel.reducer.parameters import OperatingPoint
+from rvmodel.reducer.parameters import COMPLIANCE_SETS, OperatingPoint
 from rvmodel.simulation import SOLVERS
 from rvmodel.solvers.dynamic import check_dynamic_options
 from rvmodel.io.tables import scenario_hash
 from rvmodel.io.validation import boolean, choice, integer, mapping, number, read_yaml
 from rvmodel.study.catalogue import CLEARANCE_TYPES, DEFAULT_CAM_PHASE_READING, ERROR_TYPES, cam_phase_table
-from rvmodel.study.runner import LIMIT_METRICS
+from rvmodel.study.runner import ACCEPTANCE_METRICS, LIMIT_METRICS
+from rvmodel.study.torsion import TorsionSettings
 
 #: Options of the dynamic solver a scenario may set (``solver:``), besides its name
 #: and steps_per_crank_rev.
@@ -413,6 +426,8 @@ class Scenario:
     surrogate: dict | None = None
     rare_event: dict | None = None
     allocation: dict | None = None
+    acceptance: TorsionSettings | None = None  # the torsion test of every run, or None: TE only
+    compliance: str = "contact_only"           # the parameter set outside the contacts
 
     @property
     def limits(self) -> dict[str, Limit]:
@@ -429,7 +444,7 @@ class Scenario:
         ``name`` overrides ``data['name']`` (e.g. the file stem)."""
         top = {"name", "error_types", "operating", "solver", "seeds", "spec_limit_arcsec", "spec_metric",
                "cam_missing_phase_deg", "readings", "compare_readings", "local", "sobol", "montecarlo", "limits",
-               *DECIDE_DEFAULTS}
+               "acceptance", "compliance", *DECIDE_DEFAULTS}
         # a limit is required: spec_limit_arcsec, or a limits section
         has_limits = isinstance(data, dict) and bool(data.get("limits"))
         data = mapping(data, "scenario", top, {"error_types"} | (set() if has_limits else {"spec_limit_arcsec"}))
@@ -483,6 +498,15 @@ class Scenario:
             limit = number(data["spec_limit_arcsec"], "scenario.spec_limit_arcsec", above=0.0)
         spec_metric = choice(data.get("spec_metric", "te_max_abs"), "scenario.spec_metric", METRICS)
         extra_limits = _limits(data.get("limits", {}), "scenario.limits")
+        acceptance = data.get("acceptance")
+        if acceptance is not None:
+            acceptance = TorsionSettings.from_dict(acceptance, "scenario.acceptance")
+            acceptance.rated_torque(point)  # a zero operating load needs acceptance.rated_torque_n_m
+        for metric in extra_limits:
+            if metric in ACCEPTANCE_METRICS and acceptance is None:
+                raise ValueError(f"scenario.limits.{metric}: the runs compute {metric} only with an acceptance "
+                                 "section (the torsion test); add scenario.acceptance, e.g. {}")
+        compliance = choice(data.get("compliance", "contact_only"), "scenario.compliance", sorted(COMPLIANCE_SETS))
         if limit is not None and f"{spec_metric}_arcsec" in extra_limits:
             raise ValueError(f"scenario.limits.{spec_metric}_arcsec: also set by spec_metric and "
                              "spec_limit_arcsec; give it once")
@@ -516,7 +540,7 @@ class Scenario:
                    seed_montecarlo=seed_montecarlo, spec_limit_arcsec=limit, spec_metric=spec_metric,
                    cam_missing_phase_deg=cam_phase, readings=readings, compare_readings_um=compare,
                    local=local, sobol=sobol, n_montecarlo=n_montecarlo,
-                   extra_limits=extra_limits, **decide)
+                   extra_limits=extra_limits, acceptance=acceptance, compliance=compliance, **decide)
 
     @staticmethod
     def _readings(data, cam_missing_phase_deg: float) -> dict:
@@ -626,6 +650,11 @@ class Scenario:
             del out["spec_limit_arcsec"]
         if self.extra_limits:
             out["limits"] = {m: limit.to_dict() for m, limit in self.extra_limits.items()}
+        # absent when off, so that the scenarios without them keep their hash
+        if self.acceptance is not None:
+            out["acceptance"] = self.acceptance.to_dict()
+        if self.compliance != "contact_only":
+            out["compliance"] = self.compliance
         for name in DECIDE_DEFAULTS:   # absent sections stay absent (and out of the hash)
             section = getattr(self, name)
             if section is not None:
@@ -637,12 +666,18 @@ class Scenario:
         return scenario_hash(self.to_dict())
 
     def simulation_kwargs(self) -> dict:
-        """Keyword arguments of :func:`rvmodel.run_metrics` (all but ``errors``)."""
-        from rvmodel.reducer.parameters import OperatingPoint, ReducerParameters  # the model's own validation applies
-        return {"operating": OperatingPoint(load_torque=self.load_torque_n_m, output_speed_rpm=self.output_speed_rpm),
-                "parameters": ReducerParameters(clearance_shape=self.readings["clearance_shape"],
-                                                palmgren_reading=self.readings["palmgren_reading"]),
-                "solver": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev, **self.solver_options}
+        """Keyword arguments of :func:`rvmodel.run_metrics` (all but ``errors``); ``acceptance``
+        only when the scenario has that section."""
+        from rvmodel.reducer.parameters import ReducerParameters  # the model's own validation applies
+        make = COMPLIANCE_SETS[self.compliance]
+        kwargs = {"operating": OperatingPoint(load_torque=self.load_torque_n_m, output_speed_rpm=self.output_speed_rpm),
+                  "parameters": ReducerParameters(clearance_shape=self.readings["clearance_shape"],
+                                                  palmgren_reading=self.readings["palmgren_reading"],
+                                                  compliance=None if make is None else make()),
+                  "solver": self.solver, "steps_per_crank_rev": self.steps_per_crank_rev, **self.solver_options}
+        if self.acceptance is not None:
+            kwargs["acceptance"] = self.acceptance
+        return kwargs
 
     def local_simulation_kwargs(self) -> dict:
         """As :meth:`simulation_kwargs`, at the local study's own resolution if it has one."""

@@ -207,6 +207,21 @@ class TorsionSettings:
         return cls(rated_torque_n_m=rated, points_per_quarter=points, output_angle_deg=tuple(listed),
                    angles_per_revolution=per_rev)
 
+    def to_dict(self) -> dict:
+        """The mapping :meth:`from_dict` reads back to the same settings.
+
+        >>> TorsionSettings.from_dict({"points_per_quarter": 8}).to_dict()
+        {'points_per_quarter': 8, 'output_angle_deg': [0.0]}
+        """
+        out = {"points_per_quarter": self.points_per_quarter}
+        if self.rated_torque_n_m is not None:
+            out["rated_torque_n_m"] = self.rated_torque_n_m
+        if self.angles_per_revolution is not None:
+            out["angles_per_revolution"] = self.angles_per_revolution
+        else:
+            out["output_angle_deg"] = list(self.output_angle_deg)
+        return out
+
     def angles_deg(self) -> np.ndarray:
         """The output angles (deg) at which the input is locked."""
         if self.angles_per_revolution is not None:

@@ -76,7 +76,8 @@ def deep_merge(base, override):
     return merged
 
 
-OPTIONAL_SECTIONS = ("surrogate", "rare_event", "allocation")
+# sections that run only where a scenario file has them: the overrides size them, never create them
+OPTIONAL_SECTIONS = ("surrogate", "rare_event", "allocation", "acceptance")
 
 
 def _load_scenarios():
@@ -142,6 +143,8 @@ PLOT_INPUTS = {
     # where the scenario has the decision sections (decide_files)
     "surrogate_sobol": {"sobol": "surrogate_sobol.parquet"},
     "allocation_path": {"scenario": "scenario.yaml", "path": "allocation_path.parquet"},
+    # where the scenario has an acceptance section (acceptance_files)
+    "acceptance_distribution": {"scenario": "scenario.yaml", "results": "results_montecarlo.parquet"},
 }
 # the figures of every scenario
 PLOTS = ("local_ranking", "sensitivity_curves", "sobol_ranking", "te_distribution")
@@ -220,8 +223,19 @@ def decide_files(name):
     return files
 
 
+def acceptance_files(name):
+    """The acceptance figures' Monte Carlo table and plot of a scenario with an acceptance
+    section (its runs take the torsion test), by report input name."""
+    if SCENARIOS[name].acceptance is None:
+        return {}
+    base = f"{RESULTS}/{name}"
+    return {"acceptance_summary": f"{base}/montecarlo_acceptance.parquet",
+            "plot_acceptance_distribution": f"{base}/plots/acceptance_distribution.png"}
+
+
 def decide_inputs(wildcards):
-    return decide_files(wildcards.scenario)
+    """The report's optional inputs: the decision analyses' and the acceptance figures'."""
+    return decide_files(wildcards.scenario) | acceptance_files(wildcards.scenario)
 
 
 def scenario_outputs(name):
@@ -229,6 +243,7 @@ def scenario_outputs(name):
         [f"{RESULTS}/{name}/{table}.parquet" for table in TABLES]
         + [f"{RESULTS}/{name}/plots/{plot}.png" for plot in PLOTS]
         + list(decide_files(name).values())
+        + list(acceptance_files(name).values())
         + [f"{RESULTS}/{name}/report.md"]
     )
 

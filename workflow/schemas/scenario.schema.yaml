@@ -64,6 +64,31 @@ properties:
       properties:
         min: {type: number}
         max: {type: number}
+  acceptance:
+    description: >
+      The catalogue's torsion test in every run (lost motion, torsional rigidity
+      beside the TE metrics); absent: TE only.  {} for the defaults.
+    type: object
+    additionalProperties: false
+    properties:
+      points_per_quarter:
+        description: Torque steps from 0 to the rated torque; the path has 5 n + 1 points.
+        type: integer
+        minimum: 1
+      output_angle_deg:
+        description: Output angle(s), deg, at which the input is locked.
+        oneOf: [{type: number}, {type: array, minItems: 1, items: {type: number}}]
+      angles_per_revolution:
+        description: Instead of output_angle_deg, this many angles evenly over a revolution.
+        type: integer
+        minimum: 1
+      rated_torque_n_m:
+        description: T_r of the load path, N m; default the magnitude of the operating load.
+        type: number
+        exclusiveMinimum: 0
+  compliance:
+    description: Parameter set of the parts outside the contacts (rvmodel.reducer.parameters.COMPLIANCE_SETS).
+    enum: [contact_only, rv80e_estimate]
   surrogate: {type: object}     # fields: rvmodel.study.scenario.DECIDE_DEFAULTS
   rare_event: {type: object}
   allocation: {type: object}

@@ -32,6 +32,9 @@ elif figure == "surrogate_sobol":
 elif figure == "allocation_path":
     scenario = load_scenario(inputs.scenario, snakemake.wildcards.scenario)  # noqa: F821
     plots.plot_allocation_path(read_table(inputs.path)[0], 1.0 - scenario.allocation["target_failure_probability"], out)
+elif figure == "acceptance_distribution":
+    scenario = load_scenario(inputs.scenario, snakemake.wildcards.scenario)  # noqa: F821
+    plots.plot_acceptance_distribution(read_table(inputs.results)[0], scenario, out)
 else:
     raise ValueError(f"plot.py draws no figure {figure!r}")
 log.info("wrote %s", out)

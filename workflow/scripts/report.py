@@ -31,7 +31,8 @@ runs = {kind: (read_table(inputs[f"design_{kind}"])[0], read_table(inputs[f"resu
         for kind in ("sobol", "montecarlo")}
 local_table = read_table(snakemake.input.local)[0]  # noqa: F821
 failed = failed_runs_table(scenario, runs, local_table)
-decide_plots = [inputs[k] for k in ("plot_surrogate_sobol", "plot_allocation_path") if k in inputs.keys()]
+decide_plots = [inputs[k] for k in ("plot_acceptance_distribution", "plot_surrogate_sobol", "plot_allocation_path")
+                if k in inputs.keys()]
 text = scenario_report(
     scenario,
     local_table,
@@ -43,6 +44,7 @@ text = scenario_report(
     sections=sections,
     failed_runs=failed,
     sobol_refusal=saltelli_refusal(*runs["sobol"]),
+    acceptance_summary=table("acceptance_summary"),
 )
 write_report(out, text)
 log.info("report written to %s (%d failed runs listed)", out, len(failed))
