@@ -11,15 +11,16 @@
 #   Sobol'       n_base 64 x (10 types + 2)            =  768 runs
 #   Monte Carlo  n_samples                             =  200 runs
 #   local        10 types x 4 magnitudes x 7 + nominal ~  350 runs
-# i.e. ~1300 runs, about 10 s on 2 cores; the start-up of each job (~2 s)
-# dominates (measured: 3 min 6 s for the three scenarios, 67 jobs).
+# i.e. ~1300 runs, about 10 s on 2 cores (acceptance: 5 types, ~820 runs, each
+# with a torsion test beside it, about a third of a run's cost); the start-up
+# of each job (~2 s) dominates (measured: 3 min 6 s for the three scenarios, 67 jobs).
 # 32 steps per crank revolution: max |TE| is converged to 2e-4 from 16 steps
 # (docs/model.md, Resolution), and every error set of the three scenarios'
 # designs converges at 16, 24 and 32.  Finite-difference sensitivities move by
 # up to a few per cent between 32 and 64 where a peak moves between sampled
 # angles, so config/full.yaml and the scenario files themselves use 64.
 
-scenarios: [source_study, tight, loose]
+scenarios: [source_study, tight, loose, acceptance]
 scenario_dir: config/scenarios
 
 # Merged into every scenario file (mappings key by key): resolution and sizes.

@@ -87,8 +87,8 @@ def test_tables_round_trip_through_the_schemas_byte_identically(tmp_path, scenar
     design, results = run
     summary = monte_carlo_summary(scenario, results, local_table)
     tables = [("design", design, schemas.DESIGN_SCHEMA(scenario), "montecarlo"),
-              ("results", results, schemas.RESULTS_SCHEMA, "montecarlo"),
-              ("local", local_table, schemas.LOCAL_SCHEMA, None),
+              ("results", results, schemas.RESULTS_SCHEMA(scenario), "montecarlo"),
+              ("local", local_table, schemas.LOCAL_SCHEMA(scenario), None),
               ("summary", summary, schemas.MONTE_CARLO_SCHEMA, "montecarlo")]
     for name, frame, schema, kind in tables:
         first = schemas.write_analysis_table(frame, tmp_path / f"{name}.parquet", schema, scenario, kind)

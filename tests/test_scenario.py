@@ -192,7 +192,7 @@ def test_row_error_set_builds_the_combined_errors():
 
 def test_limits_join_the_spec_limit_and_name_bad_fields():
     data = {**EXAMPLE_SCENARIO, "limits": {"te_p2p_arcsec": {"max": 60.0}, "lost_motion_arcmin": {"max": 1.0},
-                                           "torsional_rigidity_n_m_per_arcmin": {"min": 117.0}}}
+                                           "torsional_rigidity_n_m_per_arcmin": {"min": 117.0}}, "acceptance": {}}
     scenario = Scenario.from_dict(data)
     assert list(scenario.limits) == ["te_max_abs_arcsec", "te_p2p_arcsec", "lost_motion_arcmin",
                                      "torsional_rigidity_n_m_per_arcmin"]
