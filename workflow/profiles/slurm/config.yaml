@@ -56,6 +56,7 @@ groups:
   sobol: post
   linear_vs_sobol: post
   montecarlo: post
+  montecarlo_acceptance: post   # reads gather's table and feeds the report
   plot: post
   report: post
   surrogate: post         # the decision rules read gather's tables and feed the report
