@@ -47,6 +47,18 @@ and 0.97x on the cam case, with bit-identical results (A/B, docs/model.md).
 Forcing two vectors in every loop (``-force-vector-interleave=2``) slowed the
 tangent's loop and windows of 28 pins: 0.97-0.99x.  These are process-wide
 LLVM options: set on entry, LLVM's defaults restored on exit.
+
+One body for one error set and for LANES sets in lockstep.  The element kernels,
+the factorisation and the solves are written once, over lane vectors: ``load(x,
+index)`` reads the value(s) at ``index`` as a tuple of the lanes, ``put(x, index,
+l, value)`` stores lane l, and ``lane_width(x, base)`` is the number of lanes,
+all three decided by the array's type when numba compiles the body.  In the
+one-set layout (x has ``base`` axes, and ``index`` names an entry) there is one
+lane, the tuple holds x[index], and the loops over the lanes run once: after
+inlining, the code is that of a body written for one set, scalars in registers.
+In the lockstep layout (one axis more, the lanes last) there are LANES lanes,
+loaded whole before anything is stored (as :func:`lanes_of` does).  None of the
+three checks an index or counts a negative one from the end.
 """
 
 from __future__ import annotations
@@ -59,10 +71,14 @@ import numpy as np
 import llvmlite.binding as llvm
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
+from numba.core.errors import RequireLiteralValue, TypingError
 from numba.extending import intrinsic
+from numba.np.arrayobj import load_item, make_array, store_item
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-__all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "slp_vectorization", "LANES", "lanes_of"]
+__all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "slp_vectorization", "LANES", "lanes_of",
+           "load", "put", "lane_width", "filled"]
 
 kernel = functools.partial(njit, cache=True, error_model="numpy")
 FAST = {"reassoc", "contract", "arcp", "nsz"}
@@ -103,6 +119,94 @@ def lanes_of(x):
     (it cannot prove that a store to one array leaves another unchanged, and so would
     keep loads that follow a store in their scalar order)."""
     return to_fixed_tuple(x, LANES)
+
+
+def _index_count(index) -> int:
+    return len(index) if isinstance(index, types.BaseTuple) else 1
+
+
+def _width(x, axes: int, what: str) -> int:
+    """The lanes of array type x indexed by ``axes`` indices: 1 (an entry), LANES (a lane vector)."""
+    if not isinstance(x, types.Array) or x.ndim not in (axes, axes + 1):
+        raise TypingError(f"{what}: expected an array of {axes} or {axes + 1} axes, got {x}")
+    return 1 if x.ndim == axes else LANES
+
+
+def _pointer(context, builder, x_type, x, index_type, index, lane):
+    """The address of x[index] (one lane) or x[index + (lane,)] (lanes last)."""
+    if isinstance(index_type, types.BaseTuple):
+        parts = [context.cast(builder, builder.extract_value(index, i), index_type[i], types.intp)
+                 for i in range(len(index_type))]
+    else:
+        parts = [context.cast(builder, index, index_type, types.intp)]
+    if x_type.ndim > len(parts):
+        parts.append(lane)
+    return cgutils.get_item_pointer(context, builder, x_type, make_array(x_type)(context, builder, x), parts,
+                                    wraparound=False)
+
+
+@intrinsic
+def load(typingctx, x, index):
+    """The lanes of x at ``index`` (an integer or a tuple of them) as a tuple: (x[index],)
+    where index names an entry of x, (x[index + (0,)], ..., x[index + (LANES - 1,)]) where
+    it names a lane vector (x has one axis more)."""
+    width = _width(x, _index_count(index), "load")
+    tuple_type = types.UniTuple(x.dtype, width)
+
+    def codegen(context, builder, signature, args):
+        out = context.get_constant_undef(tuple_type)
+        for l in range(width):
+            pointer = _pointer(context, builder, signature.args[0], args[0], signature.args[1], args[1],
+                               context.get_constant(types.intp, l))
+            out = builder.insert_value(out, load_item(context, builder, signature.args[0], pointer), l)
+        return out
+    return tuple_type(x, index), codegen
+
+
+@intrinsic
+def put(typingctx, x, index, lane, value):
+    """Store ``value`` in lane ``lane`` of x at ``index``: x[index] (an entry: the one lane,
+    ``lane`` is 0) or x[index + (lane,)] (a lane vector)."""
+    _width(x, _index_count(index), "put")
+
+    def codegen(context, builder, signature, args):
+        x_type, index_type, lane_type, value_type = signature.args
+        pointer = _pointer(context, builder, x_type, args[0], index_type, args[1],
+                           context.cast(builder, args[2], lane_type, types.intp))
+        store_item(context, builder, x_type, context.cast(builder, args[3], value_type, x_type.dtype), pointer)
+        return context.get_dummy_value()
+    return types.none(x, index, lane, value), codegen
+
+
+@intrinsic
+def lane_width(typingctx, x, axes):
+    """The number of lanes of x, whose entries take ``axes`` indices (a constant): 1 if x
+    has ``axes`` axes (one error set), LANES if it has one more (the lanes last)."""
+    if not isinstance(axes, types.IntegerLiteral):
+        raise RequireLiteralValue("lane_width: the number of axes must be a constant")
+    width = _width(x, axes.literal_value, "lane_width")
+
+    def codegen(context, builder, signature, args):
+        return context.get_constant(types.intp, width)
+    return types.intp(x, axes), codegen
+
+
+@intrinsic
+def filled(typingctx, x, axes, value):
+    """A tuple of ``lane_width(x, axes)`` copies of ``value``."""
+    if not isinstance(axes, types.IntegerLiteral):
+        raise RequireLiteralValue("filled: the number of axes must be a constant")
+    width = _width(x, axes.literal_value, "filled")
+    value_type = types.unliteral(value)
+    tuple_type = types.UniTuple(value_type, width)
+
+    def codegen(context, builder, signature, args):
+        item = context.cast(builder, args[2], signature.args[2], value_type)
+        out = context.get_constant_undef(tuple_type)
+        for l in range(width):
+            out = builder.insert_value(out, item, l)
+        return out
+    return tuple_type(x, axes, value), codegen
 
 
 # the loop vectoriser's options inside slp_vectorization (see the module docstring), and

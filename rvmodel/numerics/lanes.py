@@ -46,7 +46,7 @@ import numpy as np
 from rvmodel.numerics.jit import kernel, FAST, LANES, lanes_of
 from rvmodel.numerics.assembly import BEARINGS, Elements, Newmark, System, pin_contacts
 from rvmodel.reducer.laws import bearing_law, bearing_series_law, mesh_law
-from rvmodel.numerics.linalg import GROUP_COLUMNS, N_CRANK_DOFS, factor_tangent_lanes, solve_factored_tangent_lanes
+from rvmodel.numerics.linalg import GROUP_COLUMNS, N_CRANK_DOFS, factor_tangent_lanes, solve_factored_tangent
 from rvmodel.numerics.newton import NEWTON_CONVERGED, contraction, newton_converged, newton_solve, wants_fresh_tangent
 from rvmodel.reducer.elements import (PALMGREN_PER_AXIS, SERIES0, CARRIER_BEARING, DISC_DOF0, MESH0, N_MESHES, N_DISCS, N_PIN_CONTACTS,
                        N_PINS, PIN0,
@@ -110,14 +110,14 @@ def lanes_workspace(n):
     lane matrices (2, n, n, L), two sets of factors (4, 3, 24, L) and (9, 9, L) (the ones
     in use and a fresh tangent's), the elements' work (15, bearings x L; the pins'
     gaps and roots take its first two rows first), an element's
-    tangent rows (2, 6, L), per-lane numbers (5, L) and flags (6, L), vectors (4, n): one
+    tangent rows (2, 6, L), per-lane numbers (4, L) and flags (6, L), vectors (4, n): one
     lane's, for a lane solved alone, and the inverse length scales, and that lane's pin
     rows and rates (2, 4, 80); the discs' pin windows (N_DISCS, 2, L) and the bounds of
     their gap rows (N_DISCS, 3)."""
     return (np.empty((11, n, LANES)), np.empty((2, n, n, LANES)), np.empty((2, 4, 3, GROUP_COLUMNS, LANES)),
             np.empty((2, N_CRANK_DOFS, N_CRANK_DOFS, LANES)),
             np.empty((_WORK_ROWS, max(BEARINGS.shape[0] * LANES, N_PIN_CONTACTS))),
-            np.empty((2, 6, LANES)), np.empty((5, LANES)), np.empty((6, LANES), np.int64), np.empty((4, n)),
+            np.empty((2, 6, LANES)), np.empty((4, LANES)), np.empty((6, LANES), np.int64), np.empty((4, n)),
             np.empty((2, 4, N_PIN_CONTACTS)), np.empty((N_DISCS, 2, LANES), np.int64), np.empty((N_DISCS, 3)))
 
 
@@ -439,7 +439,7 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
     K, K_t = matrices[0], matrices[1]
     groups, crank_system, fresh_groups, fresh_cranks = factor_groups[0], factor_cranks[0], factor_groups[1], \
         factor_cranks[1]
-    norm, norm_t, step, previous_step, inv = numbers[0], numbers[1], numbers[2], numbers[3], numbers[4]
+    norm, norm_t, step, previous_step = numbers[0], numbers[1], numbers[2], numbers[3]
     state, ok, take, chords, refresh, needed = flags[0], flags[1], flags[2], flags[3], flags[4], flags[5]
     q_l, acc_l, vel_l, inverse_scale = lane_vectors[0], lane_vectors[1], lane_vectors[2], lane_vectors[3]
     for i in range(n):
@@ -461,7 +461,7 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
     at_start = PinWindows(start, windows, row_bounds)
     residual_lanes(needed, q, v, system, newmark, elements, clearance, at_start, True, F, K, R, inverse_scale,
                    bearing_work, G, norm)
-    factor_tangent_lanes(K, groups, crank_system, ok, inv)
+    factor_tangent_lanes(K, groups, crank_system, ok)
     for l in range(LANES):
         if state[l] == LANE_ACTIVE and not (math.isfinite(norm[l]) and ok[l] != 0):
             state[l] = LANE_ALONE
@@ -475,7 +475,7 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
             x = lanes_of(R[i])
             for l in range(LANES):
                 rhs[i, l] = -x[l]
-        solve_factored_tangent_lanes(groups, crank_system, rhs, dq)
+        solve_factored_tangent(groups, crank_system, rhs, dq)
         for l in range(LANES):
             step[l] = 0.0
         for i in range(n):
@@ -538,7 +538,7 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
         if any_refresh:
             residual_lanes(refresh, q, v, system, newmark, elements, clearance, at_start, True, F_k, K_t, R_k,
                            inverse_scale, bearing_work, G, norm_t)
-            factor_tangent_lanes(K_t, fresh_groups, fresh_cranks, ok, inv)
+            factor_tangent_lanes(K_t, fresh_groups, fresh_cranks, ok)
             _take_lanes(refresh, groups.reshape((-1, LANES)), fresh_groups.reshape((-1, LANES)), 0.0)
             _take_lanes(refresh, crank_system.reshape((-1, LANES)), fresh_cranks.reshape((-1, LANES)), 0.0)
             for l in range(LANES):

@@ -1,14 +1,16 @@
 """The linear algebra of the Newton iteration: the tangent's block factorisation and
-its solves (one error set, and LANES sets in lockstep, lanes last), and Gaussian
+its solves (one error set, and LANES sets in lockstep, lanes last: one body for both,
+:mod:`rvmodel.numerics.jit`), and Gaussian
 elimination with partial pivoting for a tangent the block factorisation cannot take.
 """
 
 from __future__ import annotations
 
-from rvmodel.numerics.jit import kernel, FAST, LANES, lanes_of
+from numba.cpython.unsafe.tuple import tuple_setitem
 
-__all__ = ["solve_dense", "solve_dense_inplace", "factor_tangent", "solve_factored_tangent", "factor_tangent_lanes",
-           "solve_factored_tangent_lanes", "CRANK_DOF0", "N_CRANK_DOFS", "GROUP_FIRST", "GROUP_SIZE", "GROUP_COLUMNS",
+from rvmodel.numerics.jit import kernel, FAST, LANES, filled, lane_width, load, put
+
+__all__ = ["solve_dense", "solve_dense_inplace", "factor_tangent", "solve_factored_tangent", "factor_tangent_lanes", "CRANK_DOF0", "N_CRANK_DOFS", "GROUP_FIRST", "GROUP_SIZE", "GROUP_COLUMNS",
            "CRANK_PIVOT_RATIO"]
 
 
@@ -65,37 +67,97 @@ CRANK_PIVOT_RATIO = 1e-6  # smallest pivot of the crank system, relative to its 
 
 
 @kernel(fastmath=FAST, inline="always")
-def _factor_group(M, first, size, B, S):
+def _factor_group(M, first, size, B, S, good):
     """Factor one DOF group (``size`` DOFs from ``first``) that couples to the cranks only,
-    and subtract its part from the crank system: S -= M_cg M_gg^-1 M_gc.
+    and subtract its part from the crank system: S -= M_cg M_gg^-1 M_gc, in every lane.
 
     Gauss-Jordan on [M_gg | M_gc | I] without pivoting: the block is dominated by its own
-    contact stiffness, mass term and regularisation.  Returns False on a zero pivot."""
+    contact stiffness, mass term and regularisation.  ``good`` holds each lane's verdict
+    so far (1: factored); returned with 0 in the lanes with a zero pivot (their factors
+    are then not used)."""
+    L = len(good)
     for a in range(size):
         for k in range(size):
-            B[a, k] = M[first + a, first + k]
-            B[a, _INV + k] = 1.0 if a == k else 0.0
+            x = load(M, (first + a, first + k))
+            for l in range(L):
+                put(B, (a, k), l, x[l])
+                put(B, (a, _INV + k), l, 1.0 if a == k else 0.0)
         for m in range(N_CRANK_DOFS):
-            B[a, _W + m] = M[first + a, CRANK_DOF0 + m]
-            B[a, _MCG + m] = M[CRANK_DOF0 + m, first + a]
+            x = load(M, (first + a, CRANK_DOF0 + m))
+            y = load(M, (CRANK_DOF0 + m, first + a))
+            for l in range(L):
+                put(B, (a, _W + m), l, x[l])
+                put(B, (a, _MCG + m), l, y[l])
     for col in range(size):
-        pivot = B[col, col]
-        if pivot == 0.0:
-            return False
-        inv = 1.0 / pivot
+        pivot = load(B, (col, col))
+        scale = pivot
+        for l in range(L):
+            good = tuple_setitem(good, l, good[l] if pivot[l] != 0.0 else 0)
+            scale = tuple_setitem(scale, l, 1.0 / pivot[l] if pivot[l] != 0.0 else 0.0)
         for k in range(_MCG):
-            B[col, k] *= inv
+            x = load(B, (col, k))
+            for l in range(L):
+                put(B, (col, k), l, x[l] * scale[l])
         for a in range(size):
             if a != col:
-                factor = B[a, col]
+                factor = load(B, (a, col))
                 for k in range(_MCG):
-                    B[a, k] -= factor * B[col, k]
+                    x = load(B, (a, k))
+                    y = load(B, (col, k))
+                    for l in range(L):
+                        put(B, (a, k), l, x[l] - factor[l] * y[l])
     for m in range(N_CRANK_DOFS):
         for a in range(size):
-            coupling = B[a, _MCG + m]
+            coupling = load(B, (a, _MCG + m))
             for n in range(N_CRANK_DOFS):
-                S[m, n] -= coupling * B[a, _W + n]
-    return True
+                x = load(S, (m, n))
+                y = load(B, (a, _W + n))
+                for l in range(L):
+                    put(S, (m, n), l, x[l] - coupling[l] * y[l])
+    return good
+
+
+@kernel(fastmath=FAST, inline="always")
+def _factor_blocks(M, groups, S):
+    """The body of :func:`factor_tangent` and :func:`factor_tangent_lanes`, for one error
+    set (M (n, n), groups (4, 3, 24), S (9, 9)) or LANES sets (each with a lane axis last):
+    returns each lane's verdict (1: factored, 0: a pivot the block factorisation cannot
+    take).  A lane's arithmetic is the same in both layouts; a lane with a bad pivot goes
+    on with a zero in its place, its factors then unused."""
+    good = filled(S, 2, 1)
+    L = len(good)
+    for m in range(N_CRANK_DOFS):
+        for n in range(N_CRANK_DOFS):
+            x = load(M, (CRANK_DOF0 + m, CRANK_DOF0 + n))
+            for l in range(L):
+                put(S, (m, n), l, x[l])
+    for g in range(4):
+        good = _factor_group(M, GROUP_FIRST[g], GROUP_SIZE[g], groups[g], S, good)
+    for col in range(N_CRANK_DOFS):
+        biggest = load(S, (col, col))
+        for l in range(L):
+            biggest = tuple_setitem(biggest, l, abs(biggest[l]))
+        for row in range(col + 1, N_CRANK_DOFS):
+            x = load(S, (row, col))
+            for l in range(L):
+                biggest = tuple_setitem(biggest, l, max(biggest[l], abs(x[l])))
+        pivot = load(S, (col, col))
+        scale = pivot
+        for l in range(L):
+            fine = abs(pivot[l]) >= CRANK_PIVOT_RATIO * biggest[l] and biggest[l] > 0.0
+            good = tuple_setitem(good, l, good[l] if fine else 0)
+            scale = tuple_setitem(scale, l, 1.0 / pivot[l] if fine else 0.0)
+        for row in range(col + 1, N_CRANK_DOFS):
+            x = load(S, (row, col))
+            for l in range(L):
+                put(S, (row, col), l, x[l] * scale[l])
+            factor = load(S, (row, col))
+            for k in range(col + 1, N_CRANK_DOFS):
+                x = load(S, (row, k))
+                y = load(S, (col, k))
+                for l in range(L):
+                    put(S, (row, k), l, x[l] - factor[l] * y[l])
+    return good
 
 
 @kernel(fastmath=FAST)
@@ -112,203 +174,71 @@ def factor_tangent(M, groups, S):
     a dense factorisation, and the factors serve any number of right-hand sides
     (:func:`solve_factored_tangent`).  M is left as it is.
     """
-    for m in range(N_CRANK_DOFS):
-        for n in range(N_CRANK_DOFS):
-            S[m, n] = M[CRANK_DOF0 + m, CRANK_DOF0 + n]
-    if not _factor_group(M, 0, 2, groups[0], S):
-        return False
-    if not _factor_group(M, 11, 3, groups[1], S):
-        return False
-    if not _factor_group(M, 14, 3, groups[2], S):
-        return False
-    if not _factor_group(M, 17, 3, groups[3], S):
-        return False
-    for col in range(N_CRANK_DOFS):
-        biggest = 0.0
-        for row in range(col, N_CRANK_DOFS):
-            biggest = max(biggest, abs(S[row, col]))
-        if not (abs(S[col, col]) >= CRANK_PIVOT_RATIO * biggest and biggest > 0.0):
-            return False
-        inv = 1.0 / S[col, col]
-        for row in range(col + 1, N_CRANK_DOFS):
-            S[row, col] *= inv
-            factor = S[row, col]
-            for k in range(col + 1, N_CRANK_DOFS):
-                S[row, k] -= factor * S[col, k]
-    return True
+    return _factor_blocks(M, groups, S)[0] != 0
 
 
 @kernel(fastmath=FAST)
-def solve_factored_tangent(groups, S, y, x):
-    """x = M^-1 y from the factors of :func:`factor_tangent` (y is left as it is)."""
-    for g in range(4):
-        first = GROUP_FIRST[g]
-        for a in range(GROUP_SIZE[g]):
-            z = 0.0
-            for k in range(GROUP_SIZE[g]):
-                z += groups[g, a, _INV + k] * y[first + k]
-            x[first + a] = z  # z_g = M_gg^-1 y_g, kept in x until x_c is known
-    for m in range(N_CRANK_DOFS):
-        s = y[CRANK_DOF0 + m]
-        for g in range(4):
-            for a in range(GROUP_SIZE[g]):
-                s -= groups[g, a, _MCG + m] * x[GROUP_FIRST[g] + a]
-        for k in range(m):
-            s -= S[m, k] * x[CRANK_DOF0 + k]
-        x[CRANK_DOF0 + m] = s
-    for m in range(N_CRANK_DOFS - 1, -1, -1):
-        s = x[CRANK_DOF0 + m]
-        for k in range(m + 1, N_CRANK_DOFS):
-            s -= S[m, k] * x[CRANK_DOF0 + k]
-        x[CRANK_DOF0 + m] = s / S[m, m]
-    for g in range(4):
-        first = GROUP_FIRST[g]
-        for a in range(GROUP_SIZE[g]):
-            s = x[first + a]
-            for n in range(N_CRANK_DOFS):
-                s -= groups[g, a, _W + n] * x[CRANK_DOF0 + n]
-            x[first + a] = s
-
-
-
-@kernel(fastmath=FAST, inline="always")
-def _factor_group_lanes(M, first, size, B, S, ok, inv):
-    """:func:`_factor_group` in every lane; a lane with a zero pivot gets
-    ok = 0 (its factors are then not used)."""
-    for a in range(size):
-        for k in range(size):
-            x = lanes_of(M[first + a, first + k])
-            for l in range(LANES):
-                B[a, k, l] = x[l]
-                B[a, _INV + k, l] = 1.0 if a == k else 0.0
-        for m in range(N_CRANK_DOFS):
-            x = lanes_of(M[first + a, CRANK_DOF0 + m])
-            y = lanes_of(M[CRANK_DOF0 + m, first + a])
-            for l in range(LANES):
-                B[a, _W + m, l] = x[l]
-                B[a, _MCG + m, l] = y[l]
-    for col in range(size):
-        pivot = lanes_of(B[col, col])
-        good = lanes_of(ok)
-        for l in range(LANES):
-            ok[l] = good[l] if pivot[l] != 0.0 else 0
-            inv[l] = 1.0 / pivot[l] if pivot[l] != 0.0 else 0.0
-        scale = lanes_of(inv)
-        for k in range(_MCG):
-            x = lanes_of(B[col, k])
-            for l in range(LANES):
-                B[col, k, l] = x[l] * scale[l]
-        for a in range(size):
-            if a != col:
-                factor = lanes_of(B[a, col])
-                for k in range(_MCG):
-                    x = lanes_of(B[a, k])
-                    y = lanes_of(B[col, k])
-                    for l in range(LANES):
-                        B[a, k, l] = x[l] - factor[l] * y[l]
-    for m in range(N_CRANK_DOFS):
-        for a in range(size):
-            coupling = lanes_of(B[a, _MCG + m])
-            for n in range(N_CRANK_DOFS):
-                x = lanes_of(S[m, n])
-                y = lanes_of(B[a, _W + n])
-                for l in range(LANES):
-                    S[m, n, l] = x[l] - coupling[l] * y[l]
-
-
-@kernel(fastmath=FAST)
-def factor_tangent_lanes(M, groups, S, ok, inv):
-    """:func:`factor_tangent` in every lane: ``ok`` (L) is 0 in a lane
-    whose pivots the block factorisation cannot take (it is solved alone, by pivoting);
-    ``inv`` (L) is scratch."""
+def factor_tangent_lanes(M, groups, S, ok):
+    """:func:`factor_tangent` in every lane (M (n, n, L), groups (4, 3, 24, L), S (9, 9, L)):
+    ``ok`` (L) is 0 in a lane whose pivots the block factorisation cannot take (it is
+    solved alone, by pivoting), 1 elsewhere."""
+    good = _factor_blocks(M, groups, S)
     for l in range(LANES):
-        ok[l] = 1
-    for m in range(N_CRANK_DOFS):
-        for n in range(N_CRANK_DOFS):
-            x = lanes_of(M[CRANK_DOF0 + m, CRANK_DOF0 + n])
-            for l in range(LANES):
-                S[m, n, l] = x[l]
-    for g in range(4):
-        _factor_group_lanes(M, GROUP_FIRST[g], GROUP_SIZE[g], groups[g], S, ok, inv)
-    for col in range(N_CRANK_DOFS):
-        biggest = lanes_of(S[col, col])
-        for l in range(LANES):
-            inv[l] = abs(biggest[l])
-        for row in range(col + 1, N_CRANK_DOFS):
-            x = lanes_of(S[row, col])
-            y = lanes_of(inv)
-            for l in range(LANES):
-                inv[l] = max(y[l], abs(x[l]))
-        pivot = lanes_of(S[col, col])
-        largest = lanes_of(inv)
-        good = lanes_of(ok)
-        for l in range(LANES):
-            fine = abs(pivot[l]) >= CRANK_PIVOT_RATIO * largest[l] and largest[l] > 0.0
-            ok[l] = good[l] if fine else 0
-            inv[l] = 1.0 / pivot[l] if fine else 0.0
-        scale = lanes_of(inv)
-        for row in range(col + 1, N_CRANK_DOFS):
-            x = lanes_of(S[row, col])
-            for l in range(LANES):
-                S[row, col, l] = x[l] * scale[l]
-            factor = lanes_of(S[row, col])
-            for k in range(col + 1, N_CRANK_DOFS):
-                x = lanes_of(S[row, k])
-                y = lanes_of(S[col, k])
-                for l in range(LANES):
-                    S[row, k, l] = x[l] - factor[l] * y[l]
+        ok[l] = good[l]
     return ok
 
 
 @kernel(fastmath=FAST)
-def solve_factored_tangent_lanes(groups, S, y, x):
-    """x = M^-1 y in every lane, from the factors of :func:`factor_tangent_lanes`."""
+def solve_factored_tangent(groups, S, y, x):
+    """x = M^-1 y from the factors of :func:`factor_tangent` (y is left as it is), for one
+    error set (y, x (n)) or, from those of :func:`factor_tangent_lanes`, in every lane
+    (y, x (n, L)).  Each entry of x is summed in registers (a tuple of its lanes) and
+    stored once."""
+    L = lane_width(y, 1)
     for g in range(4):
         first = GROUP_FIRST[g]
         for a in range(GROUP_SIZE[g]):
-            for l in range(LANES):
-                x[first + a, l] = 0.0
+            z = filled(y, 1, 0.0)
             for k in range(GROUP_SIZE[g]):
-                z = lanes_of(x[first + a])
-                w = lanes_of(groups[g, a, _INV + k])
-                u = lanes_of(y[first + k])
-                for l in range(LANES):
-                    x[first + a, l] = z[l] + w[l] * u[l]
+                w = load(groups, (g, a, _INV + k))
+                u = load(y, first + k)
+                for l in range(L):
+                    z = tuple_setitem(z, l, z[l] + w[l] * u[l])
+            for l in range(L):
+                put(x, first + a, l, z[l])  # z_g = M_gg^-1 y_g, kept in x until x_c is known
     for m in range(N_CRANK_DOFS):
-        s = lanes_of(y[CRANK_DOF0 + m])
-        for l in range(LANES):
-            x[CRANK_DOF0 + m, l] = s[l]
+        s = load(y, CRANK_DOF0 + m)
         for g in range(4):
             for a in range(GROUP_SIZE[g]):
-                z = lanes_of(x[CRANK_DOF0 + m])
-                w = lanes_of(groups[g, a, _MCG + m])
-                u = lanes_of(x[GROUP_FIRST[g] + a])
-                for l in range(LANES):
-                    x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
+                w = load(groups, (g, a, _MCG + m))
+                u = load(x, GROUP_FIRST[g] + a)
+                for l in range(L):
+                    s = tuple_setitem(s, l, s[l] - w[l] * u[l])
         for k in range(m):
-            z = lanes_of(x[CRANK_DOF0 + m])
-            w = lanes_of(S[m, k])
-            u = lanes_of(x[CRANK_DOF0 + k])
-            for l in range(LANES):
-                x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
+            w = load(S, (m, k))
+            u = load(x, CRANK_DOF0 + k)
+            for l in range(L):
+                s = tuple_setitem(s, l, s[l] - w[l] * u[l])
+        for l in range(L):
+            put(x, CRANK_DOF0 + m, l, s[l])
     for m in range(N_CRANK_DOFS - 1, -1, -1):
+        s = load(x, CRANK_DOF0 + m)
         for k in range(m + 1, N_CRANK_DOFS):
-            z = lanes_of(x[CRANK_DOF0 + m])
-            w = lanes_of(S[m, k])
-            u = lanes_of(x[CRANK_DOF0 + k])
-            for l in range(LANES):
-                x[CRANK_DOF0 + m, l] = z[l] - w[l] * u[l]
-        z = lanes_of(x[CRANK_DOF0 + m])
-        w = lanes_of(S[m, m])
-        for l in range(LANES):
-            x[CRANK_DOF0 + m, l] = z[l] / w[l]
+            w = load(S, (m, k))
+            u = load(x, CRANK_DOF0 + k)
+            for l in range(L):
+                s = tuple_setitem(s, l, s[l] - w[l] * u[l])
+        w = load(S, (m, m))
+        for l in range(L):
+            put(x, CRANK_DOF0 + m, l, s[l] / w[l])
     for g in range(4):
         first = GROUP_FIRST[g]
         for a in range(GROUP_SIZE[g]):
+            s = load(x, first + a)
             for n in range(N_CRANK_DOFS):
-                z = lanes_of(x[first + a])
-                w = lanes_of(groups[g, a, _W + n])
-                u = lanes_of(x[CRANK_DOF0 + n])
-                for l in range(LANES):
-                    x[first + a, l] = z[l] - w[l] * u[l]
-
+                w = load(groups, (g, a, _W + n))
+                u = load(x, CRANK_DOF0 + n)
+                for l in range(L):
+                    s = tuple_setitem(s, l, s[l] - w[l] * u[l])
+            for l in range(L):
+                put(x, first + a, l, s[l])
