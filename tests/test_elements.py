@@ -287,8 +287,8 @@ def test_element_groups_are_laid_out_as_the_kernels_take_them():
     assert all(table.kind[e] == VECTOR and table.law[e] == PALMGREN for e in bearings)
     covered = {SUN_SUPPORT} | set(meshes) | set(bearings) | set(range(N_ELEMENTS)[ELEMENT_GROUPS["pin_contact"]])
     assert covered == set(range(N_ELEMENTS))
-    # the lockstep kernel of the sun support (lanes._sun_support_lanes) takes its gap rows as
-    # the unit rows on the sun's x, y, which do not turn
+    # the sun support's gap rows are the unit rows on the sun's x, y, which do not turn (the
+    # kernels read them as any rows; docs/model.md states the support so)
     from rvmodel.reducer.elements import element_geometry_and_rates
     model = build_model(None, ErrorSet(sun_assembly=2e-6))
     for theta in (0.0, 1.3, 4.0):

@@ -26,14 +26,18 @@ import math
 
 import numpy as np
 
-from rvmodel.numerics.jit import kernel, FAST, unsigned_index
+from numba.cpython.unsafe.tuple import tuple_setitem
+
+from rvmodel.numerics.jit import kernel, FAST, columns, filled, lane_width, load, put, unsigned_index
 from rvmodel.reducer.laws import bearing_law, bearing_series_law, mesh_law, palmgren_from_root, inverse_root18
 
 from rvmodel.reducer.elements import (SCALAR, PALMGREN_PER_AXIS, SERIES0, DISC_DOF0, N_PINS, N_PIN_CONTACTS, PIN0, CARRIER_BEARING,
                        CRANK_BEARING0, N_DISCS, N_MESHES, MESH0, SUN_SUPPORT)
 
-__all__ = ["System", "Elements", "Newmark", "statics", "internal_force", "residual", "reduced_masses", "pin_contacts",
-           "element_workspace", "BEARINGS"]
+__all__ = ["System", "Elements", "Newmark", "statics", "internal_force", "residual", "residual_undamped",
+           "residual_damped", "reduced_masses", "pin_contacts",
+           "add_bearings", "add_sun_support", "add_meshes", "regularisation_forces", "newmark_residual",
+           "element_workspace", "BEARINGS", "WORK_ROWS"]
 
 System = namedtuple("System", "mass f_ext table regularisation length_scale zeta ramp_depth")
 System.__doc__ = """What a solve keeps: mass (n), f_ext (n), the element table's arrays, regularisation (n),
@@ -169,13 +173,36 @@ def pin_contacts(j, q, v, c1, pins, offsets, pin_rates, offset_rates, constant, 
     return energy
 
 
+# the Palmgren bearings: crank-carrier, cam-disc-bore, carrier-housing (elements.py)
+BEARINGS = np.array(list(range(CRANK_BEARING0, PIN0)) + [CARRIER_BEARING])
+# rows of the assembly's work array, whose columns run over (element, lane): the gaps and
+# their rates, the laws' inputs and results, one column per bearing or mesh and lane; then
+# an element's two tangent rows G of one error set (up to 6 local DOFs; the lockstep has
+# its own G, lanes last).  The pins' gaps and roots use the first two rows first (pin_contacts)
+(_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _ENERGY, _CLEARANCE, _CONSTANT, _MASS, _PER_AXIS,
+ _G0) = range(18)
+#: Rows of the assembly's work array (:func:`element_workspace`; the lockstep's has as many).
+WORK_ROWS = _G0 + 2
+
+
+@kernel()
+def element_workspace():
+    """The work array of :func:`internal_force`, allocated once per sweep."""
+    return np.empty((WORK_ROWS, max(BEARINGS.shape[0], 6, N_PIN_CONTACTS)))
+
+
 @kernel(fastmath=FAST, inline="always")
 def _add_outer(K, dofs, e, A, G, nl):
-    """K[d_m, d_k] += sum_r A[e, r, m] G[r, k] over the vector element's nl local DOFs."""
+    """K[d_m, d_k] += sum_r A[e, r, m] G[r, k] over the vector element's nl local DOFs, in every lane."""
+    L = lane_width(G, 2)
     for m in range(nl):
         dm = dofs[e, m]
+        a0, a1 = A[e, 0, m], A[e, 1, m]
         for k in range(nl):
-            K[dm, dofs[e, k]] += A[e, 0, m] * G[0, k] + A[e, 1, m] * G[1, k]
+            dk = dofs[e, k]
+            kk, g0, g1 = load(K, (dm, dk)), load(G, (0, k)), load(G, (1, k))
+            for l in range(L):
+                put(K, (dm, dk), l, kk[l] + (a0 * g0[l] + a1 * g1[l]))
 
 
 @kernel(fastmath=FAST, inline="always")
@@ -190,6 +217,280 @@ def _add_element_tangent(K, dofs, e, A, G, nl):
         _add_outer(K, dofs, e, A, G, 2)
 
 
+@kernel(fastmath=FAST, inline="always")
+def _gather_gap(work, c0, e, nl, rows, q, v, elements, dofs, damping):
+    """The gap vector d = A q + b of element e (nl local DOFs; ``rows`` = 1: a scalar
+    element's d_x only) and, with damping, its rate w = A q' + A' q + b' (0 without), in
+    every lane, into columns c0 .. c0 + L of the work rows _DX + r, _WX + r.  Summed in
+    registers (a tuple of the lanes) and stored once."""
+    A, b, Adot, bdot = elements.A, elements.b, elements.Adot, elements.bdot
+    L = lane_width(q, 1)
+    for r in range(rows):
+        d, w = load(b, (e, r)), load(bdot, (e, r))
+        for m in range(nl):
+            i = dofs[e, m]
+            a, ad = A[e, r, m], Adot[e, r, m]
+            x, y = load(q, i), load(v, i)
+            for l in range(L):
+                d = tuple_setitem(d, l, d[l] + a * x[l])
+                if damping:
+                    w = tuple_setitem(w, l, w[l] + (a * y[l] + ad * x[l]))
+        for l in range(L):
+            work[_DX + r, c0 + l] = d[l]
+            work[_WX + r, c0 + l] = w[l] if damping else 0.0
+
+
+@kernel(fastmath=FAST, inline="always")
+def _all_free(work, c0, like):
+    """Whether the force (row _PHI) of the element at columns c0.. is 0 in every lane: it
+    then adds nothing to F or K (its tangent is 0 too), and is skipped."""
+    phi = columns(work, _PHI, c0, like)
+    free = True
+    for l in range(len(like)):
+        free = free & (phi[l] == 0.0)
+    return free
+
+
+@kernel(fastmath=FAST, inline="always")
+def add_sun_support(q, v, c1, system, elements, damping, want_tangent, F, K, work, G):
+    """Add the sun support, a plain linear spring on the sun's x, y (F = k d + c w, always
+    engaged), to F (and K) in every lane; returns its elastic energy (0 with damping).
+
+    One body for one error set and for the lockstep (:mod:`rvmodel.numerics.jit`): q, v, F
+    (n) or (n, L), K (n, n) or (n, n, L), G (2, >= 2) or (2, 6, L), elements.b, bdot
+    (N_ELEMENTS, 2) or (N_ELEMENTS, 2, L); A, Adot, m_eq are common to the lanes."""
+    table, zeta = system.table, system.zeta
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
+    A, Adot, m_eq = elements.A, elements.Adot, elements.m_eq
+    e = SUN_SUPPORT
+    L = lane_width(q, 1)
+    _gather_gap(work, 0, e, 2, 2, q, v, elements, dofs, damping)
+    k = constant[e]
+    c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
+    like = load(q, 0)
+    dx, dy = columns(work, _DX, 0, like), columns(work, _DY, 0, like)
+    wx, wy = columns(work, _WX, 0, like), columns(work, _WY, 0, like)
+    energy = 0.0
+    for m in range(2):
+        i = dofs[e, m]
+        f = load(F, i)
+        for l in range(L):
+            put(F, i, l, f[l] + (A[e, 0, m] * (k * dx[l] + c * wx[l]) + A[e, 1, m] * (k * dy[l] + c * wy[l])))
+    if not damping:
+        for l in range(L):
+            energy += 0.5 * k * (dx[l] * dx[l] + dy[l] * dy[l])
+    if want_tangent:
+        for r in range(2):
+            for m in range(2):
+                g = k * A[e, r, m]
+                if damping:
+                    g += c * (c1 * A[e, r, m] + Adot[e, r, m])
+                for l in range(L):
+                    put(G, (r, m), l, g)
+        _add_outer(K, dofs, e, A, G, 2)
+    return energy
+
+
+@kernel(fastmath=FAST, inline="always")
+def add_meshes(q, v, c1, system, elements, damping, want_tangent, F, K, work, G):
+    """Add the sun-planet meshes to F (and K) in every lane; returns their elastic energy
+    (0 with damping).  Layouts as for :func:`add_sun_support`.
+
+    Each flank (drive and back, elements.py) is a linear, compression-only spring along
+    its line of action, on five DOFs (the sun's x, y, the crank's x, y, u), with its
+    damper (:func:`mesh_law`).  In three passes, as :func:`add_bearings`: the gaps, the
+    law as one loop over (mesh, lane), the scatter (skipped where every lane is open).
+    """
+    table, zeta, ramp_depth = system.table, system.zeta, system.ramp_depth
+    kind, law, constant, clearance, compression_only, dofs, n_local = table
+    A, Adot, m_eq = elements.A, elements.Adot, elements.m_eq
+    L = lane_width(q, 1)
+    like = load(q, 0)
+    for i in range(N_MESHES):
+        e = MESH0 + i
+        _gather_gap(work, i * L, e, 5, 1, q, v, elements, dofs, damping)
+        for l in range(L):
+            work[_CONSTANT, i * L + l] = constant[e]
+            work[_MASS, i * L + l] = m_eq[e]
+    energy = 0.0
+    for c in range(N_MESHES * L):
+        _, phi, slope, damper, elastic = mesh_law(work[_DX, c], work[_WX, c], work[_CONSTANT, c], work[_MASS, c],
+                                                  zeta, ramp_depth, damping)
+        energy += elastic
+        work[_PHI, c] = phi
+        work[_NX, c] = slope
+        work[_C, c] = damper
+    for i in range(N_MESHES):
+        c0 = i * L
+        if _all_free(work, c0, like):
+            continue
+        e = MESH0 + i
+        phi, slope, c = columns(work, _PHI, c0, like), columns(work, _NX, c0, like), columns(work, _C, c0, like)
+        for m in range(5):
+            d = dofs[e, m]
+            a = A[e, 0, m]
+            f = load(F, d)
+            for l in range(L):
+                put(F, d, l, f[l] + phi[l] * a)
+        if want_tangent:
+            for m in range(5):
+                a = A[e, 0, m]
+                r = c1 * a + Adot[e, 0, m]
+                for l in range(L):
+                    put(G, (0, m), l, slope[l] * a + c[l] * r if damping else slope[l] * a)
+            for m in range(5):
+                dm = dofs[e, m]
+                a = A[e, 0, m]
+                for n in range(5):
+                    dn = dofs[e, n]
+                    kk, gn = load(K, (dm, dn)), load(G, (0, n))
+                    for l in range(L):
+                        put(K, (dm, dn), l, kk[l] + a * gn[l])
+    return energy
+
+
+@kernel(fastmath=FAST, inline="always")
+def add_bearings(q, v, c1, system, elements, clearance, damping, want_tangent, F, K, work, G):
+    """Add the Palmgren bearings (vector elements with a dead zone of half-width the
+    clearance, circular or per axis) to F (and K) in every lane; returns their elastic
+    energy (0 with damping).  Layouts as for :func:`add_sun_support`; ``clearance``
+    (N_ELEMENTS) or (N_ELEMENTS, L).
+
+    In three passes: the gap vectors d = A q + b and their rates; the force law of every
+    bearing (:func:`bearing_law`, branch-free) as one loop over (bearing, lane), so that
+    the bearings' square roots and Palmgren powers run side by side on SIMD lanes rather
+    than one waiting for the other; and the scatter of the generalised forces (and the
+    tangent) to the bearings' DOFs.
+    """
+    table, zeta, ramp_depth = system.table, system.zeta, system.ramp_depth
+    kind, law, constant, _, compression_only, dofs, n_local = table
+    A, Adot, m_eq = elements.A, elements.Adot, elements.m_eq
+    L = lane_width(q, 1)
+    like = load(q, 0)
+    nb = BEARINGS.shape[0]
+    for i in range(nb):
+        e = BEARINGS[i]
+        _gather_gap(work, i * L, e, n_local[e], 2, q, v, elements, dofs, damping)
+        gap = load(clearance, e)
+        per_axis = 1.0 if law[e] == PALMGREN_PER_AXIS else 0.0
+        for l in range(L):
+            work[_CLEARANCE, i * L + l] = gap[l]
+            work[_CONSTANT, i * L + l] = constant[e]
+            work[_MASS, i * L + l] = m_eq[e]
+            work[_PER_AXIS, i * L + l] = per_axis
+    energy = 0.0
+    for c in range(nb * L):
+        phi, nx, ny, j00, j01, j10, j11, damper, elastic = bearing_law(
+            work[_DX, c], work[_DY, c], work[_WX, c], work[_WY, c], work[_CLEARANCE, c], work[_CONSTANT, c],
+            work[_MASS, c], zeta, ramp_depth, damping, work[_PER_AXIS, c] > 0.0)
+        energy += elastic
+        work[_ENERGY, c] = elastic
+        work[_PHI, c] = phi
+        work[_NX, c] = nx
+        work[_NY, c] = ny
+        if want_tangent:  # the law's tangent is dropped with its stores
+            work[_J00, c] = j00
+            work[_J01, c] = j01
+            work[_J10, c] = j10
+            work[_J11, c] = j11
+            work[_C, c] = damper
+    # the bearings in series with a linear spring (the crank shafts' bending): their law again,
+    # apart, so that the loop above stays the same branch-free loop for every parameter set
+    for i in range(nb):
+        e = BEARINGS[i]
+        if not constant[SERIES0 + e] > 0.0:
+            continue
+        for c in range(i * L, (i + 1) * L):
+            phi, nx, ny, j00, j01, j10, j11, damper, elastic = bearing_series_law(
+                work[_DX, c], work[_DY, c], work[_WX, c], work[_WY, c], work[_CLEARANCE, c], constant[e],
+                constant[SERIES0 + e], work[_MASS, c], zeta, ramp_depth, damping, work[_PER_AXIS, c] > 0.0)
+            energy += elastic - work[_ENERGY, c]
+            work[_PHI, c] = phi
+            work[_NX, c] = nx
+            work[_NY, c] = ny
+            work[_J00, c] = j00
+            work[_J01, c] = j01
+            work[_J10, c] = j10
+            work[_J11, c] = j11
+            work[_C, c] = damper
+    for i in range(nb):
+        c0 = i * L
+        if _all_free(work, c0, like):
+            continue
+        e = BEARINGS[i]
+        nl = n_local[e]
+        phi, nx, ny = columns(work, _PHI, c0, like), columns(work, _NX, c0, like), columns(work, _NY, c0, like)
+        for m in range(nl):
+            d = dofs[e, m]
+            a0, a1 = A[e, 0, m], A[e, 1, m]
+            f = load(F, d)
+            for l in range(L):
+                put(F, d, l, f[l] + phi[l] * (a0 * nx[l] + a1 * ny[l]))
+        if not want_tangent:
+            continue
+        j00, j01 = columns(work, _J00, c0, like), columns(work, _J01, c0, like)
+        j10, j11 = columns(work, _J10, c0, like), columns(work, _J11, c0, like)
+        c = columns(work, _C, c0, like)
+        for m in range(nl):
+            a0, a1 = A[e, 0, m], A[e, 1, m]
+            r0, r1 = c1 * a0 + Adot[e, 0, m], c1 * a1 + Adot[e, 1, m]
+            for l in range(L):
+                g0 = j00[l] * a0 + j01[l] * a1
+                g1 = j10[l] * a0 + j11[l] * a1
+                if damping:
+                    proj = c[l] * (nx[l] * r0 + ny[l] * r1)
+                    g0 += nx[l] * proj
+                    g1 += ny[l] * proj
+                put(G, (0, m), l, g0)
+                put(G, (1, m), l, g1)
+        _add_element_tangent(K, dofs, e, A, G, nl)
+    return energy
+
+
+@kernel(fastmath=FAST, inline="always")
+def regularisation_forces(q, system, want_tangent, F, K):
+    """F = the regularisation springs' force (K their stiffness, the rest zeroed) in every
+    lane, the start of the assembly; returns their energy (summed over the lanes)."""
+    regularisation = system.regularisation
+    L = lane_width(q, 1)
+    energy = 0.0
+    for i in range(q.shape[0]):
+        x = load(q, i)
+        for l in range(L):
+            put(F, i, l, regularisation[i] * x[l])
+            energy += 0.5 * regularisation[i] * x[l] * x[l]
+    if want_tangent:
+        K[:] = 0.0
+        for i in range(q.shape[0]):
+            for l in range(L):
+                put(K, (i, i), l, regularisation[i])
+    return energy
+
+
+@kernel(fastmath=FAST, inline="always")
+def newmark_residual(q, system, newmark, damping, want_tangent, F, K, R, inverse_scale, potential):
+    """R = M (c0 q + acc_const) + F - f_ext in every lane, and the mass term in K; returns
+    each lane's scaled max-norm of R (a tuple of the lanes) and ``potential`` (the elastic
+    energy) plus M (c0 q^2 / 2 + acc_const q) - f_ext q (unchanged with damping, where there is none)."""
+    mass, f_ext = system.mass, system.f_ext
+    c0, acc_const = newmark.c0, newmark.acc_const
+    L = lane_width(q, 1)
+    norm = filled(q, 1, 0.0)
+    for i in range(q.shape[0]):
+        f, x, ac = load(F, i), load(q, i), load(acc_const, i)
+        for l in range(L):
+            r = f[l] + mass[i] * (c0 * x[l] + ac[l]) - f_ext[i]
+            put(R, i, l, r)
+            if not damping:
+                potential += mass[i] * (0.5 * c0 * x[l] + ac[l]) * x[l] - f_ext[i] * x[l]
+            norm = tuple_setitem(norm, l, max(norm[l], abs(r) * inverse_scale[i]))
+        if want_tangent:
+            kk = load(K, (i, i))
+            for l in range(L):
+                put(K, (i, i), l, kk[l] + mass[i] * c0)
+    return norm, potential
+
+
 @kernel(fastmath=FAST)
 def internal_force(q, v, c1, system, elements, damping, want_tangent, F, K, work):
     """F = sum over elements of the generalised element force (+ regularisation);
@@ -199,8 +500,8 @@ def internal_force(q, v, c1, system, elements, damping, want_tangent, F, K, work
 
     ``system``, ``elements``: :class:`System`, :class:`Elements`.  The pin contacts are
     read from ``pins`` / ``pin_rates`` (see :func:`pin_contacts`), every other element
-    from its rows of A, b, Adot, bdot.  The kernels take the element groups
-    in the order elements.py lays them out (sun support and meshes, bearings, pins).
+    from its rows of A, b, Adot, bdot (:func:`add_bearings`, :func:`add_sun_support`,
+    :func:`add_meshes`, the bodies the lockstep's residual runs too).
     ``work`` is the assembly's scratch (:func:`element_workspace`), passed in so that a
     residual allocates nothing: a heap array per call cost 6 % of a dynamic step.  The
     pins use its first two rows before the bearings do.
@@ -208,18 +509,10 @@ def internal_force(q, v, c1, system, elements, damping, want_tangent, F, K, work
     pass take most of a residual's compile time); from Python, call
     :meth:`rvmodel.reducer.model.ReducerModel.internal`, the solvers' way in through :func:`residual`.
     """
-    table, regularisation, zeta, ramp_depth = system.table, system.regularisation, system.zeta, system.ramp_depth
+    table, zeta, ramp_depth = system.table, system.zeta, system.ramp_depth
     A, b, Adot, bdot, pins, pin_rates, m_eq = elements
     kind, law, constant, clearance, compression_only, dofs, n_local = table
-    n = q.shape[0]
-    energy = 0.0
-    for i in range(n):
-        F[i] = regularisation[i] * q[i]
-        energy += 0.5 * regularisation[i] * q[i] * q[i]
-    if want_tangent:
-        K[:, :] = 0.0
-        for i in range(n):
-            K[i, i] = regularisation[i]
+    energy = regularisation_forces(q, system, want_tangent, F, K)
     pin_constant, pin_m_eq = constant[PIN0:CARRIER_BEARING], m_eq[PIN0:CARRIER_BEARING]
     for j in range(N_DISCS):
         # the loop compiled for each case, with the flags constant: it drops what it does not need
@@ -233,189 +526,11 @@ def internal_force(q, v, c1, system, elements, damping, want_tangent, F, K, work
         else:
             energy += pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth,
                                     False, False, F, K, 0, N_PINS, work)
-    energy += _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K,
-                        work)
-    energy += _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_tangent, F, K, work)
-    energy += _meshes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K, work)
-    return energy
-
-
-@kernel(fastmath=FAST, inline="always")
-def _vector_gap(e, nl, q, v, A, b, Adot, bdot, dofs, damping):
-    """The gap vector d = A q + b of vector element e (nl local DOFs) and, with damping,
-    its rate w = A q' + A' q + b' (0 without)."""
-    dx = b[e, 0]
-    dy = b[e, 1]
-    wx = bdot[e, 0] if damping else 0.0
-    wy = bdot[e, 1] if damping else 0.0
-    for m in range(nl):
-        qm = q[dofs[e, m]]
-        dx += A[e, 0, m] * qm
-        dy += A[e, 1, m] * qm
-        if damping:
-            vm = v[dofs[e, m]]
-            wx += A[e, 0, m] * vm + Adot[e, 0, m] * qm
-            wy += A[e, 1, m] * vm + Adot[e, 1, m] * qm
-    return dx, dy, wx, wy
-
-
-@kernel(fastmath=FAST, inline="always")
-def _sun_support(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, damping, want_tangent, F, K, work):
-    """Add the sun support, a plain linear spring on the sun's x, y (F = k d + c w, always
-    engaged), to F (and K); returns its elastic energy (0 with damping)."""
-    kind, law, constant, clearance, compression_only, dofs, n_local = table
-    e = SUN_SUPPORT
-    dx, dy, wx, wy = _vector_gap(e, 2, q, v, A, b, Adot, bdot, dofs, damping)
-    k = constant[e]
-    c = 2.0 * zeta * math.sqrt(k * m_eq[e]) if damping else 0.0
-    fx = k * dx + c * wx
-    fy = k * dy + c * wy
-    for m in range(2):
-        F[dofs[e, m]] += A[e, 0, m] * fx + A[e, 1, m] * fy
-    if want_tangent:
-        G = work[_G0:_G0 + 2]
-        for r in range(2):
-            for m in range(2):
-                G[r, m] = k * A[e, r, m]
-                if damping:
-                    G[r, m] += c * (c1 * A[e, r, m] + Adot[e, r, m])
-        _add_outer(K, dofs, e, A, G, 2)
-    return 0.0 if damping else 0.5 * k * (dx * dx + dy * dy)
-
-
-
-
-@kernel(fastmath=FAST, inline="always")
-def _meshes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K, work):
-    """Add the sun-planet meshes to F (and K); returns their elastic energy (0 with damping).
-
-    Each flank (drive and back, elements.py) is a linear, compression-only spring along
-    its line of action, on five DOFs (the sun's x, y, the crank's x, y, u), with its
-    damper (:func:`mesh_law`).
-    """
-    kind, law, constant, clearance, compression_only, dofs, n_local = table
-    energy = 0.0
-    G = work[_G0]
-    for e in range(MESH0, MESH0 + N_MESHES):
-        g = b[e, 0]
-        gdot = bdot[e, 0]
-        for m in range(5):
-            qm = q[dofs[e, m]]
-            g += A[e, 0, m] * qm
-            if damping:
-                gdot += A[e, 0, m] * v[dofs[e, m]] + Adot[e, 0, m] * qm
-        touching, phi, slope, c, elastic = mesh_law(g, gdot, constant[e], m_eq[e], zeta, ramp_depth, damping)
-        if not touching:
-            continue
-        energy += elastic
-        for m in range(5):
-            F[dofs[e, m]] += phi * A[e, 0, m]
-        if want_tangent:
-            for m in range(5):
-                G[m] = slope * A[e, 0, m]
-                if damping:
-                    G[m] += c * (c1 * A[e, 0, m] + Adot[e, 0, m])
-            for m in range(5):
-                dm = dofs[e, m]
-                for n in range(5):
-                    K[dm, dofs[e, n]] += A[e, 0, m] * G[n]
-    return energy
-
-
-# the Palmgren bearings: crank-carrier, cam-disc-bore, carrier-housing (elements.py)
-BEARINGS = np.array(list(range(CRANK_BEARING0, PIN0)) + [CARRIER_BEARING])
-# rows of the assembly's work array: the bearings' quantities (_bearings), one per
-# bearing, then an element's two tangent rows G (up to 6 local DOFs); the pins' gaps and
-# roots use the first two rows first (pin_contacts)
-_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _ENERGY, _G0 = range(14)
-_WORK_ROWS, _WORK_COLUMNS = _G0 + 2, max(BEARINGS.shape[0], 6, N_PIN_CONTACTS)
-
-
-@kernel()
-def element_workspace():
-    """The work array of :func:`internal_force`, allocated once per sweep."""
-    return np.empty((_WORK_ROWS, _WORK_COLUMNS))
-
-
-@kernel(fastmath=FAST, inline="always")
-def _bearings(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, damping, want_tangent, F, K, work):
-    """Add the Palmgren bearings (vector elements with a dead zone of half-width the
-    clearance, circular or per axis) to F (and K); returns their elastic energy (0 with damping).
-
-    In three passes: the gap vectors d = A q + b and their rates; the force law of every
-    bearing (:func:`bearing_law`, branch-free, so that the bearings' square roots and
-    Palmgren powers run side by side on SIMD lanes rather than one waiting for the other); and the scatter
-    of the generalised forces (and the tangent) to the bearings' DOFs.
-    """
-    kind, law, constant, clearance, compression_only, dofs, n_local = table
-    nb = BEARINGS.shape[0]
-    for i in range(nb):
-        e = BEARINGS[i]
-        dx, dy, wx, wy = _vector_gap(e, n_local[e], q, v, A, b, Adot, bdot, dofs, damping)
-        work[_DX, i] = dx
-        work[_DY, i] = dy
-        work[_WX, i] = wx
-        work[_WY, i] = wy
-    energy = 0.0
-    for i in range(nb):
-        e = BEARINGS[i]
-        phi, nx, ny, j00, j01, j10, j11, c, elastic = bearing_law(
-            work[_DX, i], work[_DY, i], work[_WX, i], work[_WY, i], clearance[e], constant[e], m_eq[e], zeta,
-            ramp_depth, damping, law[e] == PALMGREN_PER_AXIS)
-        energy += elastic
-        work[_ENERGY, i] = elastic
-        work[_PHI, i] = phi
-        work[_NX, i] = nx
-        work[_NY, i] = ny
-        if want_tangent:
-            work[_J00, i] = j00
-            work[_J01, i] = j01
-            work[_J10, i] = j10
-            work[_J11, i] = j11
-            work[_C, i] = c
-    # the bearings in series with a linear spring (the crank shafts' bending): their law again,
-    # apart, so that the loop above stays the same branch-free loop for every parameter set
-    for i in range(nb):
-        e = BEARINGS[i]
-        if not constant[SERIES0 + e] > 0.0:
-            continue
-        phi, nx, ny, j00, j01, j10, j11, c, elastic = bearing_series_law(
-            work[_DX, i], work[_DY, i], work[_WX, i], work[_WY, i], clearance[e], constant[e],
-            constant[SERIES0 + e], m_eq[e], zeta, ramp_depth, damping, law[e] == PALMGREN_PER_AXIS)
-        energy += elastic - work[_ENERGY, i]
-        work[_PHI, i] = phi
-        work[_NX, i] = nx
-        work[_NY, i] = ny
-        work[_J00, i] = j00
-        work[_J01, i] = j01
-        work[_J10, i] = j10
-        work[_J11, i] = j11
-        work[_C, i] = c
     G = work[_G0:_G0 + 2]
-    for i in range(nb):
-        phi = work[_PHI, i]
-        if phi == 0.0:
-            continue
-        e = BEARINGS[i]
-        nl = n_local[e]
-        nx, ny = work[_NX, i], work[_NY, i]
-        for m in range(nl):
-            F[dofs[e, m]] += phi * (A[e, 0, m] * nx + A[e, 1, m] * ny)
-        if not want_tangent:
-            continue
-        j00, j01, j10, j11, c = work[_J00, i], work[_J01, i], work[_J10, i], work[_J11, i], work[_C, i]
-        for m in range(nl):
-            a0 = A[e, 0, m]
-            a1 = A[e, 1, m]
-            G[0, m] = j00 * a0 + j01 * a1
-            G[1, m] = j10 * a0 + j11 * a1
-            if damping:
-                proj = c * (nx * (c1 * a0 + Adot[e, 0, m]) + ny * (c1 * a1 + Adot[e, 1, m]))
-                G[0, m] += nx * proj
-                G[1, m] += ny * proj
-        _add_element_tangent(K, dofs, e, A, G, nl)
+    energy += add_bearings(q, v, c1, system, elements, clearance, damping, want_tangent, F, K, work, G)
+    energy += add_sun_support(q, v, c1, system, elements, damping, want_tangent, F, K, work, G)
+    energy += add_meshes(q, v, c1, system, elements, damping, want_tangent, F, K, work, G)
     return energy
-
 
 
 @kernel(fastmath=FAST)
@@ -431,21 +546,23 @@ def residual(q, v, system, newmark, elements, damping, want_tangent, F, K, R, in
     the elastic energy (:meth:`rvmodel.reducer.model.ReducerModel.internal` uses it so).
 
     The assembly, :func:`internal_force`, is a kernel of its own that this one calls:
-    numba's inlining of it here took 91-101 s of each big variant's compile, and the
-    quasi-static kernels compile in 96 s instead of 307-317 (2026-12-18), for a
-    quasi-static step 1-4 % slower and results that differ by rounding at most
-    (docs/model.md)."""
-    n = q.shape[0]
-    mass, f_ext = system.mass, system.f_ext
-    c0, acc_const = newmark.c0, newmark.acc_const
+    numba's inlining of it here took most of each big variant's compile, for a
+    quasi-static step 1-4 % faster at most (docs/model.md)."""
     potential = internal_force(q, v, newmark.c1, system, elements, damping, want_tangent, F, K, work)
-    norm = 0.0
-    for i in range(n):
-        R[i] = F[i] + mass[i] * (c0 * q[i] + acc_const[i]) - f_ext[i]
-        if not damping:
-            potential += mass[i] * (0.5 * c0 * q[i] + acc_const[i]) * q[i] - f_ext[i] * q[i]
-        if want_tangent:
-            K[i, i] += mass[i] * c0
-        norm = max(norm, abs(R[i]) * inverse_scale[i])
-    return norm, potential
+    norm, potential = newmark_residual(q, system, newmark, damping, want_tangent, F, K, R, inverse_scale, potential)
+    return norm[0], potential
 
+
+@kernel(fastmath=FAST)
+def residual_undamped(q, v, system, newmark, elements, want_tangent, F, K, R, inverse_scale, work):
+    """:func:`residual` without damping, for a call from Python: ``damping`` reaches the
+    kernels as the literal False of the quasi-static Newton loop, whose compiled variant
+    this one shares.  Called from Python with a flag, residual would be compiled once
+    more with the flag at run time, both laws' branches in it."""
+    return residual(q, v, system, newmark, elements, False, want_tangent, F, K, R, inverse_scale, work)
+
+
+@kernel(fastmath=FAST)
+def residual_damped(q, v, system, newmark, elements, want_tangent, F, K, R, inverse_scale, work):
+    """:func:`residual` with damping, for a call from Python (as :func:`residual_undamped`)."""
+    return residual(q, v, system, newmark, elements, True, want_tangent, F, K, R, inverse_scale, work)

@@ -78,7 +78,7 @@ from numba.np.arrayobj import load_item, make_array, store_item
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 __all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "slp_vectorization", "LANES", "lanes_of",
-           "load", "put", "lane_width", "filled"]
+           "load", "put", "lane_width", "filled", "columns"]
 
 kernel = functools.partial(njit, cache=True, error_model="numpy")
 FAST = {"reassoc", "contract", "arcp", "nsz"}
@@ -207,6 +207,29 @@ def filled(typingctx, x, axes, value):
             out = builder.insert_value(out, item, l)
         return out
     return tuple_type(x, axes, value), codegen
+
+
+@intrinsic
+def columns(typingctx, x, row, start, like):
+    """The tuple (x[row, start], ..., x[row, start + w - 1]), w the length of the tuple
+    ``like``: an element's lanes in a work array whose columns run over (element, lane)."""
+    if not (isinstance(x, types.Array) and x.ndim == 2 and isinstance(like, types.UniTuple)):
+        raise TypingError(f"columns: expected a 2-d array and a tuple, got {x}, {like}")
+    width = like.count
+    tuple_type = types.UniTuple(x.dtype, width)
+
+    def codegen(context, builder, signature, args):
+        x_type = signature.args[0]
+        array = make_array(x_type)(context, builder, args[0])
+        r = context.cast(builder, args[1], signature.args[1], types.intp)
+        c = context.cast(builder, args[2], signature.args[2], types.intp)
+        out = context.get_constant_undef(tuple_type)
+        for l in range(width):
+            column = builder.add(c, context.get_constant(types.intp, l))
+            pointer = cgutils.get_item_pointer(context, builder, x_type, array, [r, column], wraparound=False)
+            out = builder.insert_value(out, load_item(context, builder, x_type, pointer), l)
+        return out
+    return tuple_type(x, row, start, like), codegen
 
 
 # the loop vectoriser's options inside slp_vectorization (see the module docstring), and

@@ -11,7 +11,12 @@ same: only the gap offsets b, b', the clearances and the states differ.  So
 lanes-last, ``x[..., lane]``, and the innermost loop of every kernel here runs
 over the lanes, loaded whole before anything is stored (:func:`lanes_of`), which
 LLVM's SLP vectoriser packs into SIMD registers, one error set per lane; the
-force laws of the bearings and meshes run as one loop over (element, lane).
+force laws of the bearings and meshes run as one loop over (element, lane).  The
+element kernels (the bearings, the sun support, the meshes, the regularisation and
+the Newmark rows of the residual) and the factorisation and its solves are the
+one-set ones (:mod:`rvmodel.numerics.assembly`, :mod:`rvmodel.numerics.linalg`),
+compiled for this layout (:mod:`rvmodel.numerics.jit`); what is this module's own is
+the pins' windows and the lockstep Newton iteration.
 
 The pin contacts are the exception: they already run on SIMD lanes across the
 80 pins (:func:`rvmodel.numerics.assembly.pin_contacts`), and are evaluated lane by
@@ -44,13 +49,12 @@ import math
 import numpy as np
 
 from rvmodel.numerics.jit import kernel, FAST, LANES, lanes_of
-from rvmodel.numerics.assembly import BEARINGS, Elements, Newmark, System, pin_contacts
-from rvmodel.reducer.laws import bearing_law, bearing_series_law, mesh_law
+from rvmodel.numerics.assembly import (BEARINGS, WORK_ROWS, Elements, Newmark, System, add_bearings, add_meshes,
+                                       add_sun_support, newmark_residual, pin_contacts, regularisation_forces)
 from rvmodel.numerics.linalg import GROUP_COLUMNS, N_CRANK_DOFS, factor_tangent_lanes, solve_factored_tangent
-from rvmodel.numerics.newton import NEWTON_CONVERGED, contraction, newton_converged, newton_solve, wants_fresh_tangent
-from rvmodel.reducer.elements import (PALMGREN_PER_AXIS, SERIES0, CARRIER_BEARING, DISC_DOF0, MESH0, N_MESHES, N_DISCS, N_PIN_CONTACTS,
-                       N_PINS, PIN0,
-                       SUN_SUPPORT, pin_column)
+from rvmodel.numerics.newton import (NEWTON_CONVERGED, contraction, newmark_velocity, newton_converged, newton_rhs,
+                                     newton_solve, step_length, wants_fresh_tangent)
+from rvmodel.reducer.elements import CARRIER_BEARING, DISC_DOF0, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0, pin_column
 
 __all__ = ["LANES", "LaneOffsets", "PinWindows", "lanes_workspace", "residual_lanes", "newton_solve_lanes", "pin_window", "pin_windows", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE", "WINDOW_MARGIN",
            "WINDOW_DRIFT"]
@@ -65,10 +69,6 @@ every lane (N_DISCS, 2, L) and the bounds of the discs' gap rows (N_DISCS, 3) (:
 #: A lane's state in :func:`newton_solve_lanes`: still iterating in lockstep; converged
 #: (or not live); to be solved alone by :func:`~rvmodel.numerics.newton.newton_solve`.
 LANE_ACTIVE, LANE_DONE, LANE_ALONE = 0, 1, 2
-
-# rows of the elements' work array (rows, element x lane): gap, rate, law inputs and results
-_DX, _DY, _WX, _WY, _PHI, _NX, _NY, _J00, _J01, _J10, _J11, _C, _CLEARANCE, _CONSTANT, _MASS, _PER_AXIS = range(16)
-_WORK_ROWS = 16
 
 #: A disc's pin window (:func:`pin_window`) holds the pins whose gap at the Newton
 #: start is above -WINDOW_MARGIN (m), in whole blocks of PIN_BLOCK pins (a SIMD
@@ -108,7 +108,7 @@ _WINDOWS = _block_windows()
 def lanes_workspace(n):
     """Work arrays of :func:`newton_solve_lanes` for ``n`` DOFs: lane vectors (11, n, L),
     lane matrices (2, n, n, L), two sets of factors (4, 3, 24, L) and (9, 9, L) (the ones
-    in use and a fresh tangent's), the elements' work (15, bearings x L; the pins'
+    in use and a fresh tangent's), the elements' work (WORK_ROWS, bearings x L; the pins'
     gaps and roots take its first two rows first), an element's
     tangent rows (2, 6, L), per-lane numbers (4, L) and flags (6, L), vectors (4, n): one
     lane's, for a lane solved alone, and the inverse length scales, and that lane's pin
@@ -116,174 +116,9 @@ def lanes_workspace(n):
     their gap rows (N_DISCS, 3)."""
     return (np.empty((11, n, LANES)), np.empty((2, n, n, LANES)), np.empty((2, 4, 3, GROUP_COLUMNS, LANES)),
             np.empty((2, N_CRANK_DOFS, N_CRANK_DOFS, LANES)),
-            np.empty((_WORK_ROWS, max(BEARINGS.shape[0] * LANES, N_PIN_CONTACTS))),
+            np.empty((WORK_ROWS, max(BEARINGS.shape[0] * LANES, N_PIN_CONTACTS))),
             np.empty((2, 6, LANES)), np.empty((4, LANES)), np.empty((6, LANES), np.int64), np.empty((4, n)),
             np.empty((2, 4, N_PIN_CONTACTS)), np.empty((N_DISCS, 2, LANES), np.int64), np.empty((N_DISCS, 3)))
-
-
-@kernel(fastmath=FAST, inline="always")
-def _gather_gap(work, c0, e, nl, q, v, A, b, Adot, bdot, dofs, rows):
-    """Gap vectors d = A q + b and rates w = A q' + A' q + b' of element e in every lane, into
-    columns c0 .. c0 + L of the work rows _DX, _DY, _WX, _WY (``rows`` = 1: d_x and w_x only)."""
-    for r in range(rows):
-        g, gd = lanes_of(b[e, r]), lanes_of(bdot[e, r])
-        for l in range(LANES):
-            work[_DX + r, c0 + l] = g[l]
-            work[_WX + r, c0 + l] = gd[l]
-    for m in range(nl):
-        d = dofs[e, m]
-        qm, vm = lanes_of(q[d]), lanes_of(v[d])
-        for r in range(rows):
-            a, ad = A[e, r, m], Adot[e, r, m]
-            g, gd = lanes_of(work[_DX + r, c0:c0 + LANES]), lanes_of(work[_WX + r, c0:c0 + LANES])
-            for l in range(LANES):
-                work[_DX + r, c0 + l] = g[l] + a * qm[l]
-                work[_WX + r, c0 + l] = gd[l] + a * vm[l] + ad * qm[l]
-
-
-@kernel(fastmath=FAST, inline="always")
-def _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ramp_depth, want_tangent, F, K,
-                    work, G):
-    """The damped Palmgren bearings (:func:`rvmodel.numerics.assembly._bearings`) of every lane.
-
-    The force laws run as one loop over (bearing, lane), like the pins' loop, which the
-    compiler runs on SIMD lanes; the gathers and scatters load each lane vector whole."""
-    kind, law, constant, _, compression_only, dofs, n_local = table
-    nb = BEARINGS.shape[0]
-    for i in range(nb):
-        e = BEARINGS[i]
-        _gather_gap(work, i * LANES, e, n_local[e], q, v, A, b, Adot, bdot, dofs, 2)
-        gap = lanes_of(clearance[e])
-        per_axis = 1.0 if law[e] == PALMGREN_PER_AXIS else 0.0
-        for l in range(LANES):
-            work[_CLEARANCE, i * LANES + l] = gap[l]
-            work[_CONSTANT, i * LANES + l] = constant[e]
-            work[_MASS, i * LANES + l] = m_eq[e]
-            work[_PER_AXIS, i * LANES + l] = per_axis
-    for c in range(nb * LANES):
-        phi, nx, ny, j00, j01, j10, j11, damper, _ = bearing_law(
-            work[_DX, c], work[_DY, c], work[_WX, c], work[_WY, c], work[_CLEARANCE, c], work[_CONSTANT, c],
-            work[_MASS, c], zeta, ramp_depth, True, work[_PER_AXIS, c] > 0.0)
-        work[_PHI, c] = phi
-        work[_NX, c] = nx
-        work[_NY, c] = ny
-        if want_tangent:  # the law's tangent is dropped with its stores
-            work[_J00, c] = j00
-            work[_J01, c] = j01
-            work[_J10, c] = j10
-            work[_J11, c] = j11
-            work[_C, c] = damper
-    for i in range(nb):  # the bearings in series with a linear spring, apart (assembly._bearings)
-        e = BEARINGS[i]
-        if not constant[SERIES0 + e] > 0.0:
-            continue
-        for c in range(i * LANES, (i + 1) * LANES):
-            phi, nx, ny, j00, j01, j10, j11, damper, _ = bearing_series_law(
-                work[_DX, c], work[_DY, c], work[_WX, c], work[_WY, c], work[_CLEARANCE, c], constant[e],
-                constant[SERIES0 + e], work[_MASS, c], zeta, ramp_depth, True, work[_PER_AXIS, c] > 0.0)
-            work[_PHI, c] = phi
-            work[_NX, c] = nx
-            work[_NY, c] = ny
-            work[_J00, c] = j00
-            work[_J01, c] = j01
-            work[_J10, c] = j10
-            work[_J11, c] = j11
-            work[_C, c] = damper
-    for i in range(nb):
-        e = BEARINGS[i]
-        nl = n_local[e]
-        c0 = i * LANES
-        phi, nx, ny = (lanes_of(work[_PHI, c0:c0 + LANES]), lanes_of(work[_NX, c0:c0 + LANES]),
-                       lanes_of(work[_NY, c0:c0 + LANES]))
-        for m in range(nl):
-            d = dofs[e, m]
-            a0, a1 = A[e, 0, m], A[e, 1, m]
-            f = lanes_of(F[d])
-            for l in range(LANES):
-                F[d, l] = f[l] + phi[l] * (a0 * nx[l] + a1 * ny[l])
-        if not want_tangent:
-            continue
-        j00, j01, j10, j11 = (lanes_of(work[_J00, c0:c0 + LANES]), lanes_of(work[_J01, c0:c0 + LANES]),
-                              lanes_of(work[_J10, c0:c0 + LANES]), lanes_of(work[_J11, c0:c0 + LANES]))
-        c = lanes_of(work[_C, c0:c0 + LANES])
-        for m in range(nl):
-            a0, a1 = A[e, 0, m], A[e, 1, m]
-            r0, r1 = c1 * a0 + Adot[e, 0, m], c1 * a1 + Adot[e, 1, m]
-            for l in range(LANES):
-                proj = c[l] * (nx[l] * r0 + ny[l] * r1)
-                G[0, m, l] = j00[l] * a0 + j01[l] * a1 + nx[l] * proj
-                G[1, m, l] = j10[l] * a0 + j11[l] * a1 + ny[l] * proj
-        for m in range(nl):
-            dm = dofs[e, m]
-            a0, a1 = A[e, 0, m], A[e, 1, m]
-            for k in range(nl):
-                dk = dofs[e, k]
-                kk, g0, g1 = lanes_of(K[dm, dk]), lanes_of(G[0, k]), lanes_of(G[1, k])
-                for l in range(LANES):
-                    K[dm, dk, l] = kk[l] + a0 * g0[l] + a1 * g1[l]
-
-
-@kernel(fastmath=FAST, inline="always")
-def _sun_support_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, want_tangent, F, K):
-    """The damped sun support (:func:`rvmodel.numerics.assembly._sun_support`) of every lane: its
-    rows of A are the unit rows on the sun's x, y (a test holds the layout)."""
-    kind, law, constant, clearance, compression_only, dofs, n_local = table
-    e = SUN_SUPPORT
-    k = constant[e]
-    c = 2.0 * zeta * math.sqrt(k * m_eq[e])
-    for r in range(2):
-        d = dofs[e, r]
-        f, qd, vd, br, bdr = lanes_of(F[d]), lanes_of(q[d]), lanes_of(v[d]), lanes_of(b[e, r]), lanes_of(bdot[e, r])
-        for l in range(LANES):
-            F[d, l] = f[l] + k * (qd[l] + br[l]) + c * (vd[l] + bdr[l])
-        if want_tangent:
-            kk = lanes_of(K[d, d])
-            for l in range(LANES):
-                K[d, d, l] = kk[l] + k + c * c1
-
-
-@kernel(fastmath=FAST, inline="always")
-def _meshes_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G):
-    """The damped sun-planet meshes, both flanks (:func:`rvmodel.numerics.assembly._meshes`), of every
-    lane, their laws as one loop over (mesh, lane)."""
-    kind, law, constant, clearance, compression_only, dofs, n_local = table
-    for i in range(N_MESHES):
-        e = MESH0 + i
-        _gather_gap(work, i * LANES, e, 5, q, v, A, b, Adot, bdot, dofs, 1)
-        for l in range(LANES):
-            work[_CONSTANT, i * LANES + l] = constant[e]
-            work[_MASS, i * LANES + l] = m_eq[e]
-    for c in range(N_MESHES * LANES):
-        _, phi, slope, damper, _ = mesh_law(work[_DX, c], work[_WX, c], work[_CONSTANT, c], work[_MASS, c], zeta,
-                                            ramp_depth, True)
-        work[_PHI, c] = phi
-        work[_NX, c] = slope
-        work[_C, c] = damper
-    for i in range(N_MESHES):
-        e = MESH0 + i
-        c0 = i * LANES
-        phi, slope, c = (lanes_of(work[_PHI, c0:c0 + LANES]), lanes_of(work[_NX, c0:c0 + LANES]),
-                         lanes_of(work[_C, c0:c0 + LANES]))
-        for m in range(5):
-            d = dofs[e, m]
-            a = A[e, 0, m]
-            f = lanes_of(F[d])
-            for l in range(LANES):
-                F[d, l] = f[l] + phi[l] * a
-        if want_tangent:
-            for m in range(5):
-                a = A[e, 0, m]
-                r = c1 * a + Adot[e, 0, m]
-                for l in range(LANES):
-                    G[0, m, l] = slope[l] * a + c[l] * r
-            for m in range(5):
-                dm = dofs[e, m]
-                a = A[e, 0, m]
-                for n in range(5):
-                    dn = dofs[e, n]
-                    kk, gn = lanes_of(K[dm, dn]), lanes_of(G[0, n])
-                    for l in range(LANES):
-                        K[dm, dn, l] = kk[l] + a * gn[l]
 
 
 @kernel(fastmath=FAST, inline="always")
@@ -346,22 +181,12 @@ def residual_lanes(live, q, v, system, newmark, elements, clearance, window_stat
     ``start``), as long as the disc has moved from ``start`` by less than WINDOW_DRIFT
     (``row_bounds``: :func:`_disc_drift`); every pin outside the window is then free, and
     adds nothing.  Else all 40."""
-    mass, f_ext, table, regularisation, zeta, ramp_depth = (system.mass, system.f_ext, system.table,
-                                                            system.regularisation, system.zeta, system.ramp_depth)
-    c0, acc_const, c1 = newmark.c0, newmark.acc_const, newmark.c1
-    A, b, Adot, bdot, pins, pin_rates, m_eq = elements
+    table, zeta, ramp_depth = system.table, system.zeta, system.ramp_depth
+    c1 = newmark.c1
+    pins, pin_rates, m_eq = elements.pins, elements.pin_rates, elements.m_eq
     start, windows, row_bounds = window_state
     kind, law, constant, _, compression_only, dofs, n_local = table
-    n = q.shape[0]
-    for i in range(n):
-        x = lanes_of(q[i])
-        for l in range(LANES):
-            F[i, l] = regularisation[i] * x[l]
-    if want_tangent:
-        K[:, :, :] = 0.0
-        for i in range(n):
-            for l in range(LANES):
-                K[i, i, l] = regularisation[i]
+    regularisation_forces(q, system, want_tangent, F, K)
     pin_constant, pin_m_eq = constant[PIN0:CARRIER_BEARING], m_eq[PIN0:CARRIER_BEARING]
     for l in range(LANES):
         if not live[l]:
@@ -377,21 +202,13 @@ def residual_lanes(live, q, v, system, newmark, elements, clearance, window_stat
             else:
                 pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
                               True, False, F_l, K_l, first, count, work)
-    _bearings_lanes(q, v, c1, A, b, Adot, bdot, table, clearance, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
-    _sun_support_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, want_tangent, F, K)
-    _meshes_lanes(q, v, c1, A, b, Adot, bdot, table, m_eq, zeta, ramp_depth, want_tangent, F, K, work, G)
+    # the other elements: the one-set assembly's bodies, on the lanes
+    add_bearings(q, v, c1, system, elements, clearance, True, want_tangent, F, K, work, G)
+    add_sun_support(q, v, c1, system, elements, True, want_tangent, F, K, work, G)
+    add_meshes(q, v, c1, system, elements, True, want_tangent, F, K, work, G)
+    lane_norms, _ = newmark_residual(q, system, newmark, True, want_tangent, F, K, R, inverse_scale, 0.0)
     for l in range(LANES):
-        norm[l] = 0.0
-    for i in range(n):
-        f, x, ac, largest = lanes_of(F[i]), lanes_of(q[i]), lanes_of(acc_const[i]), lanes_of(norm)
-        for l in range(LANES):
-            r = f[l] + mass[i] * (c0 * x[l] + ac[l]) - f_ext[i]
-            R[i, l] = r
-            norm[l] = max(largest[l], abs(r) * inverse_scale[i])
-        if want_tangent:
-            kk = lanes_of(K[i, i])
-            for l in range(LANES):
-                K[i, i, l] = kk[l] + mass[i] * c0
+        norm[l] = lane_norms[l]
 
 
 @kernel(fastmath=FAST, inline="always")
@@ -453,10 +270,10 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
         previous_step[l] = 0.0
         chords[l] = 0
     for i in range(n):
-        x, w = lanes_of(q[i]), lanes_of(vel_const[i])
+        x = lanes_of(q[i])
         for l in range(LANES):
             start[i, l] = x[l]
-            v[i, l] = c1 * x[l] + w[l]
+    newmark_velocity(q, c1, vel_const, v)
     pin_windows(live, start, pins, windows, row_bounds)
     at_start = PinWindows(start, windows, row_bounds)
     residual_lanes(needed, q, v, system, newmark, elements, clearance, at_start, True, F, K, R, inverse_scale,
@@ -471,17 +288,11 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
                 state[l] = LANE_DONE
                 iterations[l] = iteration - 1
                 norms[l] = norm[l]
-        for i in range(n):
-            x = lanes_of(R[i])
-            for l in range(LANES):
-                rhs[i, l] = -x[l]
+        newton_rhs(R, rhs)
         solve_factored_tangent(groups, crank_system, rhs, dq)
+        lengths = step_length(dq, length_scale)
         for l in range(LANES):
-            step[l] = 0.0
-        for i in range(n):
-            x, largest = lanes_of(dq[i]), lanes_of(step)
-            for l in range(LANES):
-                step[l] = max(largest[l], abs(x[l]) * length_scale[i])
+            step[l] = lengths[l]
         any_active = False
         any_refresh = False
         for l in range(LANES):
@@ -512,11 +323,10 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
         for l in range(LANES):
             needed[l] = 1 if moving[l] == LANE_ACTIVE else 0  # the lanes done need no trial residual
         for i in range(n):
-            x, d, w = lanes_of(q[i]), lanes_of(dq[i]), lanes_of(vel_const[i])
+            x, d = lanes_of(q[i]), lanes_of(dq[i])
             for l in range(LANES):
-                y = x[l] + (d[l] if moving[l] == LANE_ACTIVE else 0.0)
-                trial[i, l] = y
-                v[i, l] = c1 * y + w[l]
+                trial[i, l] = x[l] + (d[l] if moving[l] == LANE_ACTIVE else 0.0)
+        newmark_velocity(trial, c1, vel_const, v)
         residual_lanes(needed, trial, v, system, newmark, elements, clearance, at_start, False, F_t, K_t, R_t,
                        inverse_scale, bearing_work, G, norm_t)
         for l in range(LANES):

@@ -11,11 +11,14 @@ import math
 
 import numpy as np
 
-from rvmodel.numerics.jit import kernel
+from numba.cpython.unsafe.tuple import tuple_setitem
+
+from rvmodel.numerics.jit import kernel, filled, lane_width, load, put
 from rvmodel.numerics.assembly import residual, element_workspace
 from rvmodel.numerics.linalg import (factor_tangent, solve_factored_tangent, solve_dense_inplace, N_CRANK_DOFS, GROUP_COLUMNS)
 
 __all__ = ["newton_solve", "newton_workspace", "NewtonControls", "newton_converged", "wants_fresh_tangent",
+           "contraction", "newmark_velocity", "newton_rhs", "step_length",
            "CHORD_CONTRACTION", "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED",
            "NEWTON_NOT_FINITE"]
 
@@ -28,10 +31,37 @@ the longest full step after which the next step reuses the factors at hand."""
 
 
 @kernel(inline="always")
-def _newmark_velocity(q, c1, vel_const, v):
-    """v = c1 q + vel_const: the velocity the Newmark update gives displacement q (v = 0 in statics)."""
+def newmark_velocity(q, c1, vel_const, v):
+    """v = c1 q + vel_const: the velocity the Newmark update gives displacement q (v = 0 in
+    statics), in every lane (q, vel_const, v (n) or (n, L): :mod:`rvmodel.numerics.jit`)."""
+    L = lane_width(q, 1)
     for i in range(q.shape[0]):
-        v[i] = c1 * q[i] + vel_const[i]
+        x, w = load(q, i), load(vel_const, i)
+        for l in range(L):
+            put(v, i, l, c1 * x[l] + w[l])
+
+
+@kernel(inline="always")
+def newton_rhs(R, rhs):
+    """rhs = -R, the right-hand side of a Newton step, in every lane."""
+    L = lane_width(R, 1)
+    for i in range(R.shape[0]):
+        x = load(R, i)
+        for l in range(L):
+            put(rhs, i, l, -x[l])
+
+
+@kernel(inline="always")
+def step_length(dq, length_scale):
+    """The length of a step dq in every lane (a tuple of the lanes): max |dq_i| times the
+    reference length of DOF i (m), the length the convergence tests compare."""
+    L = lane_width(dq, 1)
+    step = filled(dq, 1, 0.0)
+    for i in range(dq.shape[0]):
+        x = load(dq, i)
+        for l in range(L):
+            step = tuple_setitem(step, l, max(step[l], abs(x[l]) * length_scale[i]))
+    return step
 
 
 @kernel()
@@ -115,7 +145,7 @@ def newton_solve(q, system, newmark, elements, damping, controls, workspace):
     inverse_scale = vectors[8]
     for i in range(n):
         inverse_scale[i] = 1.0 / length_scale[i]
-    _newmark_velocity(q, c1, vel_const, v)
+    newmark_velocity(q, c1, vel_const, v)
     norm, potential = residual(q, v, system, newmark, elements, damping, True, F, K, R, inverse_scale, element_work)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
@@ -126,8 +156,7 @@ def newton_solve(q, system, newmark, elements, damping, controls, workspace):
     for iteration in range(1, max_iter + 1):
         if norm <= ftol:
             return NEWTON_CONVERGED, iteration - 1, norm
-        for i in range(n):
-            rhs[i] = -R[i]
+        newton_rhs(R, rhs)
         if fresh:
             factored = factor_tangent(K, groups, crank_system)
             fresh = False
@@ -138,10 +167,9 @@ def newton_solve(q, system, newmark, elements, damping, controls, workspace):
             chords += 1
         if factored:
             solve_factored_tangent(groups, crank_system, rhs, dq)
-        step = 0.0
+        step = step_length(dq, length_scale)[0]
         slope = 0.0  # directional derivative of the potential along dq (< 0: descent)
         for i in range(n):
-            step = max(step, abs(dq[i]) * length_scale[i])
             slope += R[i] * dq[i]
         if not math.isfinite(step):
             return NEWTON_NOT_FINITE, iteration, norm
@@ -158,7 +186,7 @@ def newton_solve(q, system, newmark, elements, damping, controls, workspace):
         for _ in range(40):
             for i in range(n):
                 trial[i] = q[i] + alpha * dq[i]
-            _newmark_velocity(trial, c1, vel_const, v)
+            newmark_velocity(trial, c1, vel_const, v)
             norm_t, potential_t = residual(trial, v, system, newmark, elements, damping, want_tangent, F_t, K_t,
                                            R_t, inverse_scale, element_work)
             if math.isfinite(norm_t):

@@ -18,7 +18,8 @@ from rvmodel.reducer.elements import (PALMGREN_PER_AXIS, N_DOF, N_ELEMENTS, MESH
                        N_ERROR_VECTORS, N_CRANKS, ElementTable, element_table, element_geometry,
                        crank_dofs, disc_dofs, CARRIER_DOFS, ROTATION_DOFS, nominal_acceleration,
                        N_PIN_CONTACTS, scatter_pin_rows, gather_pin_rows)
-from rvmodel.numerics.assembly import Elements, Newmark, System, residual, reduced_masses, element_workspace
+from rvmodel.numerics.assembly import (Elements, Newmark, System, reduced_masses, element_workspace, residual_damped,
+                                       residual_undamped)
 from rvmodel.reducer.laws import force_law, series_palmgren
 from rvmodel.numerics.cache import ensure_kernels_cached
 from rvmodel.reducer.errors import ErrorSet
@@ -124,17 +125,18 @@ class ReducerModel:
         """Fill F (and K) with the internal force and its tangent; returns the elastic energy.
 
         The compiled residual with no mass and no load: its R is F, its potential the energy
-        (:func:`rvmodel.numerics.assembly.residual`, the solvers' own entry to the assembly, so that
-        no other variant of it is compiled)."""
+        (:func:`rvmodel.numerics.assembly.residual`, the solvers' own entry to the assembly, through
+        residual_undamped or residual_damped, so that no other variant of it is compiled)."""
         t = self.table
         p = self.parameters
         none = np.zeros(N_DOF)
         system = System(none, none, t.arrays(), self.regularisation, self.length_scale, p.damping_ratio,
                         p.damping_ramp_depth)
         elements = Elements(A, b, Adot, bdot, gather_pin_rows(A, b), gather_pin_rows(Adot, bdot), m_eq)
-        _, energy = residual(q, v, system, Newmark(0.0, none, float(c1), none), elements, bool(damping),
-                             bool(want_tangent), F, K,
-                             np.empty(N_DOF), np.ones(N_DOF), element_workspace())
+        # damping as the solvers' literal, so that no variant with a run-time flag is compiled
+        kernel = residual_damped if damping else residual_undamped
+        _, energy = kernel(q, v, system, Newmark(0.0, none, float(c1), none), elements, bool(want_tangent), F, K,
+                           np.empty(N_DOF), np.ones(N_DOF), element_workspace())
         return energy
 
     def reduced_masses(self, A) -> np.ndarray:

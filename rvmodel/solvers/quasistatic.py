@@ -71,9 +71,17 @@ def static_newton(model, q, A, b, f_ext, xtol, ftol, max_iter):
     :func:`~rvmodel.numerics.newton.newton_solve` does; the torsion test calls it along its load path."""
     pins = gather_pin_rows(A, b)
     # no rates: A, b stand in for A', b', which are not read without damping
-    return newton_solve(q, _static_system(model, f_ext), statics(N_DOF),
-                        Elements(A, b, A, b, pins, pins, np.zeros(N_ELEMENTS)), False,
-                        NewtonControls(xtol, ftol, max_iter, QUASISTATIC_CHORD_STEP), newton_workspace(N_DOF))
+    return _static_newton(q, _static_system(model, f_ext), statics(N_DOF),
+                          Elements(A, b, A, b, pins, pins, np.zeros(N_ELEMENTS)),
+                          NewtonControls(xtol, ftol, max_iter, QUASISTATIC_CHORD_STEP), newton_workspace(N_DOF))
+
+
+@kernel()
+def _static_newton(q, system, newmark, elements, controls, workspace):
+    """newton_solve without damping, with ``damping`` the literal False of the sweep's call,
+    so that the variant compiled for the sweep serves (from Python the flag would be a
+    run-time one, and newton_solve and the assembly would be compiled again for it)."""
+    return newton_solve(q, system, newmark, elements, False, controls, workspace)
 
 
 def static_equilibrium(model: ReducerModel, theta_c: float, *, f_ext: np.ndarray | None = None,
