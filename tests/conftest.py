@@ -14,7 +14,7 @@ import re
 import threading
 
 # how a test file names the dynamic solver: its name as a string, the solver, the lockstep kernels
-_DYNAMIC = re.compile(r"[\"']dynamic[\"']|solve_dynamic|rvmodel\.lanes|dynamic:|--solver dynamic")
+_DYNAMIC = re.compile(r"[\"']dynamic[\"']|solve_dynamic|rvmodel\.numerics\.lanes|dynamic:|--solver dynamic")
 
 
 def pytest_collection_modifyitems(session, config, items):

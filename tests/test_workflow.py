@@ -63,7 +63,13 @@ def tiny_config(root: Path, **changes) -> Path:
     return path
 
 
-def snakemake(workdir: Path, *args, configfile: Path | None = None, check: bool = True, timeout: float = 300):
+#: A guard against a hung run, not a speed limit: the tiny study takes about a minute alone,
+#: and many minutes on a machine loaded far beyond its cores.
+RUN_TIMEOUT = 900
+
+
+def snakemake(workdir: Path, *args, configfile: Path | None = None, check: bool = True,
+              timeout: float = RUN_TIMEOUT):
     command = [*SNAKEMAKE, "--snakefile", str(SNAKEFILE), "--directory", str(workdir), *args]
     if configfile is not None:  # last: --configfile takes several values
         command += ["--configfile", str(configfile)]
@@ -138,7 +144,7 @@ def clean_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("clean")
     config = tiny_config(root)
     started = time.monotonic()
-    done = snakemake(root, "--cores", "2", configfile=config, timeout=600)
+    done = snakemake(root, "--cores", "2", configfile=config)
     return root, config, done, time.monotonic() - started
 
 
@@ -225,7 +231,7 @@ def test_the_run_says_what_it_does(clean_run):
     """Every job announces itself (its rule's message) on the terminal."""
     _, _, done, _ = clean_run
     text = done.stdout + done.stderr
-    for line in ("Resolving scenario tiny", "Simulating sobol chunk 0000 of scenario tiny (16 runs, 2 threads)",
+    for line in ("Resolving scenario tiny", "Simulating sobol chunk 0000 of scenario tiny (16 runs, threads: 1)",
                  "Local sensitivities of scenario tiny", "Plotting sobol_ranking of scenario tiny",
                  "Writing the report of scenario tiny"):
         assert line in text, line
@@ -235,7 +241,7 @@ def test_report_html_has_the_captioned_figures_and_tables(clean_run):
     """``snakemake --report report.html`` after a run: one HTML file with every figure
     and analysis table of the scenario, each with its caption."""
     root, config, _, _ = clean_run
-    snakemake(root, "--report", str(root / "report.html"), configfile=config, timeout=120)
+    snakemake(root, "--report", str(root / "report.html"), configfile=config)
     html = (root / "report.html").read_text()
     for name in (*(f"{plot}.png" for plot in (*PLOTS, *DECIDE_PLOTS)), "sobol_indices.parquet",
                  "montecarlo_summary.parquet", *(f"{table}.parquet" for table in DECIDE_TABLES), "report.md"):
@@ -282,7 +288,7 @@ def test_interrupted_run_resumes_and_equals_clean_run(clean_run, tmp_path):
             if finished == 2:
                 process.send_signal(signal.SIGINT)
                 interrupted = True
-    process.wait(timeout=120)
+    process.wait(timeout=RUN_TIMEOUT)
     assert interrupted, "the run finished before it could be interrupted:\n" + "".join(lines)
     assert not (tmp_path / "results" / "tiny" / "report.md").exists()
     kept = {p: p.stat().st_mtime_ns for p in chunk_root.rglob("chunk_*.parquet")}
@@ -323,14 +329,14 @@ def test_interrupted_run_resumes_and_equals_clean_run(clean_run, tmp_path):
 ])
 def test_bad_config_fails_before_any_job_naming_the_field(tmp_path, change, field):
     config = tiny_config(tmp_path, **change)
-    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False, timeout=120)
+    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False)
     assert done.returncode != 0
     assert field in done.stderr, done.stderr
     assert not (tmp_path / "results").exists() and not (tmp_path / "logs").exists()
 
 
 def test_lint_is_clean(tmp_path):
-    done = snakemake(REPO, "--lint", check=False, timeout=120)
+    done = snakemake(REPO, "--lint", check=False)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "Lints for" not in done.stdout + done.stderr, done.stdout + done.stderr
 
@@ -338,7 +344,7 @@ def test_lint_is_clean(tmp_path):
 def test_dry_run_of_the_default_full_and_test_configs(tmp_path):
     for configfile in (REPO / "config" / "config.yaml", REPO / "config" / "full.yaml",
                        REPO / ".test" / "config" / "config.yaml"):
-        done = snakemake(tmp_path, "-n", "--cores", "2", configfile=configfile, timeout=120)
+        done = snakemake(tmp_path, "-n", "--cores", "2", configfile=configfile)
         text = done.stdout + done.stderr
         assert "simulate_chunk" in text and "report" in text
         for name in yaml.safe_load(configfile.read_text())["scenarios"]:
@@ -347,7 +353,7 @@ def test_dry_run_of_the_default_full_and_test_configs(tmp_path):
 
 def test_dry_run_with_the_slurm_profile(tmp_path):
     done = snakemake(tmp_path, "-n", "--profile", str(REPO / "workflow" / "profiles" / "slurm"),
-                     configfile=REPO / "config" / "config.yaml", timeout=120)
+                     configfile=REPO / "config" / "config.yaml")
     text = done.stdout + done.stderr
     assert "Using profile" in text and "simulate_chunk" in text
     # the chunk jobs and the small jobs are bundled into group jobs
@@ -358,7 +364,7 @@ def test_a_scenario_yaml_error_names_its_file_line_and_column(tmp_path):
     config = tiny_config(tmp_path)
     scenario = tmp_path / "scenarios" / "tiny.yaml"
     scenario.write_text(scenario.read_text().replace("spec_metric: te_p2p", "spec_metric: [te_p2p"))
-    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False, timeout=120)
+    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False)
     line = next(i for i, text in enumerate(scenario.read_text().splitlines(), 1) if "[te_p2p" in text)
     assert done.returncode != 0 and "not valid YAML" in done.stderr, done.stderr
     assert f"{scenario}:{line + 1}:" in done.stderr or f"{scenario}:{line}:" in done.stderr, done.stderr
@@ -370,7 +376,7 @@ def test_a_scenario_yaml_error_names_its_file_line_and_column(tmp_path):
 RECOVERY = (("--unlock",), ("--cores", "2", "--rerun-incomplete"))
 
 
-def _killed_when(workdir: Path, config: Path, ready, *args, timeout: float = 300) -> bool:
+def _killed_when(workdir: Path, config: Path, ready, *args, timeout: float = RUN_TIMEOUT) -> bool:
     """Run the whole study and SIGKILL snakemake with every job it started (its process
     group: the job scripts and their joblib workers) as soon as ``ready()`` holds.
     False if the run ended first."""
@@ -433,6 +439,6 @@ def test_a_hard_kill_at_any_point_recovers_to_the_clean_tables(clean_run, tmp_pa
 def test_an_unwritable_results_folder_fails_at_parse_time(tmp_path):
     (tmp_path / "blocker").write_text("a file where the results folder should be")
     config = tiny_config(tmp_path, results_dir="blocker/results")
-    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False, timeout=120)
+    done = snakemake(tmp_path, "--cores", "2", configfile=config, check=False)
     assert done.returncode != 0 and "config.results_dir: cannot write to" in done.stderr, done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "logs").exists()

@@ -18,8 +18,11 @@ scenario_overrides:
   allocation: {n_train: 40, n_test: 16, n_samples: 2000, n_verify: 40}
 
 chunk_size: 16
+# one process per job: a job with threads > 1 starts joblib workers, each importing
+# rvmodel and loading its kernels (about 3 s of CPU), which is most of a tiny job's cost;
+# snakemake runs two single-threaded jobs side by side instead
 threads:
-  simulate: 2
-  local: 2
+  simulate: 1
+  local: 1
 results_dir: results
 logs_dir: logs

@@ -42,7 +42,7 @@ rule surrogate:
 
 rule rare_event:
     message:
-        "Yield at ppm of scenario {wildcards.scenario} (importance sampling of the model, {threads} threads)"
+        "Yield at ppm of scenario {wildcards.scenario} (importance sampling of the model, threads: {threads})"
     input:
         scenario=rules.resolve_scenario.output[0],
         design_sobol=f"{RESULTS}/{{scenario}}/design_sobol.parquet",
@@ -69,7 +69,7 @@ rule rare_event:
 
 rule allocation:
     message:
-        "Tolerance allocation of scenario {wildcards.scenario} ({threads} threads)"
+        "Tolerance allocation of scenario {wildcards.scenario} (threads: {threads})"
     input:
         scenario=rules.resolve_scenario.output[0],
     output:

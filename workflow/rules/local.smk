@@ -17,7 +17,7 @@ rule local:
         mem_mb=1000,
         runtime=60,
     message:
-        "Local sensitivities of scenario {wildcards.scenario} (five-point stencils, {threads} threads)"
+        "Local sensitivities of scenario {wildcards.scenario} (five-point stencils, threads: {threads})"
     log:
         f"{LOGS}/{{scenario}}/local.log",
     benchmark:

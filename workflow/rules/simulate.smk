@@ -18,7 +18,7 @@ rule simulate_chunk:
         mem_mb=1000,
         runtime=30,
     message:
-        "Simulating {wildcards.kind} chunk {wildcards.chunk} of scenario {wildcards.scenario} ({params.chunk_size} runs, {threads} threads)"
+        "Simulating {wildcards.kind} chunk {wildcards.chunk} of scenario {wildcards.scenario} ({params.chunk_size} runs, threads: {threads})"
     log:
         f"{LOGS}/{{scenario}}/simulate_{{kind}}/chunk_{{chunk}}.log",
     benchmark:
