@@ -107,7 +107,7 @@ def test_sobol_is_refused_with_its_reason_and_the_report_lists_every_failure(sce
     mc_design, mc = studies["montecarlo"]
     summary = monte_carlo_summary(scenario, mc, local_table=local)
     # every table is written with its schema (NaN indices, string messages)
-    for table, schema in ((results, schemas.RESULTS_SCHEMA), (local, schemas.LOCAL_SCHEMA),
+    for table, schema in ((results, schemas.RESULTS_SCHEMA(scenario)), (local, schemas.LOCAL_SCHEMA(scenario)),
                           (indices, schemas.SOBOL_SCHEMA), (convergence, schemas.CONVERGENCE_SCHEMA),
                           (linear, schemas.LINEAR_VS_SOBOL_SCHEMA), (summary, schemas.MONTE_CARLO_SCHEMA),
                           (limit_yields(scenario, mc), schemas.LIMIT_YIELD_SCHEMA)):
