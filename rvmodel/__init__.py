@@ -27,13 +27,36 @@ from rvmodel.numerics.cache import install_cache_locator as _install_cache_locat
 # before any kernel module is imported: a kernel finds its cache when it is decorated
 NUMBA_CACHE = _install_cache_locator()
 
-from rvmodel.reducer.geometry import RVGeometry
-from rvmodel.reducer.parameters import ReducerParameters, OperatingPoint, ContactStiffness, BodyInertia, estimate_inertia
-from rvmodel.reducer.errors import ErrorSet
-from rvmodel.reducer.model import build_model, ReducerModel
-from rvmodel.solvers import solve_quasistatic, solve_dynamic, SolverResult, ConvergenceError
-from rvmodel.metrics import te_metrics, harmonic_amplitudes, ARCSEC_PER_RAD
-from rvmodel.simulation import simulate, run_metrics, SimulationConfig, load_simulation_config
+#: The public names, each from the module that defines it.  They are imported on first use
+#: (PEP 562), so a job that only reads tables or draws a figure does not pay for the
+#: solvers, scipy.optimize and the kernels.
+_EXPORTS = {
+    "rvmodel.reducer.geometry": ("RVGeometry",),
+    "rvmodel.reducer.parameters": ("ReducerParameters", "OperatingPoint", "ContactStiffness", "BodyInertia",
+                                   "estimate_inertia"),
+    "rvmodel.reducer.errors": ("ErrorSet",),
+    "rvmodel.reducer.model": ("build_model", "ReducerModel"),
+    "rvmodel.solvers": ("solve_quasistatic", "solve_dynamic", "SolverResult", "ConvergenceError"),
+    "rvmodel.metrics": ("te_metrics", "harmonic_amplitudes", "ARCSEC_PER_RAD"),
+    "rvmodel.simulation": ("simulate", "run_metrics", "SimulationConfig", "load_simulation_config"),
+}
+_HOME = {name: module for module, names in _EXPORTS.items() for name in names}
+__all__ = sorted(_HOME)
+
+
+def __getattr__(name):
+    if name in _HOME:
+        import importlib
+
+        value = getattr(importlib.import_module(_HOME[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'rvmodel' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_HOME))
+
 
 try:
     __version__ = _version("rvmodel")
