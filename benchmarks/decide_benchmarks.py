@@ -1,6 +1,9 @@
 """Benchmarks of the decision analyses on the source study (config/scenarios/source_study.yaml).
 
-Prints its figures; nothing is written to the repository.
+Prints its figures.  The model runs of ``sobol`` (the 12,288 Saltelli runs and the 1,228 fresh
+runs of the surrogate) are kept under ``results/benchmarks/decide/`` (not in git), keyed by the
+scenario's hash and the design, so that a second run, or a study of the surrogate on the same
+runs, does not pay for them again; ``--fresh`` runs them anew.
 
 ``sobol``       the surrogate's ST against SALib's N = 1,024 intervals (12,288 runs), the
                 surrogate fitted on 1,000 runs and validated on 228 (a tenth of SALib's);
@@ -17,12 +20,14 @@ revolution.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from rvmodel.io.tables import atomic_write, scenario_hash
 from rvmodel.study import decide
 from rvmodel.methods import surrogate as pce
 from rvmodel.study.design import sample_design
@@ -42,14 +47,35 @@ def source_study(**changes) -> Scenario:
     return scenario.replaced(solver={"name": "quasistatic", "steps_per_crank_rev": STEPS}, **changes)
 
 
+CACHE = ROOT / "results" / "benchmarks" / "decide"
+FRESH = False   # --fresh: do not read the cache
+# the scenario's keys that change a model run
+RUN_KEYS = ("error_types", "operating", "solver", "cam_missing_phase_deg", "readings")
+
+
+def cached_evaluation(scenario, design, name: str, jobs: int) -> pd.DataFrame:
+    """``evaluate_design(scenario, design)``, read from CACHE when the same model and design were
+    run before (the file's name carries both hashes), written there otherwise.  The model's hash
+    leaves out the sections that do not change a run (samplers, decisions: the design has them)."""
+    model = {k: v for k, v in scenario.to_dict().items() if k in RUN_KEYS}
+    design_hash = hashlib.sha256(pd.util.hash_pandas_object(design, index=False).to_numpy().tobytes()).hexdigest()
+    path = CACHE / f"{name}_{scenario_hash(model)[:12]}_{design_hash[:12]}.parquet"
+    if path.exists() and not FRESH:
+        print(f"{name}: {len(design):,} runs read from {path.relative_to(ROOT)}", flush=True)
+        return pd.read_parquet(path)
+    start = time.perf_counter()
+    results = evaluate_design(scenario, design, n_jobs=jobs)
+    print(f"{name}: {len(design):,} runs in {time.perf_counter() - start:.0f} s", flush=True)
+    atomic_write(path, lambda handle: results.to_parquet(handle, index=False))
+    return results
+
+
 def surrogate_runs(scenario, jobs, _cache={}):
     """1,228 fresh random runs: 1,000 to fit, 228 to validate (run once per process)."""
     if "runs" not in _cache:
         design = sample_design(scenario.replaced(montecarlo={"n_samples": 1228},
                                                  seeds={"sobol": 1, "montecarlo": 101}), "montecarlo")
-        start = time.perf_counter()
-        _cache["runs"] = design, evaluate_design(scenario, design, n_jobs=jobs)
-        print(f"surrogate: 1,228 runs in {time.perf_counter() - start:.0f} s", flush=True)
+        _cache["runs"] = design, cached_evaluation(scenario, design, "surrogate", jobs)
     return _cache["runs"]
 
 
@@ -64,17 +90,24 @@ def bench_sobol(jobs):
     scenario = source_study(sobol={"n_base": 1024, "n_resamples": 1000})
     chaoses, table, train, results = surrogate_fit(scenario, jobs)
     print(table.to_string(index=False))
-    start = time.perf_counter()
     saltelli = sample_design(scenario, "sobol")
-    indices, _ = sobol_indices(scenario, saltelli, evaluate_design(scenario, saltelli, n_jobs=jobs))
-    print(f"SALib: {len(saltelli)} runs in {time.perf_counter() - start:.0f} s")
+    indices, _ = sobol_indices(scenario, saltelli, cached_evaluation(scenario, saltelli, "salib", jobs))
     sobol = decide.surrogate_tables(scenario, chaoses, train, results, indices)
-    inside = (sobol["st"] >= sobol["salib_st"] - sobol["salib_st_conf"]) & \
+    sobol["inside"] = (sobol["st"] >= sobol["salib_st"] - sobol["salib_st_conf"]) & \
         (sobol["st"] <= sobol["salib_st"] + sobol["salib_st_conf"])
-    print(sobol[["error_type", "metric", "st", "st_low", "st_high", "salib_st", "salib_st_conf",
-                 "disagree"]].to_string(index=False))
-    print(f"surrogate ST inside SALib's interval: {int(inside.sum())} of {len(sobol)}; "
-          f"intervals overlapping: {int((~sobol['disagree']).sum())} of {len(sobol)}")
+    print(sobol[["error_type", "metric", "s1", "st", "st_low", "st_high", "salib_s1", "salib_st", "salib_st_conf",
+                 "inside", "disagree"]].to_string(index=False))
+    types = list(scenario.error_types)
+    for metric, chaos in chaoses.items():
+        if metric in ("te_max_abs_arcsec", "te_p2p_arcsec"):
+            interacting = (chaos.multi_indices > 0).sum(axis=1) > 1
+            kept = [types[i] for i in np.flatnonzero(chaos.multi_indices[interacting].any(axis=0))]
+            print(f"{metric}: degree {chaos.degree}, {len(chaos.coefficients)} terms, interactions among {kept}")
+    inside = sobol["inside"]
+    print(f"surrogate ST inside SALib's interval: {int(inside.sum())} of {len(sobol)} "
+          f"(outside: {', '.join(sobol.loc[~inside, 'error_type'] + '/' + sobol.loc[~inside, 'metric'])}); "
+          f"intervals overlapping: {int((~sobol['disagree']).sum())} of {len(sobol)}; "
+          f"runs: {len(results)} for the surrogate (fit and validation), {len(saltelli)} for SALib")
 
 
 def bench_ppm(jobs):
@@ -115,7 +148,10 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("parts", nargs="*", help="sobol, ppm and/or allocation (default: all three)")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--fresh", action="store_true", help="run the model again rather than read the cache")
     args = parser.parse_args()
+    global FRESH
+    FRESH = args.fresh
     args.parts = args.parts or ["sobol", "ppm", "allocation"]
     unknown = sorted(set(args.parts) - {"sobol", "ppm", "allocation"})
     if unknown:

@@ -87,3 +87,21 @@ def test_bad_designs_are_refused():
         fit_chaos(np.random.default_rng(0).uniform(size=(5, 2)), np.arange(5.0), marginals, degree=3)
     with pytest.raises(ValueError, match="finite"):
         fit_chaos(np.full((10, 2), np.nan), np.arange(10.0), marginals, degree=1)
+
+
+def test_screening_buys_the_degree_the_interacting_inputs_need():
+    # x0 and x1 interact at degree 4; x2..x5 are small and additive.  The full basis of degree 4
+    # in six inputs (210 terms) exceeds half the 400 runs, so without screening the choice stops
+    # at degree 3, which cannot hold x0**2 x1**2.
+    x = np.random.default_rng(4).uniform(-1.0, 1.0, size=(400, 6))
+    y = x[:, 0] + x[:, 1] + 2.0 * x[:, 0] ** 2 * x[:, 1] ** 2 + 0.05 * x[:, 2:].sum(axis=1)
+    chaos = select_chaos(x, y, [ot.Uniform(-1.0, 1.0)] * 6, max_degree=4)
+    interacting = (chaos.multi_indices > 0).sum(axis=1) > 1
+    assert set(np.flatnonzero(chaos.multi_indices[interacting].any(axis=0))) == {0, 1}
+    assert chaos.degree == 4 and chaos.loo_q2 > 0.9999
+    # exact, for U(-1, 1): Var x = 1/3; with a = x**2 - 1/3 (Var a = 4/45),
+    # 2 x0**2 x1**2 = 2 a0 a1 + (2/3)(a0 + a1) + 2/9
+    main, pair = (2 / 3) ** 2 * 4 / 45, 4 * (4 / 45) ** 2
+    variance = 2 / 3 + 2 * main + pair + 4 * 0.05**2 / 3
+    _, st = chaos_sobol(chaos, [[0], [1], [2]])
+    np.testing.assert_allclose(st, [(1 / 3 + main + pair) / variance] * 2 + [0.05**2 / 3 / variance], atol=1e-6)

@@ -36,7 +36,7 @@ montecarlo: {n_samples: 2000}
 # Deciding tolerances (docs/analyses.md): a polynomial-chaos surrogate of each
 # metric, the yield at ppm by importance sampling of the model, and the
 # least-cost widths for 99.73 % (cams twice as dear to tighten as the rest).
-surrogate: {max_degree: 3, q_norm: 0.75, n_bootstrap: 200, conf_level: 0.95, seed: 11}
+surrogate: {max_degree: 4, q_norm: 1.0, n_bootstrap: 200, conf_level: 0.95, seed: 11}
 rare_event: {n_samples: 2000, conf_level: 0.95, seed: 12}
 allocation:
   target_yield: 0.9973

@@ -14,8 +14,17 @@ smaller ``q`` drops high-order interactions first).  OpenTURNS supplies the
 orthonormal families (``OrthogonalProductPolynomialFactory``) and the
 truncation (``HyperbolicAnisotropicEnumerateFunction``); this module fits the
 coefficients by ordinary least squares on a design of model runs and chooses
-the degree by the leave-one-out error, which least squares gives in closed
+the basis by the leave-one-out error, which least squares gives in closed
 form, ``e_i / (1 - h_ii)`` with ``h`` the diagonal of the hat matrix.
+
+The basis (:func:`select_chaos`) is screened: inputs whose total index in a
+first, low-degree fit is small keep their main effect only, which frees the
+runs for the high-degree interactions of the others.  A max over peaks (max |TE|,
+peak-to-peak TE) has kinks where the peak that sets it changes; a small error
+type then acts mostly through interactions with the large ones (its first-order
+index near zero, its total index not), and a truncation that drops those
+interactions (q-norm below 1, or a degree too low) drops its total index with
+them.
 
 Sobol' indices are read off the coefficients (Sudret 2008): with
 ``D = sum_(a != 0) c_a**2`` the variance, the first-order index of a group
@@ -170,14 +179,55 @@ def fit_chaos(x, y, marginals, degree: int, q_norm: float = 1.0) -> Chaos:
     if multi_indices.shape[0] > x.shape[0]:
         raise ValueError(f"degree {degree}: {multi_indices.shape[0]} terms for {x.shape[0]} runs; "
                          "lower the degree or q_norm, or give more runs")
+    return _fit_indices(x, y, marginals, multi_indices, degree, q_norm)
+
+
+def _screened_indices(dimension: int, degree: int, q_norm: float, interacting) -> np.ndarray:
+    """The hyperbolic truncation in the ``interacting`` inputs, and the main effects (degrees
+    1..``degree``, no interactions) of the others, constant first."""
+    interacting = list(interacting)
+    inner = _multi_indices(len(interacting), degree, q_norm) if interacting else np.zeros((1, 0), dtype=np.int64)
+    full = np.zeros((inner.shape[0], dimension), dtype=np.int64)
+    full[:, interacting] = inner
+    additive = [i for i in range(dimension) if i not in interacting]
+    main = np.zeros((len(additive) * degree, dimension), dtype=np.int64)
+    for k, i in enumerate(additive):
+        main[k * degree:(k + 1) * degree, i] = np.arange(1, degree + 1)
+    return np.vstack([full, main])
+
+
+def _fit_indices(x, y, marginals, multi_indices, degree, q_norm) -> Chaos:
     bases = univariate_bases(marginals, degree)
     coefficients, loo_q2 = _least_squares(_design_matrix(multi_indices, bases, x), y)
     return Chaos(multi_indices, coefficients, bases, int(degree), float(q_norm), loo_q2)
 
 
+#: Thresholds on a first fit's total index below which an input keeps its main effect but
+#: loses its interactions (:func:`select_chaos`); 0 keeps every interaction.
+SCREENING_THRESHOLDS = (0.0, 1e-3, 3e-3, 1e-2, 3e-2, 1e-1)
+
+
 def select_chaos(x, y, marginals, max_degree: int, q_norm: float = 1.0, max_terms_ratio: float = 0.5) -> Chaos:
-    """The :func:`fit_chaos` of degree 1..``max_degree`` with the best leave-one-out Q2, among
-    those with at most ``max_terms_ratio`` terms per run (over-fitted bases are not tried).
+    """The least-squares chaos with the best leave-one-out Q2 among truncations that screen out
+    the interactions of the inputs that barely matter, of degree 1..``max_degree``.
+
+    A full total-degree basis grows as ``C(d + p, p)``: in ten inputs, degree 4 already has
+    1,001 terms.  Yet a model whose variance sits in a few inputs needs the high-degree
+    interactions of those only.  So: (1) the plain hyperbolic truncation of the lowest degree
+    that fits (degree 2 if it has at most ``max_terms_ratio`` terms per run) gives each input's
+    total index; (2) for each threshold of :data:`SCREENING_THRESHOLDS`, the inputs below it
+    keep only their main effect (univariate terms up to the degree) and the others get the
+    hyperbolic truncation of degree 1..``max_degree``, among the bases with at most
+    ``max_terms_ratio`` terms per run; (3) the fit of least leave-one-out error is kept, a
+    bigger basis having to earn its terms by 1e-4 of Q2.  ``chaos.multi_indices`` says which
+    interactions were kept.
+
+    The leave-one-out error measures prediction, not the indices: an input kept out of the
+    interactions has its total index underestimated by its interaction share, which is why
+    only inputs whose first-fit total index is below the threshold are screened.
+
+    Reference: Blatman & Sudret (2011), J. Comput. Phys. 230, 2345-2367 (hyperbolic and
+    screened truncations, leave-one-out selection).
 
     Example
     -------
@@ -187,16 +237,29 @@ def select_chaos(x, y, marginals, max_degree: int, q_norm: float = 1.0, max_term
     2
     """
     x, y = _checked(x, y, marginals)
-    best = None
-    for degree in range(1, int(max_degree) + 1):
-        if _multi_indices(x.shape[1], degree, q_norm).shape[0] > max_terms_ratio * x.shape[0]:
+    dimension = x.shape[1]
+    limit = max_terms_ratio * x.shape[0]
+    first = None
+    for degree in (2, 1):
+        if _multi_indices(dimension, degree, q_norm).shape[0] <= limit:
+            first = fit_chaos(x, y, marginals, degree, q_norm)
             break
-        chaos = fit_chaos(x, y, marginals, degree, q_norm)
-        # a higher degree must earn its terms: 1e-4 of Q2 at least
-        if best is None or chaos.loo_q2 > best.loo_q2 + 1e-4:
-            best = chaos
-    if best is None:
-        raise ValueError(f"{x.shape[0]} runs are too few for even a linear chaos in {x.shape[1]} inputs")
+    if first is None:
+        raise ValueError(f"{x.shape[0]} runs are too few for even a linear chaos in {dimension} inputs")
+    _, total = chaos_sobol(first, [[i] for i in range(dimension)])
+    best, tried = first, set()
+    for threshold in SCREENING_THRESHOLDS:
+        interacting = tuple(int(i) for i in np.flatnonzero(total >= threshold))
+        if interacting in tried:
+            continue
+        tried.add(interacting)
+        for degree in range(1, int(max_degree) + 1):
+            multi_indices = _screened_indices(dimension, degree, q_norm, interacting)
+            if multi_indices.shape[0] > limit:
+                break
+            chaos = _fit_indices(x, y, marginals, multi_indices, degree, q_norm)
+            if chaos.loo_q2 > best.loo_q2 + 1e-4 * (chaos.multi_indices.shape[0] > best.multi_indices.shape[0]):
+                best = chaos
     return best
 
 

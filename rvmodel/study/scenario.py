@@ -40,7 +40,7 @@ Format (every section but ``error_types`` and a limit has defaults):
     sobol: {n_base: 256, second_order: false, n_resamples: 1000, conf_level: 0.95, convergence_min_k: 4}
     montecarlo: {n_samples: 2000}
     # optional decision sections (rvmodel.study.decide; docs/analyses.md):
-    surrogate: {max_degree: 3, q_norm: 0.75, n_bootstrap: 100, conf_level: 0.95, seed: 0}
+    surrogate: {max_degree: 4, q_norm: 1.0, n_bootstrap: 100, conf_level: 0.95, seed: 0}
     rare_event: {n_samples: 1000, conf_level: 0.95, seed: 0}
     allocation: {target_yield: 0.9973, cost_weights: {cam_eccentricity: 2.0}}
 
@@ -322,7 +322,7 @@ class Limit:
 #: Fields and defaults of the optional decision sections (rvmodel.study.decide);
 #: ``allocation`` also takes target_yield or target_ppm, cost_weights and metrics.
 DECIDE_DEFAULTS = {
-    "surrogate": {"max_degree": 3, "q_norm": 0.75, "n_bootstrap": 100, "conf_level": 0.95, "seed": 0},
+    "surrogate": {"max_degree": 4, "q_norm": 1.0, "n_bootstrap": 100, "conf_level": 0.95, "seed": 0},
     "rare_event": {"n_samples": 1000, "conf_level": 0.95, "seed": 0},
     "allocation": {"min_scale": 0.25, "max_scale": 2.0, "n_train": 400, "n_test": 100, "n_samples": 20000,
                    "n_verify": 1000, "seed": 0},
