@@ -136,11 +136,13 @@ def _design_matrix(multi_indices: np.ndarray, bases: tuple, x: np.ndarray) -> np
     matrix = np.ones((x.shape[0], multi_indices.shape[0]))
     for i, table in enumerate(bases):
         used = multi_indices[:, i]
-        if not used.any():
+        terms = np.flatnonzero(used)
+        if not terms.size:
             continue
-        # values of psi_0..psi_p at x_i, Horner on each polynomial: shape (n, p + 1)
+        # values of psi_0..psi_p at x_i, Horner on each polynomial: shape (n, p + 1);
+        # only the terms in which x_i appears (psi_0 = 1 elsewhere)
         values = np.polynomial.polynomial.polyval(x[:, i], table[: used.max() + 1].T).T
-        matrix *= values[:, used]
+        matrix[:, terms] *= values[:, used[terms]]
     return matrix
 
 
@@ -265,7 +267,12 @@ def select_chaos(x, y, marginals, max_degree: int, q_norm: float = 1.0, max_term
 
 def evaluate_chaos(chaos: Chaos, x) -> np.ndarray:
     """The surrogate's values at the rows of ``x`` (n, d)."""
-    return _design_matrix(chaos.multi_indices, chaos.bases, np.atleast_2d(x)) @ chaos.coefficients
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    # in blocks of rows, so that each block's design matrix stays in cache
+    rows = max(1, 2**18 // chaos.multi_indices.shape[0])
+    blocks = [x[start:start + rows] for start in range(0, x.shape[0], rows)] or [x]
+    return np.concatenate([_design_matrix(chaos.multi_indices, chaos.bases, block) @ chaos.coefficients
+                           for block in blocks])
 
 
 def chaos_sobol(chaos: Chaos, groups) -> tuple[np.ndarray, np.ndarray]:
