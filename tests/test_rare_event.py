@@ -47,6 +47,30 @@ def test_joint_probability_of_two_limits_from_one_sample():
     assert np.all(low <= exact) and np.all(np.asarray(exact) <= high)
 
 
+def test_a_sample_that_could_not_be_evaluated_counts_as_failed():
+    """A model run that did not converge has margin +inf: out of spec, not an error; NaN is refused."""
+    level = norm.isf(1e-3)
+
+    def margins(u, unevaluated=None):
+        m = (u[:, 0] - level)[:, None].copy()
+        if unevaluated is not None:
+            m[unevaluated(u)] = unevaluated.value
+        return m
+
+    plain = importance_sampling(margins, [[level, 0.0]], n_samples=500, seed=4)
+    lost = lambda u: np.abs(u[:, 1]) > 2.0                      # about 5 % of the sample
+    lost.value = np.inf
+    with_failed = importance_sampling(lambda u: margins(u, lost), [[level, 0.0]], n_samples=500, seed=4)
+    u = with_failed.u
+    extra = lost(u) & (u[:, 0] <= level)                        # newly failed: unevaluated and inside the limit
+    assert extra.sum() > 0
+    assert with_failed.n_failed[0] == plain.n_failed[0] + extra.sum()
+    assert with_failed.probability[0] == pytest.approx(plain.probability[0] + with_failed.weights[extra].sum() / 500)
+    lost.value = np.nan
+    with pytest.raises(ValueError, match="finite or \\+inf"):
+        importance_sampling(lambda u: margins(u, lost), [[level, 0.0]], n_samples=500, seed=4)
+
+
 def test_bounded_inputs_through_the_isoprobabilistic_transform():
     marginals = [uniform(0, 15), truncnorm(-1.0, 7.0 / 3.0, loc=3.0, scale=3.0), norm(0.0, 1.5)]
     u = np.clip(np.random.default_rng(0).standard_normal((1000, 3)) * 3, -6, 6)

@@ -134,8 +134,9 @@ def importance_sampling(limit_states, centres, n_samples: int, seed: int,
     """Failure probabilities by importance sampling around design points.
 
     ``limit_states`` maps an (n, d) array of standard points to an (n, k)
-    array of margins (limit j failed where column j > 0); it is called once,
-    on the whole sample, so that an expensive model can run it in parallel.
+    array of margins (limit j failed where column j > 0, +inf where the sample
+    could not be evaluated, which counts as failed); it is called once, on the
+    whole sample, so that an expensive model can run it in parallel.
     ``centres`` are the design points (d,) of the mixture, weighted by
     ``mixture_weights`` (default equal).
 
@@ -158,8 +159,9 @@ def importance_sampling(limit_states, centres, n_samples: int, seed: int,
     margins = np.asarray(limit_states(u), dtype=float)
     if margins.ndim == 1:
         margins = margins[:, None]
-    if margins.shape[0] != u.shape[0] or not np.all(np.isfinite(margins)):
-        raise ValueError("limit_states must return finite margins, one row per sample")
+    # +inf is a sample known to fail (a model run that did not converge is out of spec); NaN says nothing
+    if margins.shape[0] != u.shape[0] or np.isnan(margins).any() or (margins == -np.inf).any():
+        raise ValueError("limit_states must return one row of margins per sample, finite or +inf (failed)")
     failed = np.column_stack([margins > 0, (margins > 0).any(axis=1)])
     terms = failed * weights[:, None]
     probability = terms.mean(axis=0)
