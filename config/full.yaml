@@ -4,13 +4,14 @@
 # The source's ten error types x 30 magnitudes (0.5..15 um) in the local
 # study, Sobol' N = 1024 (x 12 runs), 2000 Monte Carlo units, 64 steps per
 # crank revolution (converged quasi-static metrics), for every scenario.
-# About 16 500 runs of ~30 ms per scenario (~8 core-minutes of model runs).
-# Measured on 2 cores: the three scenarios, 127 jobs, in 19 min, no failed run.
+# About 16 500 runs of ~30 ms per scenario (~8 core-minutes of model runs);
+# acceptance's runs carry a torsion test each.  On 2 cores source_study, tight
+# and loose take about 19 min (127 jobs, no failed run).
 #
 # Snakemake merges this file over config/config.yaml, mapping by mapping, so
 # every override the default run sets is set again here explicitly.
 
-scenarios: [source_study, tight, loose]
+scenarios: [source_study, tight, loose, acceptance]
 scenario_dir: config/scenarios
 
 scenario_overrides:

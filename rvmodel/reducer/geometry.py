@@ -20,7 +20,6 @@ from functools import cached_property
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 __all__ = ["RVGeometry", "involute", "inverse_involute"]
 
@@ -34,6 +33,7 @@ def inverse_involute(value: float) -> float:
     """The pressure angle whose involute function equals ``value`` (radians)."""
     if value <= 0.0:
         raise ValueError(f"inverse_involute: expected a positive value, got {value!r}")
+    from scipy.optimize import brentq  # here: scipy.optimize costs most of a second at import
     return brentq(lambda a: involute(a) - value, 1e-9, 1.5, xtol=1e-15, rtol=1e-15)
 
 

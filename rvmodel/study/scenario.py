@@ -94,7 +94,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from rvmodel.reducer.errors import error_bound
 from rvmodel.reducer.geometry import RVGeometry
@@ -223,6 +222,7 @@ class Distribution:
 
     def scipy(self):
         """The frozen scipy.stats distribution."""
+        from scipy import stats  # here, not at the top: scipy.stats costs a second of every job's start-up
         if self.kind == "uniform":
             return stats.uniform(loc=self.low, scale=self.high - self.low)
         if self.kind == "normal":
