@@ -41,10 +41,13 @@ scenario_overrides:
   rare_event: {n_samples: 500}
   allocation: {n_train: 300, n_test: 100, n_samples: 5000, n_verify: 500}
 
-chunk_size: 512        # model runs per simulate job (few jobs: each starts Python and its workers)
+# One process per job: on 2 cores the DAG always has two jobs ready, and a job's
+# joblib workers would each pay Python's imports and the kernels' load again
+# (about 2 s of CPU apiece: 240 s of CPU in all with 2 workers, 197 s without).
+chunk_size: 256        # model runs per simulate job
 threads:
-  simulate: 2          # joblib n_jobs inside each chunk job
-  local: 2
+  simulate: 1          # joblib n_jobs inside each chunk job, the decisions and the measured units
+  local: 1             # ... inside the local and the readings jobs
 results_dir: results
 logs_dir: logs
 
