@@ -41,10 +41,14 @@ def test_joint_probability_of_two_limits_from_one_sample():
     def margins(u):
         return np.column_stack([u[:, 0] - a, -u[:, 1] - b])
 
-    result = importance_sampling(margins, [[a, 0.0], [0.0, -b]], n_samples=4000, seed=5)
-    exact = [1e-4, 2e-4, 1 - (1 - 1e-4) * (1 - 2e-4)]
-    low, high = probability_interval(result.probability, result.cov, 0.99)
-    assert np.all(low <= exact) and np.all(np.asarray(exact) <= high)
+    exact = np.array([1e-4, 2e-4, 1 - (1 - 1e-4) * (1 - 2e-4)])
+    # eight independent samples of 4,000 pooled: the mean within its 99 % interval, and
+    # every sample as efficient as a plain two-centre mixture (CoV about 0.05)
+    results = [importance_sampling(margins, [[a, 0.0], [0.0, -b]], n_samples=4000, seed=seed) for seed in range(8)]
+    mean = np.mean([r.probability for r in results], axis=0)
+    standard_error = np.sqrt(np.mean([(r.cov * r.probability) ** 2 for r in results], axis=0) / len(results))
+    assert np.all(np.abs(mean - exact) <= norm.isf(0.005) * standard_error)
+    assert max(r.cov.max() for r in results) < 0.06
 
 
 def test_a_sample_that_could_not_be_evaluated_counts_as_failed():
@@ -69,6 +73,29 @@ def test_a_sample_that_could_not_be_evaluated_counts_as_failed():
     lost.value = np.nan
     with pytest.raises(ValueError, match="finite or \\+inf"):
         importance_sampling(lambda u: margins(u, lost), [[level, 0.0]], n_samples=500, seed=4)
+
+
+def test_the_defensive_share_bounds_the_weights_of_an_unforeseen_failure_mode():
+    """Two failure modes, u_0 > a (P = 1e-4, the design point found) and u_0 < -t (P = 1e-2,
+    on the other side of the origin, not found).  The plain mixture around +a never reaches
+    the second mode: its estimate is a hundredth of the truth with a narrow interval.  The
+    defensive share draws from the input density itself: the pooled estimate of eight samples
+    is unbiased within its interval, and no weight exceeds 1 / defensive."""
+    a, t = norm.isf(1e-4), norm.isf(1e-2)
+
+    def margins(u):
+        return np.maximum(u[:, :1] - a, -u[:, :1] - t)
+
+    exact = 1e-4 + 1e-2
+    plain = [importance_sampling(margins, [[a, 0.0]], 4000, seed, defensive=0.0) for seed in range(8)]
+    assert all(r.probability[0] < 0.05 * exact and r.cov[0] < 0.05 for r in plain)   # confidently wrong
+    guarded = [importance_sampling(margins, [[a, 0.0]], 4000, seed, defensive=0.1) for seed in range(8)]
+    assert max(r.weights.max() for r in guarded) <= 1 / 0.1
+    mean = np.mean([r.probability[0] for r in guarded])
+    standard_error = np.sqrt(np.mean([(r.cov[0] * r.probability[0]) ** 2 for r in guarded]) / len(guarded))
+    assert abs(mean - exact) <= norm.isf(0.005) * standard_error
+    with pytest.raises(ValueError, match="defensive"):
+        importance_sampling(margins, [[a, 0.0]], n_samples=10, seed=1, defensive=1.0)
 
 
 def test_bounded_inputs_through_the_isoprobabilistic_transform():

@@ -130,7 +130,7 @@ class ImportanceSamplingResult:
 
 
 def importance_sampling(limit_states, centres, n_samples: int, seed: int,
-                        mixture_weights=None) -> ImportanceSamplingResult:
+                        mixture_weights=None, defensive: float = 0.1) -> ImportanceSamplingResult:
     """Failure probabilities by importance sampling around design points.
 
     ``limit_states`` maps an (n, d) array of standard points to an (n, k)
@@ -140,7 +140,19 @@ def importance_sampling(limit_states, centres, n_samples: int, seed: int,
     ``centres`` are the design points (d,) of the mixture, weighted by
     ``mixture_weights`` (default equal).
 
-    Reference: Lemaire (2009), chapter 9; Au & Beck (1999).
+    The mixture is defensive: a share ``defensive`` of the sample is drawn from
+    the input density itself (a component at the origin).  A failure far from
+    every design point (another failure mode than the ones found, on the
+    other side of the origin) then has a likelihood ratio of at most
+    1 / ``defensive``, where without it the ratio grows as exp(-u.c) and one such
+    sample can dominate the estimate: a verification of a 0.27 % target saw a
+    weight of 143 against a median of 0.04.  The price is that share of the
+    sample, which rarely fails (Hesterberg 1995).  ``defensive=0`` gives the plain
+    mixture.
+
+    Reference: Lemaire (2009), chapter 9; Au & Beck (1999); Hesterberg, T.
+    (1995). Weighted average importance sampling and defensive mixture
+    distributions. Technometrics 37(2), 185-194.
     """
     centres = np.atleast_2d(np.asarray(centres, dtype=float))
     n_centres, dimension = centres.shape
@@ -149,6 +161,12 @@ def importance_sampling(limit_states, centres, n_samples: int, seed: int,
         raise ValueError("mixture_weights must be non-negative, one per centre, summing to 1")
     if int(n_samples) < 2:
         raise ValueError(f"n_samples must be >= 2, got {n_samples!r}")
+    if not 0.0 <= defensive < 1.0:
+        raise ValueError(f"defensive must be in [0, 1), got {defensive!r}")
+    if defensive > 0.0:
+        centres = np.vstack([np.zeros(dimension), centres])
+        pi = np.concatenate([[defensive], (1.0 - defensive) * pi])
+        n_centres += 1
     rng = np.random.default_rng(seed)
     component = rng.choice(n_centres, size=int(n_samples), p=pi)
     u = centres[component] + rng.standard_normal((int(n_samples), dimension))
