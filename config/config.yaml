@@ -17,8 +17,8 @@
 #   Sobol'       n_base 64 x (types + 2)               = 768 runs (acceptance 448)
 #   Monte Carlo  n_samples                             = 200 runs
 #   local        types x 4 magnitudes x 7 + nominal   ~ 290 runs (acceptance 140)
-# and source_study's decisions about 1,300 more (rare_event 500, allocation
-# 300 + 100 + 500 to verify), its readings four local studies.  The start-up of
+# and source_study's decisions about 1,700 more (rare_event 500, allocation
+# 600 + 100 + 500 to verify), its readings four local studies.  The start-up of
 # each job (Python and its imports, 1-3 s) is a large part of the whole.
 # 32 steps per crank revolution: max |TE| is converged to 2e-4 from 16 steps
 # (docs/model.md, Resolution), and every error set of the scenarios' designs
@@ -39,7 +39,7 @@ scenario_overrides:
   # allocation's optimiser evaluates the surrogate on n_samples points per step
   surrogate: {n_bootstrap: 50}
   rare_event: {n_samples: 500}
-  allocation: {n_train: 300, n_test: 100, n_samples: 5000, n_verify: 500}
+  allocation: {n_train: 600, n_test: 100, n_samples: 5000, n_verify: 500}
 
 # One process per job: on 2 cores the DAG always has two jobs ready, and a job's
 # joblib workers would each pay Python's imports and the kernels' load again
