@@ -1,12 +1,14 @@
 """Benchmarks of the decision analyses on the source study (config/scenarios/source_study.yaml).
 
-Prints its figures.  The model runs of ``sobol`` (the 12,288 Saltelli runs and the 1,228 fresh
-runs of the surrogate) are kept under ``results/benchmarks/decide/`` (not in git), keyed by the
+Prints its figures.  The model runs of ``sobol`` (the 12,288 Saltelli runs and the surrogate's
+own 1,152 + 76) are kept under ``results/benchmarks/decide/`` (not in git), keyed by the
 scenario's hash and the design, so that a second run, or a study of the surrogate on the same
 runs, does not pay for them again; ``--fresh`` runs them anew.
 
 ``sobol``       the surrogate's ST against SALib's N = 1,024 intervals (12,288 runs), the
-                surrogate fitted on 1,000 runs and validated on 228 (a tenth of SALib's);
+                surrogate fitted on its own Saltelli design of 96 blocks (1,152 runs, seeded
+                apart from SALib's), which also corrects its indices, and validated on 76 fresh
+                runs (a tenth of SALib's in all);
 ``ppm``         a limit on te_p2p at the surrogate's 1 - 1e-4 quantile (the model's tail is
                 lighter: about 1e-5), its probability by importance sampling of the true
                 model (3,000 runs): CoV and runs;
@@ -86,28 +88,50 @@ def surrogate_fit(scenario, jobs):
     return chaoses, table, train, results
 
 
+#: the surrogate's own Saltelli design for ``sobol``: this many blocks of (types + 2) runs, of a
+#: design seeded apart from SALib's; with the first VALIDATION runs of surrogate_runs, a tenth of
+#: SALib's 12,288 runs (96 x 12 + 76 = 1,228)
+BLOCKS, VALIDATION = 96, 76
+
+
 def bench_sobol(jobs):
     scenario = source_study(sobol={"n_base": 1024, "n_resamples": 1000})
-    chaoses, table, train, results = surrogate_fit(scenario, jobs)
+    types = list(scenario.error_types)
+    own = sample_design(scenario.replaced(sobol={"n_base": 128}, seeds={"sobol": 1}), "sobol")
+    train = own.iloc[:BLOCKS * (len(types) + 2)]
+    train_results = cached_evaluation(scenario, train, "surrogate_saltelli", jobs)
+    mc_design, mc_results = surrogate_runs(scenario, jobs)
+    test = mc_design.iloc[:VALIDATION]
+    chaoses, table = decide.fit_surrogates(scenario, train, train_results, test, mc_results)
     print(table.to_string(index=False))
     saltelli = sample_design(scenario, "sobol")
     indices, _ = sobol_indices(scenario, saltelli, cached_evaluation(scenario, saltelli, "salib", jobs))
-    sobol = decide.surrogate_tables(scenario, chaoses, train, results, indices)
-    sobol["inside"] = (sobol["st"] >= sobol["salib_st"] - sobol["salib_st_conf"]) & \
-        (sobol["st"] <= sobol["salib_st"] + sobol["salib_st_conf"])
-    print(sobol[["error_type", "metric", "s1", "st", "st_low", "st_high", "salib_s1", "salib_st", "salib_st_conf",
-                 "inside", "disagree"]].to_string(index=False))
-    types = list(scenario.error_types)
+    sobol = decide.surrogate_tables(scenario, chaoses, train, train_results, indices)
+    low, high = sobol["salib_st"] - sobol["salib_st_conf"], sobol["salib_st"] + sobol["salib_st_conf"]
+    sobol["inside"] = (sobol["st"] >= low) & (sobol["st"] <= high)
+    sobol["inside_corrected"] = (sobol["st_corrected"] >= low) & (sobol["st_corrected"] <= high)
+    sobol["covers"] = (sobol["st_corrected_low"] <= sobol["salib_st"]) & (sobol["salib_st"] <= sobol["st_corrected_high"])
+    sobol["overlap_corrected"] = (sobol["st_corrected_low"] <= high) & (low <= sobol["st_corrected_high"])
+    print(sobol[["error_type", "metric", "s1", "st", "st_low", "st_high", "st_corrected", "st_corrected_low",
+                 "st_corrected_high", "salib_s1", "salib_st", "salib_st_conf", "inside", "inside_corrected",
+                 "covers"]].to_string(index=False))
     for metric, chaos in chaoses.items():
         if metric in ("te_max_abs_arcsec", "te_p2p_arcsec"):
             interacting = (chaos.multi_indices > 0).sum(axis=1) > 1
             kept = [types[i] for i in np.flatnonzero(chaos.multi_indices[interacting].any(axis=0))]
             print(f"{metric}: degree {chaos.degree}, {len(chaos.coefficients)} terms, interactions among {kept}")
-    inside = sobol["inside"]
-    print(f"surrogate ST inside SALib's interval: {int(inside.sum())} of {len(sobol)} "
-          f"(outside: {', '.join(sobol.loc[~inside, 'error_type'] + '/' + sobol.loc[~inside, 'metric'])}); "
-          f"intervals overlapping: {int((~sobol['disagree']).sum())} of {len(sobol)}; "
-          f"runs: {len(results)} for the surrogate (fit and validation), {len(saltelli)} for SALib")
+
+    def names(mask):
+        return ", ".join(sobol.loc[mask, "error_type"] + "/" + sobol.loc[mask, "metric"]) or "none"
+
+    runs = len(train) + len(test)
+    print(f"runs: {runs} for the surrogate ({len(train)} in {BLOCKS} Saltelli blocks to fit and correct, "
+          f"{len(test)} to validate), {len(saltelli)} for SALib")
+    for column, what in (("inside", "chaos' ST inside SALib's interval"),
+                         ("inside_corrected", "corrected ST inside SALib's interval"),
+                         ("covers", "corrected interval covering SALib's ST"),
+                         ("overlap_corrected", "corrected interval overlapping SALib's")):
+        print(f"{what}: {int(sobol[column].sum())} of {len(sobol)} (not: {names(~sobol[column])})")
 
 
 def bench_ppm(jobs):

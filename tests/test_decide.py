@@ -43,6 +43,9 @@ def test_surrogate_tables(scenario, runs):
     sobol = decide.surrogate_tables(scenario, chaoses, runs[0], runs[1], indices)
     assert list(sobol.columns) == decide.SURROGATE_SOBOL_COLUMNS and len(sobol) == 6
     assert np.all(sobol["st_low"] <= sobol["st"] + 1e-12) and np.all(sobol["st"] <= sobol["st_high"] + 1e-12)
+    # corrected by the Saltelli runs the chaos was fitted on: every type, with its interval
+    corrected = sobol[["st_corrected_low", "st_corrected", "st_corrected_high"]].to_numpy()
+    assert np.all(np.isfinite(corrected)) and np.all(np.diff(corrected, axis=1) >= -1e-12)
     for name in ("surrogate", "surrogate_sobol", "rare_event", "allocation", "allocation_path"):
         check_unit_suffixes(getattr(schemas, name.upper() + "_SCHEMA"), schemas.UNITLESS[name])
 

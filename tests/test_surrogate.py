@@ -105,3 +105,46 @@ def test_screening_buys_the_degree_the_interacting_inputs_need():
     variance = 2 / 3 + 2 * main + pair + 4 * 0.05**2 / 3
     _, st = chaos_sobol(chaos, [[0], [1], [2]])
     np.testing.assert_allclose(st, [(1 / 3 + main + pair) / variance] * 2 + [0.05**2 / 3 / variance], atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def ishigami_saltelli():
+    """Ishigami on SALib's Saltelli design, N = 256 (1,280 runs)."""
+    from rvmodel.methods import sobol
+    problem = sobol.make_problem(["x1", "x2", "x3"], bounds=[[-np.pi, np.pi]] * 3)
+    x = sobol.sample(problem, 256, seed=3)
+    return x, ishigami(x), [ot.Uniform(-np.pi, np.pi)] * 3
+
+
+def test_pick_freeze_correction_recovers_what_a_poor_chaos_misses(ishigami_saltelli):
+    # a degree-2 chaos holds none of x3's interaction with x1 (its ST about 0); corrected by
+    # the model's runs, every interval covers the exact index
+    x, y, marginals = ishigami_saltelli
+    chaos = fit_chaos(x, y, marginals, degree=2)
+    _, st_exact = ishigami_indices()
+    assert chaos_sobol(chaos, [[0], [1], [2]])[1][2] < 0.05
+    result = surrogate.pick_freeze_sobol(chaos, x, y, [[0], [1], [2]], seed=0)
+    assert np.all((result["st_low"] <= st_exact) & (st_exact <= result["st_high"]))
+    assert result["st"][2] > 0.15
+
+
+def test_pick_freeze_correction_of_a_good_chaos_is_tight(ishigami_saltelli):
+    x, y, marginals = ishigami_saltelli
+    chaos = fit_chaos(x, y, marginals, degree=6)
+    s1_exact, st_exact = ishigami_indices()
+    result = surrogate.pick_freeze_sobol(chaos, x, y, [[0], [1], [2]], seed=0)
+    np.testing.assert_allclose(result["st"], st_exact, atol=0.03)
+    np.testing.assert_allclose(result["s1"], s1_exact, atol=0.03)
+    assert np.all(result["st_high"] - result["st_low"] < 0.1) and result["q2"] > 0.95
+    # the control variate: its interval far narrower than with the poor chaos
+    poor = surrogate.pick_freeze_sobol(fit_chaos(x, y, marginals, degree=2), x, y, [[0], [1], [2]], seed=0)
+    assert np.all(result["st_high"] - result["st_low"] < 0.5 * (poor["st_high"] - poor["st_low"]))
+
+
+def test_pick_freeze_refuses_a_design_not_in_the_saltelli_layout(ishigami_saltelli):
+    x, y, marginals = ishigami_saltelli
+    chaos = fit_chaos(x, y, marginals, degree=2)
+    with pytest.raises(ValueError, match="Saltelli layout"):
+        surrogate.pick_freeze_sobol(chaos, x[::-1], y[::-1], [[0], [1], [2]])
+    with pytest.raises(ValueError, match="blocks of 5 rows"):
+        surrogate.pick_freeze_sobol(chaos, x[:-1], y[:-1], [[0], [1], [2]])

@@ -261,7 +261,8 @@ def plot_assembly_comparison(comparison: pd.DataFrame, spec_limit_arcsec: float,
 
 
 def plot_surrogate_sobol(surrogate_sobol: pd.DataFrame, path) -> Path:
-    """ST of the surrogate (bootstrap interval) beside SALib's ST (confidence bar), both metrics."""
+    """ST of the surrogate (bootstrap interval) beside SALib's ST (confidence bar), both metrics; the
+    chaos' ST corrected by the model's runs (``st_corrected``, its interval) as a marker."""
     figure, axes = plt.subplots(1, 2, figsize=(11, 0.45 * surrogate_sobol["error_type"].nunique() + 1.8),
                                 constrained_layout=True)
     for axis, metric in zip(axes, _METRIC_TITLES):
@@ -270,6 +271,11 @@ def plot_surrogate_sobol(surrogate_sobol: pd.DataFrame, path) -> Path:
         _bar_pair(axis, table["label"], (table["st"], chaos_error, "ST, polynomial chaos", "tab:green"),
                   (table["salib_st"], table["salib_st_conf"], "ST, SALib (Saltelli)", "tab:blue"),
                   "total Sobol' index", _METRIC_TITLES[metric])
+        if "st_corrected" in table and table["st_corrected"].notna().any():
+            corrected_error = np.vstack([table["st_corrected"] - table["st_corrected_low"],
+                                         table["st_corrected_high"] - table["st_corrected"]]).clip(min=0)
+            axis.errorbar(table["st_corrected"], np.arange(len(table)) + 0.2, xerr=corrected_error, fmt="D", ms=4,
+                          color="black", capsize=2, label="ST, chaos corrected by the runs")
     axes[0].legend(fontsize=8, loc="lower right")
     figure.suptitle("Surrogate against SALib (bars: intervals)", fontsize=10)
     return _save(figure, path)

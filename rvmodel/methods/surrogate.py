@@ -68,7 +68,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Chaos", "chaos_sobol", "bootstrap_sobol", "evaluate_chaos", "fit_chaos", "select_chaos",
+__all__ = ["Chaos", "chaos_sobol", "bootstrap_sobol", "evaluate_chaos", "fit_chaos", "pick_freeze_sobol", "select_chaos",
            "univariate_bases", "validate"]
 
 
@@ -327,6 +327,145 @@ def bootstrap_sobol(chaos: Chaos, x, y, groups, n_bootstrap: int, seed: int,
     s1_low, s1_high = np.percentile(np.array(s1_all), [tail, 100.0 - tail], axis=0)
     st_low, st_high = np.percentile(np.array(st_all), [tail, 100.0 - tail], axis=0)
     return {"s1_low": s1_low, "s1_high": s1_high, "st_low": st_low, "st_high": st_high}
+
+
+def _check_saltelli_layout(x: np.ndarray, groups, rows: int) -> None:
+    """Refuse a design that is not blocks of ``A, AB^(1..G), B`` (each AB^g: A with group g's
+    columns from B)."""
+    if x.shape[0] % rows or x.shape[0] < 2 * rows:
+        raise ValueError(f"a pick-freeze design has blocks of {rows} rows (A, one AB per group, B) and at "
+                         f"least two blocks; got {x.shape[0]} rows")
+    blocks = x.reshape(-1, rows, x.shape[1])
+    a, b = blocks[:, 0], blocks[:, -1]
+    for g, group in enumerate(groups):
+        inside = np.zeros(x.shape[1], dtype=bool)
+        inside[list(group)] = True
+        expected = np.where(inside, b, a)
+        if not np.allclose(blocks[:, 1 + g], expected, rtol=1e-12, atol=0.0):
+            raise ValueError(f"row {g + 1} of each block must be A with group {g}'s columns from B "
+                             "(the Saltelli layout of SALib's sample, without second order)")
+
+
+def pick_freeze_sobol(chaos: Chaos, x, y, groups, n_folds: int = 10, n_bootstrap: int = 200, seed: int = 0,
+                      conf_level: float = 0.95) -> dict[str, np.ndarray]:
+    """The model's Sobol' indices on a pick-freeze design, with the chaos as control variate.
+
+    The chaos' own indices (:func:`chaos_sobol`) are those of the polynomial, and miss
+    whatever of the model it does not hold: a small input acting through the kinks of a
+    max over peaks, screened down to its main effect, keeps ST = S1.  Here the model's
+    runs correct them.  The design ``(x, y)`` is the Saltelli layout (SALib's ``sample``
+    without second order): blocks of ``G + 2`` rows ``A, AB^(1..G), B``, ``AB^g`` being
+    ``A`` with group ``g``'s inputs from ``B``.  For any function ``h`` of the inputs
+    (Jansen 1999; Saltelli et al. 2010)
+
+        V ST_g = 1/2 E[(f(A) - f(AB^g))**2],     V S1_g = E[f(B) (f(AB^g) - f(A))],
+
+    and for the chaos ``h`` these expectations are known exactly from its coefficients
+    (the sums of ``c_a**2`` over the terms touching ``g``, and over those in ``g`` only).
+    So each expectation of the model is written as the chaos' exact value plus the sample
+    mean of the difference, model minus chaos, on the design's blocks: a control variate,
+    whose noise is that of the residual ``f - h`` only, and which is unbiased whatever
+    the chaos misses.  The variance ``V`` is corrected the same way, from every run.
+
+    The chaos used on a block must not have seen it (its residuals there would be shrunk
+    by the fit), so the blocks are split into ``n_folds`` folds and each fold's
+    corrections use the chaos' basis refitted by least squares on the other folds
+    (cross-fitting); given those fits each fold's terms are independent of them, so the
+    percentile interval of ``n_bootstrap`` resamples of the blocks is the estimate's.
+
+    Returns arrays per group ``s1, s1_low, s1_high, st, st_low, st_high``, and
+    ``st_chaos`` (the refitted chaoses' own total index, mean over folds) and ``q2``
+    (out-of-fold, on runs each chaos did not see).
+
+    References
+    ----------
+    Jansen, M. J. W. (1999). Analysis of variance designs for model output. Computer
+    Physics Communications 117(1-2), 35-43.  Saltelli, A., et al. (2010). Variance based
+    sensitivity analysis of model output. Computer Physics Communications 181(2),
+    259-270.  Chernozhukov, V., et al. (2018). Double/debiased machine learning for
+    treatment and structural parameters. The Econometrics Journal 21(1), C1-C68
+    (cross-fitting).
+
+    Example
+    -------
+    >>> import openturns as ot
+    >>> rng = np.random.default_rng(0)
+    >>> a, b = rng.uniform(-1, 1, (400, 2)), rng.uniform(-1, 1, (400, 2))
+    >>> x = np.stack([a, np.column_stack([b[:, 0], a[:, 1]]), np.column_stack([a[:, 0], b[:, 1]]), b],
+    ...              axis=1).reshape(-1, 2)
+    >>> f = lambda x: x[:, 0] + x[:, 0] * x[:, 1]     # Var = 1/3 + 1/9: ST = 1, 1/4
+    >>> chaos = fit_chaos(x, f(x), [ot.Uniform(-1, 1)] * 2, degree=1)   # no interaction term
+    >>> np.round(chaos_sobol(chaos, [[0], [1]])[1], 2).tolist()
+    [1.0, 0.0]
+    >>> result = pick_freeze_sobol(chaos, x, f(x), [[0], [1]], seed=1)
+    >>> bool(np.all((result["st_low"] <= [1.0, 0.25]) & ([1.0, 0.25] <= result["st_high"])))
+    True
+    """
+    x, y = _checked(x, y, chaos.bases)
+    groups = [list(g) for g in groups]
+    rows = len(groups) + 2
+    _check_saltelli_layout(x, groups, rows)
+    n_blocks = x.shape[0] // rows
+    n_folds = int(n_folds)
+    if not 2 <= n_folds <= n_blocks:
+        raise ValueError(f"n_folds must lie in 2..{n_blocks} (the blocks), got {n_folds}")
+    matrix = _design_matrix(chaos.multi_indices, chaos.bases, x)
+    active = chaos.multi_indices > 0
+    touches, only = [], []
+    for group in groups:
+        inside = np.zeros(active.shape[1], dtype=bool)
+        inside[group] = True
+        touches.append(active[:, inside].any(axis=1))
+        only.append(touches[-1] & ~active[:, ~inside].any(axis=1))
+    touches, only = np.array(touches), np.array(only)
+    # folds of whole blocks, in a seeded random order
+    fold = np.empty(n_blocks, dtype=np.int64)
+    fold[np.random.default_rng(seed).permutation(n_blocks)] = np.arange(n_blocks) % n_folds
+    h = np.empty_like(y)
+    exact_t = np.empty((n_blocks, len(groups)))
+    exact_s = np.empty((n_blocks, len(groups)))
+    exact_v = np.empty(n_blocks)
+    mean = np.empty(n_blocks)
+    st_chaos = np.zeros(len(groups))
+    run_fold = np.repeat(fold, rows)
+    for k in range(n_folds):
+        train = run_fold != k
+        coefficients = np.linalg.lstsq(matrix[train], y[train], rcond=None)[0]
+        h[~train] = matrix[~train] @ coefficients
+        squares = coefficients**2
+        squares[0] = 0.0
+        blocks = fold == k
+        exact_t[blocks] = touches @ squares
+        exact_s[blocks] = only @ squares
+        exact_v[blocks] = squares.sum()
+        mean[blocks] = coefficients[0]
+        st_chaos += touches @ squares / squares.sum() * blocks.sum() / n_blocks
+    # centred on one constant, so that the squares below do not lose digits
+    centre = float(np.mean(y))
+    f_blocks = (y - centre).reshape(n_blocks, rows)
+    h_blocks = (h - centre).reshape(n_blocks, rows)
+    c0 = mean - centre
+    fa, fab, fb = f_blocks[:, :1], f_blocks[:, 1:-1], f_blocks[:, -1:]
+    ha, hab, hb = h_blocks[:, :1], h_blocks[:, 1:-1], h_blocks[:, -1:]
+    # per block: the total and first-order numerators, and the terms of the variance,
+    # V = E[a] - E[e]**2 with a = V_h + c0**2 + f**2 - h**2 and e = c0 + f - h
+    total = exact_t + 0.5 * ((fa - fab) ** 2 - (ha - hab) ** 2)
+    first = exact_s + (fb - c0[:, None]) * (fab - fa) - (hb - c0[:, None]) * (hab - ha)
+    second_moment = exact_v + c0**2 + np.mean(f_blocks**2 - h_blocks**2, axis=1)
+    first_moment = c0 + np.mean(f_blocks - h_blocks, axis=1)
+
+    def indices(picked):
+        variance = second_moment[picked].mean() - first_moment[picked].mean() ** 2
+        return first[picked].mean(axis=0) / variance, total[picked].mean(axis=0) / variance
+
+    s1, st = indices(np.arange(n_blocks))
+    rng = np.random.default_rng(seed + 1)
+    replicas = [indices(rng.integers(0, n_blocks, n_blocks)) for _ in range(int(n_bootstrap))]
+    tail = 100.0 * (1.0 - conf_level) / 2.0
+    s1_low, s1_high = np.percentile([r[0] for r in replicas], [tail, 100.0 - tail], axis=0)
+    st_low, st_high = np.percentile([r[1] for r in replicas], [tail, 100.0 - tail], axis=0)
+    return {"s1": s1, "s1_low": s1_low, "s1_high": s1_high, "st": st, "st_low": st_low, "st_high": st_high,
+            "st_chaos": st_chaos, "q2": validate(y, h)["q2"]}
 
 
 def validate(y_true, y_predicted) -> dict[str, float]:

@@ -73,6 +73,8 @@ __all__ = ["SURROGATE_COLUMNS", "SURROGATE_SOBOL_COLUMNS", "RARE_EVENT_COLUMNS",
 SURROGATE_COLUMNS = ["metric", "degree", "q_norm", "n_terms", "n_train", "n_test", "loo_q2", "q2", "rmse",
                      "max_abs_error"]
 SURROGATE_SOBOL_COLUMNS = ["error_type", "label", "metric", "s1", "s1_low", "s1_high", "st", "st_low", "st_high",
+                           "s1_corrected", "s1_corrected_low", "s1_corrected_high", "st_corrected",
+                           "st_corrected_low", "st_corrected_high",
                            "salib_s1", "salib_s1_conf", "salib_st", "salib_st_conf", "disagree"]
 RARE_EVENT_COLUMNS = ["metric", "lower_limit", "upper_limit", "beta_form", "n_runs", "n_failed_runs", "n_out_of_spec",
                       "probability", "cov", "probability_low", "probability_high", "out_of_spec_ppm",
@@ -165,7 +167,11 @@ def fit_surrogates(scenario, train_design, train_results, test_design, test_resu
 def surrogate_tables(scenario, chaoses: dict, train_design, train_results, salib_indices: pd.DataFrame) -> pd.DataFrame:
     """The surrogate's S1 and ST per error type and TE metric, with bootstrap intervals, beside
     SALib's (columns :data:`SURROGATE_SOBOL_COLUMNS`); ``disagree`` where the ST intervals do
-    not overlap and the two ST differ by more than 0.01."""
+    not overlap and the two ST differ by more than 0.01.
+
+    ``train_design`` is the Saltelli design the chaoses were fitted on: the ``*_corrected``
+    columns are the model's indices with the chaos as control variate on it
+    (:func:`rvmodel.methods.surrogate.pick_freeze_sobol`), NaN where a run failed (as SALib's)."""
     options = settings(scenario, "surrogate")
     x = _inputs(scenario, train_design)
     groups = _groups(scenario)
@@ -176,6 +182,13 @@ def surrogate_tables(scenario, chaoses: dict, train_design, train_results, salib
         s1, st = pce.chaos_sobol(chaos, groups)
         bands = pce.bootstrap_sobol(chaos, x[ok], y[ok], groups, options["n_bootstrap"], options["seed"],
                                     options["conf_level"])
+        # the model's indices, the chaos as control variate; none where a run failed (as SALib)
+        corrected = dict.fromkeys(["s1", "s1_low", "s1_high", "st", "st_low", "st_high"], np.full(len(groups), np.nan))
+        if ok.all():
+            blocks = len(y) // (len(groups) + 2)
+            corrected = pce.pick_freeze_sobol(chaos, x, y, groups, n_folds=min(10, blocks),
+                                              n_bootstrap=options["n_bootstrap"], seed=options["seed"],
+                                              conf_level=options["conf_level"])
         salib = salib_indices[salib_indices["metric"] == metric.removesuffix("_arcsec")].set_index("error_type")
         for i, type_id in enumerate(scenario.error_types):
             ref = salib.loc[type_id]
@@ -184,7 +197,11 @@ def surrogate_tables(scenario, chaoses: dict, train_design, train_results, salib
             rows.append({"error_type": type_id, "label": ERROR_TYPES[type_id].label,
                          "metric": metric.removesuffix("_arcsec"), "s1": s1[i], "s1_low": bands["s1_low"][i],
                          "s1_high": bands["s1_high"][i], "st": st[i], "st_low": bands["st_low"][i],
-                         "st_high": bands["st_high"][i], "salib_s1": ref["s1"], "salib_s1_conf": ref["s1_conf"],
+                         "st_high": bands["st_high"][i],
+                         "s1_corrected": corrected["s1"][i], "s1_corrected_low": corrected["s1_low"][i],
+                         "s1_corrected_high": corrected["s1_high"][i], "st_corrected": corrected["st"][i],
+                         "st_corrected_low": corrected["st_low"][i], "st_corrected_high": corrected["st_high"][i],
+                         "salib_s1": ref["s1"], "salib_s1_conf": ref["s1_conf"],
                          "salib_st": ref["st"], "salib_st_conf": ref["st_conf"], "disagree": not overlap})
     return pd.DataFrame(rows, columns=SURROGATE_SOBOL_COLUMNS)
 
@@ -438,10 +455,14 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
                 "(`q2`, `max_abs_error` in the metric's unit); `loo_q2` is the leave-one-out Q2 that chose the degree.",
                 "", markdown_table(surrogate_table), ""]
         if surrogate_sobol is not None:
-            shown = surrogate_sobol[["error_type", "metric", "st", "st_low", "st_high", "salib_st", "salib_st_conf",
-                                     "s1", "salib_s1", "disagree"]]
+            shown = surrogate_sobol[["error_type", "metric", "st", "st_low", "st_high", "st_corrected",
+                                     "st_corrected_low", "st_corrected_high", "salib_st", "salib_st_conf", "s1",
+                                     "salib_s1", "disagree"]]
             text += ["Sobol' indices from the chaos coefficients (bootstrap interval `st_low`..`st_high`) beside "
-                     "SALib's (`salib_st` -+ `salib_st_conf`); `disagree` where the intervals do not overlap.", "",
+                     "SALib's (`salib_st` -+ `salib_st_conf`); `disagree` where the intervals do not overlap. "
+                     "`st_corrected` is the model's ST with the chaos as control variate on the same runs: it "
+                     "holds what the chaos misses (the interactions of a type kept to its main effect), and "
+                     "where the chaos' `st` lies outside its interval the chaos misses part of that type.", "",
                      markdown_table(shown), ""]
         sections.append("\n".join(text))
     if rare_event is not None:
