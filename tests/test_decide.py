@@ -71,6 +71,8 @@ def test_allocation_meets_its_target_on_the_surrogate(scenario):
     np.testing.assert_allclose(table["current_width_um"], widths)
     assert np.all((table["scale"] >= 0.25 - 1e-9) & (table["scale"] <= 2.0 + 1e-9))
     assert summary["feasible"] and summary["predicted_yield_smoothed"] >= 0.99 - 1e-4
+    assert summary["converged"] and "optimum found" in summary["message"]
+    assert len(summary["iterations"]) in (1, 2) and all(n > 0 for n in summary["iterations"])
     assert path["relative_cost"].iloc[0] == 1.0 and len(path) >= 2
     assert summary["verified_yield_low"] <= summary["verified_yield"] <= summary["verified_yield_high"]
     sections = decide.report_sections(scenario, surrogate_table, None, None, table, summary)

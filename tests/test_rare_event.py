@@ -159,6 +159,64 @@ def test_allocation_on_a_fixed_sample_within_a_few_per_cent():
     assert linear_probability(result.scales) == pytest.approx(target, rel=0.1)
 
 
+def linear_probability_and_gradient(scales):
+    """P = Phi(-U / sigma), sigma**2 = sum (a_i sigma_i s_i)**2, and dP/ds."""
+    sigma = np.sqrt(np.sum((A * SIGMA * scales) ** 2))
+    z = LIMIT / sigma
+    return norm.sf(z), norm.pdf(z) * z / sigma**2 * (A * SIGMA) ** 2 * scales
+
+
+@pytest.mark.parametrize("target", [2.7e-3, 1e-4])
+def test_allocation_with_the_exact_gradient_converges_to_the_closed_form(target):
+    result = allocate(linear_probability, W, target, bounds=(0.05, 20.0), gradient=linear_probability_and_gradient)
+    assert result.feasible and result.converged and "optimum found" in result.message
+    np.testing.assert_allclose(result.scales, closed_form_scales(target), rtol=0.01)
+    assert result.iterations < 40
+
+
+def test_allocation_on_a_fixed_sample_with_its_gradient():
+    """The workflow's estimator with its exact gradient: converged, the closed form within a few per cent."""
+    z = np.random.default_rng(11).standard_normal((50_000, len(W))) * SIGMA
+
+    def sampled(scales):
+        margins = ((z * scales) @ A - LIMIT)[:, None] / LIMIT
+        return smoothed_probability(margins, 0.01, (z * A / LIMIT)[:, None, :])
+
+    result = allocate(lambda s: sampled(s)[0], W, 2.7e-3, bounds=(0.05, 20.0), gradient=sampled)
+    assert result.converged and sampled(result.scales)[0] == pytest.approx(2.7e-3, rel=1e-3)
+    # an optimum of the sampled problem: Lagrange's condition, w_i / s_i**2 = lambda dP/ds_i
+    multipliers = W / result.scales**2 / sampled(result.scales)[1]
+    assert np.ptp(multipliers) < 0.01 * multipliers.mean()
+    # the optimum is flat: the sample sets the scales to a few per cent, the cost and the
+    # true probability closer
+    closed = closed_form_scales(2.7e-3)
+    assert result.cost == pytest.approx(relative_cost(closed, W), rel=0.01)
+    assert linear_probability(result.scales) == pytest.approx(2.7e-3, rel=0.1)
+    np.testing.assert_allclose(result.scales, closed, rtol=0.1)
+
+
+def test_smoothed_probability_gradient_matches_differences():
+    z = np.random.default_rng(2).standard_normal((2000, 3))
+
+    def margins(theta):   # two limits, so that the larger margin switches between them
+        return np.column_stack([z @ theta - 2.0, z[:, 0] * theta[0] - 1.5]) / 2.0
+
+    theta = np.array([1.0, 0.5, 0.7])
+    gradients = np.stack([z / 2.0, np.column_stack([z[:, 0], 0 * z[:, 0], 0 * z[:, 0]]) / 2.0], axis=1)
+    p, g = smoothed_probability(margins(theta), 0.05, gradients)
+    step = 1e-6
+    numeric = [(smoothed_probability(margins(theta + step * e), 0.05) -
+                smoothed_probability(margins(theta - step * e), 0.05)) / (2 * step) for e in np.eye(3)]
+    np.testing.assert_allclose(g, numeric, rtol=1e-5, atol=1e-9)
+    assert p == smoothed_probability(margins(theta), 0.05)
+
+
+def test_an_optimisation_stopped_early_says_it_did_not_converge():
+    result = allocate(linear_probability, W, 2.7e-3, bounds=(0.05, 20.0), max_iterations=2)
+    assert not result.converged and result.iterations == 2
+    assert result.message.startswith("NOT CONVERGED")
+
+
 def test_infeasible_target_says_so():
     result = allocate(linear_probability, W, 1e-9, bounds=(0.9, 2.0))   # P_f(0.9) = 3.5e-6
     assert not result.feasible and "infeasible" in result.message

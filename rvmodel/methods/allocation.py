@@ -11,7 +11,8 @@ reciprocal cost model), so the cost relative to today's widths is
 :func:`allocate` minimises ``C(s)`` subject to ``P_f(s) <= P_target`` with
 SLSQP on ``log s`` within bounds, ``P_f`` a smooth estimate of the failure
 probability (:func:`smoothed_probability` of a fixed-seed sample, so that the
-optimiser sees a differentiable function).  An infeasible target (``P_f`` at
+optimiser sees a differentiable function, with its exact gradient where the
+margins' derivatives are known).  An infeasible target (``P_f`` at
 the tightest widths still above it) is reported as such, with the best
 probability reached.
 
@@ -60,17 +61,34 @@ def relative_cost(scales, weights) -> float:
     return float(np.sum(weights / scales) / np.sum(weights))
 
 
-def smoothed_probability(margins, bandwidth: float) -> float:
+def smoothed_probability(margins, bandwidth: float, margin_gradients=None):
     """``mean Phi(max_k margin_k / bandwidth)``: the fraction of a sample failing any limit
     (margin > 0), each indicator smoothed over ``bandwidth`` so that it moves continuously
     with the widths.  ``bandwidth -> 0`` gives the plain fraction.
 
+    With ``margin_gradients`` (n, k, p), the derivatives of each margin in ``p`` parameters,
+    returns ``(probability, gradient)``, the gradient (p,) exact for the smoothed estimate:
+    ``mean phi(m / b) / b * dm/dtheta``, ``m`` the largest margin of each unit.
+
     >>> smoothed_probability(np.array([[-1.0], [1.0]]), 1e-6)
     0.5
+    >>> p, g = smoothed_probability(np.array([[0.0]]), 1.0, np.array([[[2.0]]]))
+    >>> round(p, 3), np.round(g, 4).tolist()           # phi(0) = 0.3989
+    (0.5, [0.7979])
     """
     margins = np.asarray(margins, dtype=float)
-    worst = margins.max(axis=1) if margins.ndim == 2 else margins
-    return float(np.mean(norm.cdf(worst / bandwidth)))
+    if margins.ndim == 1:
+        margins = margins[:, None]
+    worst = margins.max(axis=1)
+    probability = float(np.mean(norm.cdf(worst / bandwidth)))
+    if margin_gradients is None:
+        return probability
+    margin_gradients = np.asarray(margin_gradients, dtype=float)
+    if margin_gradients.ndim != 3 or margin_gradients.shape[:2] != margins.shape:
+        raise ValueError(f"margin_gradients must have shape {margins.shape} + (p,), got {margin_gradients.shape}")
+    # the gradient of the largest margin of each unit (the max is smooth almost everywhere)
+    active = margin_gradients[np.arange(margins.shape[0]), margins.argmax(axis=1)]
+    return probability, (norm.pdf(worst / bandwidth) / bandwidth) @ active / margins.shape[0]
 
 
 @dataclass
@@ -79,7 +97,9 @@ class AllocationResult:
 
     ``scales`` the allocated scale factors; ``cost`` their :func:`relative_cost`;
     ``probability`` the failure probability there; ``feasible`` whether it meets the
-    target; ``message`` what happened; ``path`` the optimiser's iterates, rows
+    target; ``converged`` whether the optimiser met its stopping test (a feasible answer
+    that did not converge is a feasible point, not the least cost); ``iterations`` the
+    optimiser's; ``message`` what happened; ``path`` the optimiser's iterates, rows
     ``(cost, probability, *scales)``, starting with the current widths."""
 
     scales: np.ndarray
@@ -88,11 +108,19 @@ class AllocationResult:
     feasible: bool
     message: str
     path: np.ndarray = field(repr=False, default_factory=lambda: np.empty((0, 0)))
+    converged: bool = False
+    iterations: int = 0
 
 
 def allocate(failure_probability, weights, target_probability: float, bounds=(0.25, 2.0),
-             start=None, max_iterations: int = 100) -> AllocationResult:
+             start=None, max_iterations: int = 100, gradient=None) -> AllocationResult:
     """Least-cost scale factors with ``failure_probability(s) <= target_probability``.
+
+    SLSQP on ``t = log s`` (the cost is convex in t, and a factor of two is the same step
+    at any width), the constraint written in decades of probability,
+    ``log10 P_target - log10 P_f(s) >= 0``, so that objective and constraint are both of
+    order one near the answer.  With ``gradient`` both have exact derivatives; without it
+    SLSQP differences ``failure_probability`` (k + 1 calls per step).
 
     Parameters
     ----------
@@ -107,8 +135,13 @@ def allocate(failure_probability, weights, target_probability: float, bounds=(0.
         The range of every scale factor.
     start : array_like, optional
         Starting scales (default: 1, today's widths, clipped to the bounds).
+    max_iterations : int
+        SLSQP's; an optimisation stopped there is reported as not converged.
+    gradient : callable, optional
+        ``s (k,) -> (P_f, dP_f/ds (k,))``, the probability and its gradient at once.
 
-    Reference: Chase et al. (1990); Spotts (1973).
+    Reference: Chase et al. (1990); Spotts (1973); Kraft, D. (1988). A software package
+    for sequential quadratic programming. DFVLR-FB 88-28 (SLSQP).
     """
     weights = np.asarray(weights, dtype=float)
     low, high = float(bounds[0]), float(bounds[1])
@@ -117,36 +150,64 @@ def allocate(failure_probability, weights, target_probability: float, bounds=(0.
     if not 0 < target_probability < 1:
         raise ValueError(f"target_probability must lie in (0, 1), got {target_probability!r}")
     start = np.clip(np.ones_like(weights) if start is None else np.asarray(start, dtype=float), low, high)
-    log_target = np.log(target_probability)
+    log_target = np.log10(target_probability)
     path = []
+    last = {}
+
+    def evaluate(t):
+        """P_f and, with ``gradient``, dP_f/dt at t (the last point kept: SLSQP asks twice)."""
+        key = np.asarray(t, dtype=float).tobytes()
+        if last.get("key") != key:
+            scales = np.exp(t)
+            if gradient is None:
+                last.update(key=key, p=float(failure_probability(scales)), dp=None)
+            else:
+                p, dp_ds = gradient(scales)
+                last.update(key=key, p=float(p), dp=np.asarray(dp_ds, dtype=float) * scales)
+        return last["p"], last["dp"]
 
     def record(t):
-        scales = np.exp(t)
-        path.append([relative_cost(scales, weights), float(failure_probability(scales)), *scales])
+        path.append([relative_cost(np.exp(t), weights), evaluate(t)[0], *np.exp(t)])
 
     def margin(t):   # >= 0 where the target is met, in decades of probability
-        return (log_target - np.log(max(float(failure_probability(np.exp(t))), 1e-300))) / np.log(10.0)
+        return log_target - np.log10(max(evaluate(t)[0], 1e-300))
+
+    def margin_gradient(t):
+        p, dp = evaluate(t)
+        return -dp / (max(p, 1e-300) * np.log(10.0))
 
     record(np.log(start))
     tightest = np.full_like(weights, low)
-    p_tightest = float(failure_probability(tightest))
+    p_tightest = evaluate(np.log(tightest))[0]
     if p_tightest > target_probability:
         record(np.log(tightest))
         return AllocationResult(tightest, relative_cost(tightest, weights), p_tightest, False,
                                 f"infeasible: even every tolerance at {low:g} x its width fails "
                                 f"{p_tightest:.3g} > {target_probability:.3g}; best yield {1 - p_tightest:.6g}",
-                                np.array(path))
+                                np.array(path), converged=True)
+    constraint = {"type": "ineq", "fun": margin}
+    if gradient is not None:
+        constraint["jac"] = margin_gradient
     solution = optimize.minimize(
         lambda t: relative_cost(np.exp(t), weights), np.log(start),
         jac=lambda t: -weights * np.exp(-t) / weights.sum(), method="SLSQP",
         bounds=[(np.log(low), np.log(high))] * weights.size,
-        constraints=[{"type": "ineq", "fun": margin}], callback=record,
+        constraints=[constraint], callback=record,
         options={"maxiter": int(max_iterations), "ftol": 1e-9, "eps": 1e-4})
     scales = np.exp(solution.x)
-    probability = float(failure_probability(scales))
+    probability = evaluate(solution.x)[0]
     feasible = probability <= target_probability * (1 + 1e-3)
-    if not feasible:   # fall back on the tightest, which is feasible
+    converged = bool(solution.success and feasible)
+    iterations = int(solution.nit)
+    if converged:
+        message = f"optimum found: SLSQP converged in {iterations} iterations"
+    elif feasible:
+        message = (f"NOT CONVERGED: SLSQP stopped after {iterations} iterations ({solution.message}); "
+                   "the widths meet the target but are not shown to be the least cost")
+    else:   # fall back on the tightest, which is feasible
         scales, probability = tightest, p_tightest
+        message = (f"NOT CONVERGED: SLSQP stopped after {iterations} iterations ({solution.message}) at an "
+                   f"infeasible point; the answer is every tolerance at {low:g} x its width")
     record(np.log(scales))
-    message = "optimum found" if solution.success and feasible else f"SLSQP: {solution.message}"
-    return AllocationResult(scales, relative_cost(scales, weights), probability, True, message, np.array(path))
+    return AllocationResult(scales, relative_cost(scales, weights), probability, True, message, np.array(path),
+                            converged=converged, iterations=iterations)

@@ -68,8 +68,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Chaos", "chaos_sobol", "bootstrap_sobol", "evaluate_chaos", "fit_chaos", "pick_freeze_sobol", "select_chaos",
-           "univariate_bases", "validate"]
+__all__ = ["Chaos", "chaos_gradient", "chaos_sobol", "bootstrap_sobol", "evaluate_chaos", "fit_chaos",
+           "pick_freeze_sobol", "select_chaos", "univariate_bases", "validate"]
 
 
 @dataclass(frozen=True)
@@ -273,6 +273,44 @@ def evaluate_chaos(chaos: Chaos, x) -> np.ndarray:
     blocks = [x[start:start + rows] for start in range(0, x.shape[0], rows)] or [x]
     return np.concatenate([_design_matrix(chaos.multi_indices, chaos.bases, block) @ chaos.coefficients
                            for block in blocks])
+
+
+def chaos_gradient(chaos: Chaos, x) -> np.ndarray:
+    """The surrogate's partial derivatives at the rows of ``x`` (n, d): shape (n, d).
+
+    ``d/dx_i Psi_a = psi'_(a_i)(x_i) prod_(j != i) psi_(a_j)(x_j)``, over the terms in which
+    ``x_i`` appears; the derivative of each orthonormal polynomial from its monomial
+    coefficients.
+
+    >>> import openturns as ot
+    >>> x = np.random.default_rng(0).uniform(-1, 1, size=(30, 2))
+    >>> chaos = fit_chaos(x, x[:, 0] ** 2 * x[:, 1], [ot.Uniform(-1, 1)] * 2, degree=3)
+    >>> np.round(chaos_gradient(chaos, np.array([[0.5, 2.0]])), 6).tolist()   # (2 x0 x1, x0**2)
+    [[2.0, 0.25]]
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    indices = chaos.multi_indices
+    if x.ndim != 2 or x.shape[1] != indices.shape[1]:
+        raise ValueError(f"x must have shape (n, {indices.shape[1]}), got {x.shape}")
+    gradient = np.zeros(x.shape)
+    rows = max(1, 2**18 // indices.shape[0])
+    for start in range(0, x.shape[0], rows):
+        block = x[start:start + rows]
+        # psi_k(x_i) and psi_k'(x_i) per input, k = 0..degree
+        values = [np.polynomial.polynomial.polyval(block[:, i], table.T).T for i, table in enumerate(chaos.bases)]
+        slopes = [np.polynomial.polynomial.polyval(block[:, i], np.polynomial.polynomial.polyder(table, axis=1).T).T
+                  if table.shape[1] > 1 else np.zeros((block.shape[0], 1)) for i, table in enumerate(chaos.bases)]
+        for i in range(indices.shape[1]):
+            terms = np.flatnonzero(indices[:, i])
+            if not terms.size:
+                continue
+            product = slopes[i][:, indices[terms, i]]
+            for j in range(indices.shape[1]):
+                used = indices[terms, j]
+                if j != i and used.any():
+                    product = product * values[j][:, used]
+            gradient[start:start + rows, i] = product @ chaos.coefficients[terms]
+    return gradient
 
 
 def chaos_sobol(chaos: Chaos, groups) -> tuple[np.ndarray, np.ndarray]:

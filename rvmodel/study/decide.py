@@ -206,20 +206,30 @@ def surrogate_tables(scenario, chaoses: dict, train_design, train_results, salib
     return pd.DataFrame(rows, columns=SURROGATE_SOBOL_COLUMNS)
 
 
-def limit_margins(limits, values: dict) -> np.ndarray:
+def limit_margins(limits, values: dict, derivatives: dict | None = None):
     """Margins (n, k) by which each value exceeds each limit, relative to the limit:
     ``(m - U) / |U|`` above an upper limit, ``(L - m) / |L|`` below a lower one (the larger if
-    both); positive where the limit fails.  ``values`` maps metric column to an array."""
-    columns = []
+    both); positive where the limit fails.  ``values`` maps metric column to an array.
+
+    With ``derivatives`` (metric column to an (n, p) array of the value's derivatives in p
+    parameters), returns ``(margins, gradients)``, the gradients (n, k, p) of the margins."""
+    columns, gradients = [], []
     for limit in limits.values():
         m = np.asarray(values[limit.metric], dtype=float)
+        dm = None if derivatives is None else np.asarray(derivatives[limit.metric], dtype=float)
         sides = []
         if limit.upper is not None:
-            sides.append((m - limit.upper) / (abs(limit.upper) or 1.0))
+            sides.append(((m - limit.upper) / (abs(limit.upper) or 1.0), 1.0 / (abs(limit.upper) or 1.0)))
         if limit.lower is not None:
-            sides.append((limit.lower - m) / (abs(limit.lower) or 1.0))
-        columns.append(np.max(sides, axis=0))
-    return np.column_stack(columns)
+            sides.append(((limit.lower - m) / (abs(limit.lower) or 1.0), -1.0 / (abs(limit.lower) or 1.0)))
+        margins = np.array([margin for margin, _ in sides])
+        columns.append(margins.max(axis=0))
+        if dm is not None:
+            factor = np.array([f for _, f in sides])[margins.argmax(axis=0)]
+            gradients.append(factor[:, None] * dm)
+    if derivatives is None:
+        return np.column_stack(columns)
+    return np.column_stack(columns), np.stack(gradients, axis=1)
 
 
 def _surrogate_margins(chaoses, limits, x) -> np.ndarray:
@@ -400,6 +410,20 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
         margins = _surrogate_margins(chaoses, limits, _scaled(base, columns, scales))
         return smoothed_probability(margins, bandwidth) if smooth else float(np.mean(margins.max(axis=1) > 0))
 
+    def predicted_with_gradient(scales):
+        """The smoothed probability and its exact gradient in the scales: a unit's value
+        x_c s_i moves with s_i at the rate x_c, times the chaos' slope there."""
+        x = _scaled(base, columns, scales)
+        values, derivatives = {}, {}
+        for limit in limits.values():
+            chaos = chaoses[limit.metric]
+            values[limit.metric] = pce.evaluate_chaos(chaos, x)
+            slope = pce.chaos_gradient(chaos, x)
+            derivatives[limit.metric] = np.column_stack([(slope[:, cols] * base[:, cols]).sum(axis=1)
+                                                         for cols in columns])
+        margins, gradients = limit_margins(limits, values, derivatives)
+        return smoothed_probability(margins, bandwidth, gradients)
+
     weights = np.array([options["cost_weights"][t] for t in scenario.error_types])
     target = options["target_failure_probability"]
     bounds = (options["min_scale"], options["max_scale"])
@@ -408,27 +432,30 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
         return _sampled_yield(scaled_scenario(scenario, scales), chaoses, limits, options["n_verify"], seed, n_jobs,
                               0.95)
 
-    result = allocate(predicted, weights, target, bounds=bounds)
+    result = allocate(predicted, weights, target, bounds=bounds, gradient=predicted_with_gradient)
     points, verified, low, high, n_failed = verify(result.scales, options["seed"] + 2)
-    surrogate_target, paths = target, [result.path]
+    surrogate_target, optimisations = target, [result]
     if result.feasible and low[-1] > target and verified.probability[-1] > 0:
         # the surrogate is optimistic in the tail at the answer, beyond the verification's
         # interval: aim the surrogate lower by the ratio seen there and verify again, once
         surrogate_target = target * min(1.0, max(0.05, result.probability / verified.probability[-1]))
-        result = allocate(predicted, weights, surrogate_target, bounds=bounds, start=result.scales)
+        result = allocate(predicted, weights, surrogate_target, bounds=bounds, start=result.scales,
+                          gradient=predicted_with_gradient)
         points, verified, low, high, n_failed = verify(result.scales, options["seed"] + 3)
-        paths.append(result.path[1:])
-    result.path = np.vstack(paths)
+        optimisations.append(result)
+    path = np.vstack([optimisations[0].path] + [o.path[1:] for o in optimisations[1:]])
     widths = np.array(current_widths_um(scenario))
     table = pd.DataFrame({"error_type": list(scenario.error_types),
                           "label": [ERROR_TYPES[t].label for t in scenario.error_types],
                           "current_width_um": widths, "allocated_width_um": widths * result.scales,
                           "scale": result.scales, "cost_weight": weights}, columns=ALLOCATION_COLUMNS)
-    path = pd.DataFrame({"iteration": np.arange(len(result.path), dtype=np.int64),
-                         "relative_cost": result.path[:, 0], "predicted_yield_pct": 100 * (1 - result.path[:, 1])},
+    path = pd.DataFrame({"iteration": np.arange(len(path), dtype=np.int64),
+                         "relative_cost": path[:, 0], "predicted_yield_pct": 100 * (1 - path[:, 1])},
                         columns=ALLOCATION_PATH_COLUMNS)
     summary = {"target_yield": 1 - target, "surrogate_target_yield": 1 - surrogate_target,
                "feasible": bool(result.feasible), "message": result.message,
+               # the answer's optimisation met SLSQP's stopping test; iterations of each optimisation
+               "converged": bool(result.converged), "iterations": [int(o.iterations) for o in optimisations],
                "relative_cost": result.cost, "predicted_yield": 1 - predicted(result.scales, smooth=False),
                "predicted_yield_smoothed": 1 - result.probability,
                "verified_yield": float(1 - verified.probability[-1]), "verified_yield_low": float(1 - high[-1]),
@@ -488,5 +515,9 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
             f"model {a['verified_yield']:.6g} [{a['verified_yield_low']:.6g}, {a['verified_yield_high']:.6g}] "
             f"(CoV {'-' if a['verified_cov'] is None else format(a['verified_cov'], '.2g')}, "
             f"{a['verified_runs']} runs): {verdict}.", "",
+            *([] if a.get("converged", True) else [
+                f"**The optimiser did not converge** (iterations {a['iterations']}): these widths meet the "
+                "target on the surrogate but are not shown to be the least cost. Read them as a feasible "
+                "point, not an allocation.", ""]),
             markdown_table(allocation), ""]))
     return sections
