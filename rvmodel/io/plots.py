@@ -275,7 +275,7 @@ def plot_surrogate_sobol(surrogate_sobol: pd.DataFrame, path) -> Path:
             corrected_error = np.vstack([table["st_corrected"] - table["st_corrected_low"],
                                          table["st_corrected_high"] - table["st_corrected"]]).clip(min=0)
             axis.errorbar(table["st_corrected"], np.arange(len(table)) + 0.2, xerr=corrected_error, fmt="D", ms=4,
-                          color="black", capsize=2, label="ST, chaos corrected by the runs")
+                          color="tab:red", capsize=2, label="ST, chaos corrected by the runs")
     axes[0].legend(fontsize=8, loc="lower right")
     figure.suptitle("Surrogate against SALib (bars: intervals)", fontsize=10)
     return _save(figure, path)
