@@ -11,7 +11,8 @@ per scenario by :func:`DESIGN_SCHEMA`.
 Example
 -------
 >>> from rvmodel.io.tables import check_unit_suffixes
->>> check_unit_suffixes(SOBOL_SCHEMA, unitless=UNITLESS["sobol"])["st_conf"] is None
+>>> from rvmodel.io import schemas
+>>> check_unit_suffixes(SOBOL_SCHEMA, unitless=schemas.UNITLESS["sobol"])["st_conf"] is None
 True
 """
 
@@ -20,8 +21,6 @@ from __future__ import annotations
 import pyarrow as pa
 
 from rvmodel.io.tables import write_table
-from rvmodel.study.decide import (ALLOCATION_COLUMNS, ALLOCATION_PATH_COLUMNS, RARE_EVENT_COLUMNS, SURROGATE_COLUMNS,
-                     SURROGATE_SOBOL_COLUMNS)
 from rvmodel.study.design import design_inputs
 from rvmodel.study.globalsa import CONVERGENCE_COLUMNS, INDEX_COLUMNS, LINEAR_VS_SOBOL_COLUMNS
 from rvmodel.study.local import local_columns
@@ -86,21 +85,6 @@ LIMIT_YIELD_SCHEMA = _schema(LIMIT_YIELD_COLUMNS, {c: _F for c in LIMIT_YIELD_CO
 ACCEPTANCE_SUMMARY_SCHEMA = _schema(ACCEPTANCE_SUMMARY_COLUMNS, {c: _F for c in ACCEPTANCE_SUMMARY_COLUMNS}
                                     | {"metric": _S, "n_samples": _I, "n_failed_runs": _I})
 
-# the decision analyses (rvmodel.study.decide)
-SURROGATE_SCHEMA = _schema(SURROGATE_COLUMNS, {"metric": _S, "degree": _I, "n_terms": _I, "n_train": _I, "n_test": _I}
-                           | {c: _F for c in ("q_norm", "loo_q2", "q2", "rmse", "max_abs_error")})
-SURROGATE_SOBOL_SCHEMA = _schema(SURROGATE_SOBOL_COLUMNS, {"error_type": _S, "label": _S, "metric": _S, "disagree": _B}
-                                 | {c: _F for c in SURROGATE_SOBOL_COLUMNS[3:-1]})
-RARE_EVENT_SCHEMA = _schema(RARE_EVENT_COLUMNS, {"metric": _S, "consistent": _B}
-                            | {c: _I for c in ("n_runs", "n_failed_runs", "n_out_of_spec", "crude_n_runs")}
-                            | {c: _F for c in RARE_EVENT_COLUMNS if c not in ("metric", "consistent", "n_runs",
-                                                                          "n_failed_runs", "n_out_of_spec",
-                                                                          "crude_n_runs")})
-ALLOCATION_SCHEMA = _schema(ALLOCATION_COLUMNS, {"error_type": _S, "label": _S}
-                            | {c: _F for c in ALLOCATION_COLUMNS[2:]})
-ALLOCATION_PATH_SCHEMA = _schema(ALLOCATION_PATH_COLUMNS, {"iteration": _I, "relative_cost": _F,
-                                                           "predicted_yield_pct": _F})
-
 # the source study under each of its open readings (rvmodel.study.readings); the source
 # states a sensitivity for some error types only: null elsewhere
 READINGS_SCHEMA = pa.schema(
@@ -111,21 +95,6 @@ READINGS_SCHEMA = pa.schema(
 CLOSEST_READINGS_SCHEMA = _schema(CLOSEST_COLUMNS, {c: _S for c in CLOSEST_COLUMNS[:6] if c != "source_stated_per_um"}
                                   | {c: _F for c in ("source_stated_per_um", "value_per_um", "relative_difference",
                                                      "default_reading_value_per_um")})
-
-#: Float columns that are dimensionless by design, per table (for rvmodel.io.tables.check_unit_suffixes).
-UNITLESS = {"design": [], "results": [], "local": [], "sobol": ["s1", "s1_conf", "st", "st_conf"],
-            "convergence": ["s1", "s1_conf", "st", "st_conf"], "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"],
-            "readings": [], "closest_readings": ["relative_difference"],
-            # limits in the unit the metric column's name ends in
-            "limit_yield": ["lower_limit", "upper_limit", "cpk", "cpk_low", "cpk_high"],
-            "acceptance_summary": ACCEPTANCE_SUMMARY_COLUMNS[3:],
-            # errors in the unit the metric column's name ends in
-            "surrogate": ["q_norm", "loo_q2", "q2", "rmse", "max_abs_error"],
-            "surrogate_sobol": SURROGATE_SOBOL_COLUMNS[3:-1],
-            "rare_event": ["lower_limit", "upper_limit", "beta_form", "probability", "cov", "probability_low",
-                           "probability_high", "cpk_equivalent", "cpk_equivalent_low", "cpk_equivalent_high"],
-            "allocation": ["scale", "cost_weight"], "allocation_path": ["relative_cost"]}
-
 
 def table_metadata(scenario, kind: str | None = None) -> dict:
     """Provenance of a table: scenario hash, the seed and n_base relevant to ``kind``
@@ -139,3 +108,54 @@ def table_metadata(scenario, kind: str | None = None) -> dict:
 def write_analysis_table(df, path, schema: pa.Schema, scenario, kind: str | None = None):
     """Write an analysis table with its schema and :func:`table_metadata`."""
     return write_table(df, path, schema, table_metadata(scenario, kind))
+
+
+# The decision analyses' schemas (rvmodel.study.decide) and UNITLESS, which names their
+# columns, are built on first use: decide imports scipy.stats and the rare-event and
+# allocation methods, most of a second that every other workflow job would pay at start.
+_LAZY = ("SURROGATE_SCHEMA", "SURROGATE_SOBOL_SCHEMA", "RARE_EVENT_SCHEMA", "ALLOCATION_SCHEMA",
+         "ALLOCATION_PATH_SCHEMA", "UNITLESS")
+
+
+def _decision_schemas() -> dict:
+    from rvmodel.study.decide import (ALLOCATION_COLUMNS, ALLOCATION_PATH_COLUMNS, RARE_EVENT_COLUMNS,
+                                      SURROGATE_COLUMNS, SURROGATE_SOBOL_COLUMNS)
+
+    SURROGATE_SCHEMA = _schema(SURROGATE_COLUMNS, {"metric": _S, "degree": _I, "n_terms": _I, "n_train": _I,
+                                                   "n_test": _I}
+                               | {c: _F for c in ("q_norm", "loo_q2", "q2", "rmse", "max_abs_error")})
+    SURROGATE_SOBOL_SCHEMA = _schema(SURROGATE_SOBOL_COLUMNS, {"error_type": _S, "label": _S, "metric": _S,
+                                                             "disagree": _B}
+                                     | {c: _F for c in SURROGATE_SOBOL_COLUMNS[3:-1]})
+    RARE_EVENT_SCHEMA = _schema(RARE_EVENT_COLUMNS, {"metric": _S, "consistent": _B}
+                                | {c: _I for c in ("n_runs", "n_failed_runs", "n_out_of_spec", "crude_n_runs")}
+                                | {c: _F for c in RARE_EVENT_COLUMNS if c not in ("metric", "consistent", "n_runs",
+                                                                              "n_failed_runs", "n_out_of_spec",
+                                                                              "crude_n_runs")})
+    ALLOCATION_SCHEMA = _schema(ALLOCATION_COLUMNS, {"error_type": _S, "label": _S}
+                                | {c: _F for c in ALLOCATION_COLUMNS[2:]})
+    ALLOCATION_PATH_SCHEMA = _schema(ALLOCATION_PATH_COLUMNS, {"iteration": _I, "relative_cost": _F,
+                                                               "predicted_yield_pct": _F})
+    #: Float columns that are dimensionless by design, per table (for rvmodel.io.tables.check_unit_suffixes).
+    UNITLESS = {"design": [], "results": [], "local": [], "sobol": ["s1", "s1_conf", "st", "st_conf"],
+                "convergence": ["s1", "s1_conf", "st", "st_conf"], "linear_vs_sobol": ["st"], "monte_carlo": ["cpk"],
+                "readings": [], "closest_readings": ["relative_difference"],
+                # limits in the unit the metric column's name ends in
+                "limit_yield": ["lower_limit", "upper_limit", "cpk", "cpk_low", "cpk_high"],
+                "acceptance_summary": ACCEPTANCE_SUMMARY_COLUMNS[3:],
+                # errors in the unit the metric column's name ends in
+                "surrogate": ["q_norm", "loo_q2", "q2", "rmse", "max_abs_error"],
+                "surrogate_sobol": SURROGATE_SOBOL_COLUMNS[3:-1],
+                "rare_event": ["lower_limit", "upper_limit", "beta_form", "probability", "cov", "probability_low",
+                               "probability_high", "cpk_equivalent", "cpk_equivalent_low", "cpk_equivalent_high"],
+                "allocation": ["scale", "cost_weight"], "allocation_path": ["relative_cost"]}
+    return {"SURROGATE_SCHEMA": SURROGATE_SCHEMA, "SURROGATE_SOBOL_SCHEMA": SURROGATE_SOBOL_SCHEMA,
+            "RARE_EVENT_SCHEMA": RARE_EVENT_SCHEMA, "ALLOCATION_SCHEMA": ALLOCATION_SCHEMA,
+            "ALLOCATION_PATH_SCHEMA": ALLOCATION_PATH_SCHEMA, "UNITLESS": UNITLESS}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        globals().update(_decision_schemas())
+        return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

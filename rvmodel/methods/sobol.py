@@ -36,8 +36,6 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
-from SALib.analyze import sobol as _salib_analyze
-from SALib.sample import sobol as _salib_sample
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -170,6 +168,8 @@ def sample(problem: Mapping, n_base: int, seed: int, second_order: bool = False)
     problem = _validated_problem(problem)
     _check_power_of_two(n_base, "n_base")
     seed = _checked_seed(seed)
+    from SALib.sample import sobol as _salib_sample  # here: SALib imports scipy.stats, most of a second
+
     # SALib's scale_samples marks the problem dict as scaled: work on a copy.
     return _salib_sample.sample(
         copy.deepcopy(problem),
@@ -232,6 +232,8 @@ def analyze(
     if not 0.0 < conf_level < 1.0:
         raise ValueError(f"conf_level must lie strictly between 0 and 1, got {conf_level!r}")
     seed = _checked_seed(seed)
+
+    from SALib.analyze import sobol as _salib_analyze  # here, as in sample()
 
     # SALib only seeds when `seed` is truthy (seed=0 would fall back to the
     # global NumPy state), so hand it a Generator, which is always truthy.

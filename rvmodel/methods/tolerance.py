@@ -33,7 +33,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.stats import beta, norm
+
+# scipy.stats is imported in the functions that use it: it costs most of a second, and
+# every workflow job imports this module (for the tables' columns), most of them without calling it.
 
 __all__ = ["LimitYield", "ToleranceSummary", "binomial_interval", "cpk_interval", "limit_yield", "rss_stack",
            "tolerance_summary", "worst_case_stack"]
@@ -143,6 +145,7 @@ def tolerance_summary(samples, usl: float) -> ToleranceSummary:
     yield_fraction = float(np.count_nonzero(samples <= usl)) / samples.size
 
     if std > 0.0:
+        from scipy.stats import norm
         ppm_normal = 1e6 * float(norm.sf(usl, loc=mean, scale=std))
         cpk = (usl - mean) / (3.0 * std)
     else:
@@ -286,6 +289,7 @@ def binomial_interval(n_success: int, n: int, conf_level: float = 0.95) -> tuple
         raise ValueError(f"expected 0 <= n_success <= n and n >= 1, got {n_success}, {n}")
     if not 0.0 < conf_level < 1.0:
         raise ValueError(f"conf_level must lie strictly between 0 and 1, got {conf_level!r}")
+    from scipy.stats import beta
     alpha = 1.0 - conf_level
     low = 0.0 if n_success == 0 else float(beta.ppf(alpha / 2, n_success, n - n_success + 1))
     high = 1.0 if n_success == n else float(beta.ppf(1 - alpha / 2, n_success + 1, n - n_success))
@@ -305,6 +309,7 @@ def cpk_interval(cpk: float, n: int, conf_level: float = 0.95) -> tuple[float, f
     """
     if not np.isfinite(cpk):
         return float(cpk), float(cpk)
+    from scipy.stats import norm
     z = float(norm.ppf(0.5 + conf_level / 2))
     half = z * np.sqrt(1.0 / (9.0 * n) + cpk**2 / (2.0 * (n - 1)))
     return float(cpk - half), float(cpk + half)
