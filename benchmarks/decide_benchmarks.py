@@ -112,9 +112,12 @@ def bench_sobol(jobs):
     sobol["inside_corrected"] = (sobol["st_corrected"] >= low) & (sobol["st_corrected"] <= high)
     sobol["covers"] = (sobol["st_corrected_low"] <= sobol["salib_st"]) & (sobol["salib_st"] <= sobol["st_corrected_high"])
     sobol["overlap_corrected"] = (sobol["st_corrected_low"] <= high) & (low <= sobol["st_corrected_high"])
+    # the reading docs/analyses.md gives: the chaos' ST, the corrected one where the chaos screened the type
+    read = sobol["st_corrected"].where(sobol["screened"], sobol["st"])
+    sobol["inside_read"] = (read >= low) & (read <= high)
     print(sobol[["error_type", "metric", "s1", "st", "st_low", "st_high", "st_corrected", "st_corrected_low",
-                 "st_corrected_high", "salib_s1", "salib_st", "salib_st_conf", "inside", "inside_corrected",
-                 "covers"]].to_string(index=False))
+                 "st_corrected_high", "salib_s1", "salib_st", "salib_st_conf", "screened", "inside",
+                 "inside_corrected", "covers"]].to_string(index=False))
     for metric, chaos in chaoses.items():
         if metric in ("te_max_abs_arcsec", "te_p2p_arcsec"):
             interacting = (chaos.multi_indices > 0).sum(axis=1) > 1
@@ -129,6 +132,7 @@ def bench_sobol(jobs):
           f"{len(test)} to validate), {len(saltelli)} for SALib")
     for column, what in (("inside", "chaos' ST inside SALib's interval"),
                          ("inside_corrected", "corrected ST inside SALib's interval"),
+                         ("inside_read", "chaos' ST (corrected where screened) inside SALib's interval"),
                          ("covers", "corrected interval covering SALib's ST"),
                          ("overlap_corrected", "corrected interval overlapping SALib's")):
         print(f"{what}: {int(sobol[column].sum())} of {len(sobol)} (not: {names(~sobol[column])})")

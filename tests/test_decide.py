@@ -46,6 +46,10 @@ def test_surrogate_tables(scenario, runs):
     # corrected by the Saltelli runs the chaos was fitted on: every type, with its interval
     corrected = sobol[["st_corrected_low", "st_corrected", "st_corrected_high"]].to_numpy()
     assert np.all(np.isfinite(corrected)) and np.all(np.diff(corrected, axis=1) >= -1e-12)
+    # a type kept to its main effect has ST = S1 in the chaos
+    screened = sobol["screened"].to_numpy(dtype=bool)
+    np.testing.assert_allclose(sobol.loc[screened, "st"], sobol.loc[screened, "s1"], rtol=1e-12)
+    assert np.all(sobol.loc[~screened, "st"] > sobol.loc[~screened, "s1"])
     for name in ("surrogate", "surrogate_sobol", "rare_event", "allocation", "allocation_path"):
         check_unit_suffixes(getattr(schemas, name.upper() + "_SCHEMA"), schemas.UNITLESS[name])
 

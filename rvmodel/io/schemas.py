@@ -125,8 +125,8 @@ def _decision_schemas() -> dict:
                                                    "n_test": _I}
                                | {c: _F for c in ("q_norm", "loo_q2", "q2", "rmse", "max_abs_error")})
     SURROGATE_SOBOL_SCHEMA = _schema(SURROGATE_SOBOL_COLUMNS, {"error_type": _S, "label": _S, "metric": _S,
-                                                             "disagree": _B}
-                                     | {c: _F for c in SURROGATE_SOBOL_COLUMNS[3:-1]})
+                                                             "screened": _B, "disagree": _B}
+                                     | {c: _F for c in SURROGATE_SOBOL_COLUMNS[3:-2]})
     RARE_EVENT_SCHEMA = _schema(RARE_EVENT_COLUMNS, {"metric": _S, "consistent": _B}
                                 | {c: _I for c in ("n_runs", "n_failed_runs", "n_out_of_spec", "crude_n_runs")}
                                 | {c: _F for c in RARE_EVENT_COLUMNS if c not in ("metric", "consistent", "n_runs",
@@ -145,7 +145,7 @@ def _decision_schemas() -> dict:
                 "acceptance_summary": ACCEPTANCE_SUMMARY_COLUMNS[3:],
                 # errors in the unit the metric column's name ends in
                 "surrogate": ["q_norm", "loo_q2", "q2", "rmse", "max_abs_error"],
-                "surrogate_sobol": SURROGATE_SOBOL_COLUMNS[3:-1],
+                "surrogate_sobol": SURROGATE_SOBOL_COLUMNS[3:-2],
                 "rare_event": ["lower_limit", "upper_limit", "beta_form", "probability", "cov", "probability_low",
                                "probability_high", "cpk_equivalent", "cpk_equivalent_low", "cpk_equivalent_high"],
                 "allocation": ["scale", "cost_weight"], "allocation_path": ["relative_cost"]}

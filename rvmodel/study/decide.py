@@ -75,7 +75,7 @@ SURROGATE_COLUMNS = ["metric", "degree", "q_norm", "n_terms", "n_train", "n_test
 SURROGATE_SOBOL_COLUMNS = ["error_type", "label", "metric", "s1", "s1_low", "s1_high", "st", "st_low", "st_high",
                            "s1_corrected", "s1_corrected_low", "s1_corrected_high", "st_corrected",
                            "st_corrected_low", "st_corrected_high",
-                           "salib_s1", "salib_s1_conf", "salib_st", "salib_st_conf", "disagree"]
+                           "salib_s1", "salib_s1_conf", "salib_st", "salib_st_conf", "screened", "disagree"]
 RARE_EVENT_COLUMNS = ["metric", "lower_limit", "upper_limit", "beta_form", "n_runs", "n_failed_runs", "n_out_of_spec",
                       "probability", "cov", "probability_low", "probability_high", "out_of_spec_ppm",
                       "out_of_spec_low_ppm", "out_of_spec_high_ppm", "cpk_equivalent", "cpk_equivalent_low",
@@ -171,7 +171,9 @@ def surrogate_tables(scenario, chaoses: dict, train_design, train_results, salib
 
     ``train_design`` is the Saltelli design the chaoses were fitted on: the ``*_corrected``
     columns are the model's indices with the chaos as control variate on it
-    (:func:`rvmodel.methods.surrogate.pick_freeze_sobol`), NaN where a run failed (as SALib's)."""
+    (:func:`rvmodel.methods.surrogate.pick_freeze_sobol`), NaN where a run failed (as SALib's).
+    ``screened`` where the chaos keeps the type to its main effect (its ST is its S1): read
+    ``st_corrected`` there."""
     options = settings(scenario, "surrogate")
     x = _inputs(scenario, train_design)
     groups = _groups(scenario)
@@ -189,6 +191,10 @@ def surrogate_tables(scenario, chaoses: dict, train_design, train_results, salib
             corrected = pce.pick_freeze_sobol(chaos, x, y, groups, n_folds=min(10, blocks),
                                               n_bootstrap=options["n_bootstrap"], seed=options["seed"],
                                               conf_level=options["conf_level"])
+        # a type is screened where the chaos has no term joining its inputs to others': its
+        # ST is then its S1, and whatever it does through interactions is in the residual
+        active = chaos.multi_indices > 0
+        screened = [not np.any(active[:, g].any(axis=1) & np.delete(active, g, axis=1).any(axis=1)) for g in groups]
         salib = salib_indices[salib_indices["metric"] == metric.removesuffix("_arcsec")].set_index("error_type")
         for i, type_id in enumerate(scenario.error_types):
             ref = salib.loc[type_id]
@@ -202,7 +208,8 @@ def surrogate_tables(scenario, chaoses: dict, train_design, train_results, salib
                          "s1_corrected_high": corrected["s1_high"][i], "st_corrected": corrected["st"][i],
                          "st_corrected_low": corrected["st_low"][i], "st_corrected_high": corrected["st_high"][i],
                          "salib_s1": ref["s1"], "salib_s1_conf": ref["s1_conf"],
-                         "salib_st": ref["st"], "salib_st_conf": ref["st_conf"], "disagree": not overlap})
+                         "salib_st": ref["st"], "salib_st_conf": ref["st_conf"], "screened": bool(screened[i]),
+                         "disagree": not overlap})
     return pd.DataFrame(rows, columns=SURROGATE_SOBOL_COLUMNS)
 
 
@@ -484,12 +491,14 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
         if surrogate_sobol is not None:
             shown = surrogate_sobol[["error_type", "metric", "st", "st_low", "st_high", "st_corrected",
                                      "st_corrected_low", "st_corrected_high", "salib_st", "salib_st_conf", "s1",
-                                     "salib_s1", "disagree"]]
+                                     "salib_s1", "screened", "disagree"]]
             text += ["Sobol' indices from the chaos coefficients (bootstrap interval `st_low`..`st_high`) beside "
                      "SALib's (`salib_st` -+ `salib_st_conf`); `disagree` where the intervals do not overlap. "
                      "`st_corrected` is the model's ST with the chaos as control variate on the same runs: it "
-                     "holds what the chaos misses (the interactions of a type kept to its main effect), and "
-                     "where the chaos' `st` lies outside its interval the chaos misses part of that type.", "",
+                     "holds what the chaos misses: the interactions of a type it keeps to its main effect "
+                     "(`screened`, its `st` equal to its `s1`), which are the ones to read from `st_corrected`; "
+                     "where the chaos' `st` lies outside the corrected interval, the chaos misses part of that "
+                     "type.", "",
                      markdown_table(shown), ""]
         sections.append("\n".join(text))
     if rare_event is not None:
