@@ -54,6 +54,21 @@ def test_surrogate_tables(scenario, runs):
         check_unit_suffixes(getattr(schemas, name.upper() + "_SCHEMA"), schemas.UNITLESS[name])
 
 
+def test_the_surrogate_fits_on_the_first_whole_blocks(scenario, runs):
+    """fit_blocks k: the first k Saltelli base points (k x (types + 2) rows), and their results,
+    whatever order the results come in; 0 (the default): every block."""
+    design, results = runs[0], runs[1]
+    assert decide.settings(scenario, "surrogate")["fit_blocks"] == 0
+    assert decide.surrogate_training_runs(scenario, design, results)[0] is design
+    fewer = small_scenario(error_types=PATTERN_TYPES, sobol={"n_base": 32, "n_resamples": 50},
+                           limits={"te_p2p_arcsec": {"max": 30.0}}, surrogate={"fit_blocks": 8})
+    part, part_results = decide.surrogate_training_runs(fewer, design, results.iloc[::-1])
+    assert part["sample_id"].tolist() == design["sample_id"].tolist()[:8 * (len(PATTERN_TYPES) + 2)]
+    assert sorted(part_results["sample_id"]) == part["sample_id"].tolist()
+    with pytest.raises(ValueError, match="scenario.surrogate.fit_blocks"):
+        small_scenario(error_types=PATTERN_TYPES, limits={"te_p2p_arcsec": {"max": 30.0}}, surrogate={"fit_blocks": -1})
+
+
 def test_rare_event_yield_beside_the_crude_estimate(scenario, runs):
     chaoses, _ = decide.fit_surrogates(scenario, *runs)
     table = decide.rare_event_yield(scenario, chaoses, runs[3])

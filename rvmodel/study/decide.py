@@ -67,7 +67,8 @@ from rvmodel.methods.tolerance import binomial_interval
 
 __all__ = ["SURROGATE_COLUMNS", "SURROGATE_SOBOL_COLUMNS", "RARE_EVENT_COLUMNS", "ALLOCATION_COLUMNS",
            "ALLOCATION_PATH_COLUMNS", "surrogate_metrics", "input_marginals", "fit_surrogates", "surrogate_tables",
-           "limit_margins", "rare_event_yield", "current_widths_um", "scaled_scenario", "allocation_design",
+           "limit_margins", "rare_event_yield", "surrogate_training_runs", "current_widths_um", "scaled_scenario",
+           "allocation_design",
            "allocate_tolerances", "settings"]
 
 SURROGATE_COLUMNS = ["metric", "degree", "q_norm", "n_terms", "n_train", "n_test", "loo_q2", "q2", "rmse",
@@ -138,6 +139,21 @@ def _paired(design, results, metric):
         raise ValueError(f"results: missing column {metric!r}")
     y = merged[metric].to_numpy(dtype=float)
     return np.isfinite(y), y
+
+
+def surrogate_training_runs(scenario, design: pd.DataFrame, results: pd.DataFrame):
+    """The runs of the Saltelli design the surrogate is fitted on: its first ``surrogate.fit_blocks``
+    base points (each a block of types + 2 consecutive rows), or all of them (0).
+
+    A chaos of degree 4 in ten types has 1,001 terms: its least-squares fits on all of a
+    paper-scale design (12,288 runs) cost minutes each, and the bootstrap refits it a hundred
+    times.  benchmarks/decide_benchmarks.py fits it on 96 blocks (1,152 runs), under a tenth of
+    such a design, and compares its indices with SALib's on the whole (docs/analyses.md)."""
+    blocks = settings(scenario, "surrogate")["fit_blocks"]
+    if blocks == 0:
+        return design, results
+    design = design.iloc[:blocks * (len(scenario.error_types) + 2)]
+    return design, results[results["sample_id"].isin(design["sample_id"])]
 
 
 def fit_surrogates(scenario, train_design, train_results, test_design, test_results,

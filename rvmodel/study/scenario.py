@@ -322,13 +322,13 @@ class Limit:
 #: Fields and defaults of the optional decision sections (rvmodel.study.decide);
 #: ``allocation`` also takes target_yield or target_ppm, cost_weights and metrics.
 DECIDE_DEFAULTS = {
-    "surrogate": {"max_degree": 4, "q_norm": 1.0, "n_bootstrap": 100, "conf_level": 0.95, "seed": 0},
+    "surrogate": {"max_degree": 4, "q_norm": 1.0, "n_bootstrap": 100, "conf_level": 0.95, "seed": 0, "fit_blocks": 0},
     "rare_event": {"n_samples": 1000, "conf_level": 0.95, "seed": 0},
     "allocation": {"min_scale": 0.25, "max_scale": 2.0, "n_train": 400, "n_test": 100, "n_samples": 20000,
                    "n_verify": 1000, "seed": 0},
 }
 _DECIDE_INTEGERS = {"max_degree": 1, "n_bootstrap": 2, "seed": 0, "n_samples": 10, "n_train": 10, "n_test": 2,
-                    "n_verify": 10}
+                    "n_verify": 10, "fit_blocks": 0}
 
 
 def _limits(raw, where: str) -> dict[str, Limit]:

@@ -21,7 +21,8 @@ out = snakemake.output  # noqa: F821
 def surrogates():
     """The chaoses of the Saltelli runs (validated on the Monte Carlo runs) and their table."""
     inputs = snakemake.input  # noqa: F821
-    train = read_table(inputs.design_sobol)[0], read_table(inputs.results_sobol)[0]
+    train = decide.surrogate_training_runs(scenario, read_table(inputs.design_sobol)[0],
+                                           read_table(inputs.results_sobol)[0])
     test = read_table(inputs.design_montecarlo)[0], read_table(inputs.results_montecarlo)[0]
     chaoses, table = decide.fit_surrogates(scenario, *train, *test)
     return chaoses, table, train, test
