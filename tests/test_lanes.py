@@ -3,16 +3,36 @@ newton_solve would take, and its numbers never depend on the sets beside it."""
 
 import numpy as np
 import pytest
+from numba import njit
 
 from rvmodel import ErrorSet, build_model
 from rvmodel.numerics.assembly import Elements, Newmark, System, reduced_masses
 from rvmodel.reducer.elements import N_DOF, N_ELEMENTS, N_PIN_CONTACTS, element_geometry_lanes
-from rvmodel.numerics.lanes import LANES, LaneOffsets, PinWindows, lanes_workspace, newton_solve_lanes
+from rvmodel.numerics.lanes import LANES, LaneOffsets, PinWindows, lanes_workspace, newton_solve_lanes, residual_lanes
 from rvmodel.numerics.newton import NewtonControls, newton_solve, newton_workspace
 from rvmodel.solvers import solve_dynamic, solve_dynamic_batch, solve_quasistatic
 from rvmodel.solvers.dynamic import DYNAMIC_CHORD_STEP, newmark_coefficients
 
 FAST = dict(steps_per_crank_rev=16, run_in_revolutions=0.02, resolution_tolerance_arcsec=None, max_refinements=0)
+
+
+# The kernels below are called as the solvers call them, with the literal flags that pick a
+# variant, through these wrappers: called from Python with True, each would be compiled
+# again as a variant with a run-time flag, which no solver runs (about two minutes of CPU
+# with a cold cache; the wrappers themselves compile in a few seconds).
+@njit
+def _newton_solve_damped(q, system, newmark, elements, controls, workspace):
+    """newton_solve as the dynamic solvers call it, with the dampers as a literal True."""
+    return newton_solve(q, system, newmark, elements, True, controls, workspace)
+
+
+@njit
+def _residual_lanes_with_tangent(live, q, v, system, newmark, elements, clearance, window_state, F, K, R,
+                                 inverse_scale, work, G, norm):
+    """residual_lanes as newton_solve_lanes calls it for a tangent: a literal True, the lanes
+    that need it as integers."""
+    residual_lanes(live, q, v, system, newmark, elements, clearance, window_state, True, F, K, R, inverse_scale, work,
+                   G, norm)
 
 
 def _cam(e):
@@ -126,9 +146,10 @@ def test_lockstep_newton_takes_the_steps_newton_solve_takes_in_each_lane(max_ite
     rates = s["pin_rates"][0].copy()
     for lane in np.flatnonzero(live):
         q_alone = s["q0"][:, lane].copy()
-        result = newton_solve(q_alone, system, Newmark(c0, acc_const[:, lane].copy(), c1, vel_const[:, lane].copy()),
-                              Elements(s["A"], s["lane_b"][lane], s["Adot"], s["lane_bdot"][lane], pins, rates,
-                                       s["m_eq"]), True, controls, newton_workspace(N_DOF))
+        result = _newton_solve_damped(q_alone, system,
+                                      Newmark(c0, acc_const[:, lane].copy(), c1, vel_const[:, lane].copy()),
+                                      Elements(s["A"], s["lane_b"][lane], s["Adot"], s["lane_bdot"][lane], pins, rates,
+                                               s["m_eq"]), controls, newton_workspace(N_DOF))
         assert (status[lane], iterations[lane]) == result[:2], lane
         assert np.max(np.abs(q[:, lane] - q_alone) * model.length_scale) < 1e-13, lane
     assert alone.tolist() == [False, False, False, max_iter < 9, False, False, False, False]
@@ -154,7 +175,7 @@ def test_the_block_window_is_the_shortest_run_round_the_disc_that_holds_every_ne
 def _lane_residual(model, s, q, start, windows=None):
     """residual_lanes at q in every lane (F, K), with the pin windows of start (or the
     windows given); the lanes' offsets are those of s (_newmark_step_inputs)."""
-    from rvmodel.numerics.lanes import pin_windows, residual_lanes
+    from rvmodel.numerics.lanes import pin_windows
     live = np.ones(LANES, np.bool_)
     row_bounds = np.empty((2, 3))
     computed = np.empty((2, 2, LANES), np.int64)
@@ -165,9 +186,11 @@ def _lane_residual(model, s, q, start, windows=None):
     F, K, R, norm = np.empty((N_DOF, LANES)), np.empty((N_DOF, N_DOF, LANES)), np.empty((N_DOF, LANES)), np.empty(LANES)
     v = np.ascontiguousarray(s["c1"] * (q - s["q_static"][:, None]))
     acc_const = np.ascontiguousarray(np.repeat((-s["c0"] * s["q_static"])[:, None], LANES, 1))
-    residual_lanes(live, q, v, _system(model), Newmark(s["c0"], acc_const, s["c1"], np.zeros_like(acc_const)), _lane_elements(s),
-                   np.ascontiguousarray(np.stack([t.clearance] * LANES).T), PinWindows(start, windows, row_bounds), True,
-                   F, K, R, 1.0 / model.length_scale, workspace[4], workspace[5], norm)
+    _residual_lanes_with_tangent(live.astype(np.int64), q, v, _system(model),
+                                 Newmark(s["c0"], acc_const, s["c1"], np.zeros_like(acc_const)), _lane_elements(s),
+                                 np.ascontiguousarray(np.stack([t.clearance] * LANES).T),
+                                 PinWindows(start, windows, row_bounds), F, K, R, 1.0 / model.length_scale,
+                                 workspace[4], workspace[5], norm)
     return F, K, computed
 
 
