@@ -92,7 +92,7 @@ def fake_warm_up(monkeypatch):
     return calls, codes
 
 
-def test_a_kernel_group_is_compiled_by_one_subprocess_once(tmp_path, fake_warm_up, capsys):
+def test_a_kernel_group_is_compiled_by_one_subprocess_once(tmp_path, fake_warm_up, capsys, monkeypatch):
     """Kernels compiled in a process and kernels loaded from the cache can differ in the
     last bit (docs/model.md, Reproducibility): a fresh cache is filled by a subprocess,
     once per kernel group, so that every process loads the same code.  A failed warm-up
@@ -115,7 +115,9 @@ def test_a_kernel_group_is_compiled_by_one_subprocess_once(tmp_path, fake_warm_u
     assert "compiled the quasi-static solver's kernels in" in capsys.readouterr().err
     kernel_cache.warm_up(str(path), ["quasistatic", SECOND])  # only the group not yet there
     assert [c[0][-1] for c in calls] == ["quasistatic", "quasistatic", SECOND]
-    os.environ["RVMODEL_NO_WARMUP"] = "1"  # restored by monkeypatch's delenv
+    # monkeypatch's delenv restores nothing when the variable was not set: set it through
+    # monkeypatch, or every later test of this process would skip the warm-up
+    monkeypatch.setenv("RVMODEL_NO_WARMUP", "1")
     kernel_cache.warm_up(str(tmp_path / "other"), ["quasistatic"])
     assert len(calls) == 3
 
