@@ -14,9 +14,11 @@ compiles the quasi-static group, then the dynamic group if a collected file need
 while the workers run the files that need no kernels.  Before each test, its worker
 makes sure of the groups its file needs (a no-op once they are cached; while they
 compile it waits on the warm-up's lock), so no kernel is ever compiled inside a test
-process.  The background process is ended with the session if it is still running (the
-groups it finished stay cached).  With a warm cache all this is a look at two marker
-files.
+process.  While the background process compiles, the workers run one test at a time
+(a token lock): the compile is what the dynamic solver's tests wait for at the end, so
+it gets a core to itself.  The background process is ended with the session if it is
+still running (the groups it finished stay cached).  With a warm cache all this is a
+look at two marker files.
 
 Order.  With ``--dist loadfile --no-loadscope-reorder`` pytest-xdist hands the files to
 the workers in the order of the collection; here they are sorted by what they need
@@ -28,6 +30,8 @@ file starts when the other worker is nearly done (:func:`file_order`).
 from __future__ import annotations
 
 import collections
+import contextlib
+import fcntl
 import functools
 import importlib.util
 import os
@@ -35,6 +39,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -115,30 +120,76 @@ def pytest_runtest_setup(item):
 
         for group in groups:  # one at a time: the quasi-static tests need not wait for the dynamic group
             ensure_kernels_cached((group,))
+    lock = getattr(item.config, "workerinput", {}).get("rvmodel_warm_up_lock")
+    if lock is not None and _held(lock):  # a warm-up is compiling: one worker at a time
+        token = open(lock + ".token", "a")
+        fcntl.flock(token, fcntl.LOCK_EX)
+        item.stash[_TOKEN] = token
 
 
-_WARM_UP = ("import sys\n"
-            "sys.path.insert(0, sys.argv[1])\n"
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_teardown(item, nextitem):
+    yield
+    token = item.stash.get(_TOKEN, None)
+    if token is not None:
+        token.close()  # and with it the lock
+
+
+def _held(path: str) -> bool:
+    """Whether another process holds an exclusive lock on ``path``."""
+    with open(path) as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        return False
+
+
+def pytest_configure(config):
+    if not hasattr(config, "workerinput"):  # the controller (or, with -n 0, the only process)
+        handle, path = tempfile.mkstemp(prefix="rvmodel-warm-up-", suffix=".lock")
+        os.close(handle)
+        config.stash[_LOCK] = path
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node):
+    """The controller: tell each worker which lock the warm-up holds while it runs."""
+    node.workerinput["rvmodel_warm_up_lock"] = node.config.stash[_LOCK]
+
+
+# holds the warm-up's lock while it runs, then compiles each group in turn
+_WARM_UP = ("import fcntl, sys\n"
+            "lock = open(sys.argv[1], 'a')\n"
+            "fcntl.flock(lock, fcntl.LOCK_EX)\n"
+            "sys.path.insert(0, sys.argv[2])\n"
             "from rvmodel.numerics.cache import ensure_kernels_cached\n"
-            "for group in sys.argv[2:]:\n"
+            "for group in sys.argv[3:]:\n"
             "    ensure_kernels_cached((group,))\n")
+_LOCK, _PROCESS, _TOKEN = pytest.StashKey[str](), pytest.StashKey[subprocess.Popen](), pytest.StashKey[object]()
 
 
 def _start_warm_up(config, files) -> None:
     """Start the background warm-up of the groups ``files`` need (once per session)."""
-    if hasattr(config, "_rvmodel_warm_up"):
+    if _PROCESS in config.stash or _LOCK not in config.stash:
         return
     groups = GROUPS[max((needs(path) for path in files), default=NO_KERNELS)]
-    config._rvmodel_warm_up = None
     if groups:
         # the rvmodel the tests import, found without importing it (and numba) here
         home = Path(importlib.util.find_spec("rvmodel").origin).parents[1]
-        config._rvmodel_warm_up = subprocess.Popen([sys.executable, "-c", _WARM_UP, str(home), *groups],
-                                                   stdin=subprocess.DEVNULL, start_new_session=True)
+        config.stash[_PROCESS] = subprocess.Popen(
+            [sys.executable, "-c", _WARM_UP, config.stash[_LOCK], str(home), *groups], stdin=subprocess.DEVNULL,
+            start_new_session=True)
 
 
 def pytest_unconfigure(config):
-    process = getattr(config, "_rvmodel_warm_up", None)
+    process = config.stash.get(_PROCESS, None)
     if process is not None and process.poll() is None:  # the session ended first: stop its compile
         os.killpg(process.pid, signal.SIGTERM)
         process.wait()
+    lock = config.stash.get(_LOCK, None)
+    if lock is not None:
+        for path in (lock, lock + ".token"):
+            with contextlib.suppress(FileNotFoundError):
+                os.remove(path)
