@@ -515,7 +515,9 @@ def internal_force(q, v, c1, system, elements, damping, want_tangent, F, K, work
     energy = regularisation_forces(q, system, want_tangent, F, K)
     pin_constant, pin_m_eq = constant[PIN0:CARRIER_BEARING], m_eq[PIN0:CARRIER_BEARING]
     for j in range(N_DISCS):
-        # the loop compiled for each case, with the flags constant: it drops what it does not need
+        # the loop compiled for each case, with the flags constant: it drops what it does not
+        # need.  Constants, not damping passed on: numba then drops the other case's branches
+        # inside the loop, and LLVM vectorised it better (a quasi-static solve 0.95x)
         if damping and want_tangent:
             pin_contacts(j, q, v, c1, pins, pins[3], pin_rates, pin_rates[3], pin_constant, pin_m_eq, zeta, ramp_depth, True, True, F, K, 0, N_PINS, work)
         elif damping:

@@ -63,8 +63,8 @@ KERNEL_FILES = ("numerics/jit.py", "reducer/elements.py", "reducer/laws.py", "nu
 # each group: what it holds, the one-core compile time measured for it (s), the groups it
 # needs first (a dynamic run starts from a quasi-static equilibrium)
 GROUPS = {
-    "quasistatic": ("the quasi-static solver's kernels", 90, ()),
-    "dynamic": ("the dynamic solver's kernels", 200, ("quasistatic",)),
+    "quasistatic": ("the quasi-static solver's kernels", 60, ()),
+    "dynamic": ("the dynamic solver's kernels", 150, ("quasistatic",)),
 }
 
 

@@ -48,6 +48,18 @@ Forcing two vectors in every loop (``-force-vector-interleave=2``) slowed the
 tangent's loop and windows of 28 pins: 0.97-0.99x.  These are process-wide
 LLVM options: set on entry, LLVM's defaults restored on exit.
 
+Compile time.  numba compiles a kernel called with a constant True or False for that
+constant, yet it types and lowers both branches of an ``if`` on it (only LLVM drops the
+dead one); a branch on a constant that an inlined body receives is dropped by numba itself.
+So the flags are constants only where they pay in the hot loops (``damping`` and the
+tangent in the pin loops, the lockstep's tangent), with one call per case that is needed
+(not one per combination of flags), and :func:`run_time` flags elsewhere.  Inlining
+(``inline="always"``) copies the callee's IR block by block, each block with the callee's
+whole table of variables, a cost of blocks times variables; but a call of a kernel of its
+own passes the bundles' 200-odd scalars, and the element kernels stay inlined (called,
+they made a one-set residual 10 % slower and the lockstep sweep 5-13 %).  A kernel's LLVM
+module holds the code of every kernel it calls, optimised again at each level.
+
 One body for one error set and for LANES sets in lockstep.  The element kernels,
 the factorisation and the solves are written once, over lane vectors: ``load(x,
 index)`` reads the value(s) at ``index`` as a tuple of the lanes, ``put(x, index,
@@ -77,8 +89,8 @@ from numba.extending import intrinsic
 from numba.np.arrayobj import load_item, make_array, store_item
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-__all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "slp_vectorization", "LANES", "lanes_of",
-           "load", "put", "lane_width", "filled", "columns"]
+__all__ = ["kernel", "FAST", "high_word", "from_high_word", "unsigned_index", "run_time", "slp_vectorization", "LANES",
+           "lanes_of", "load", "put", "lane_width", "filled", "columns"]
 
 kernel = functools.partial(njit, cache=True, error_model="numpy")
 FAST = {"reassoc", "contract", "arcp", "nsz"}
@@ -106,6 +118,21 @@ def from_high_word(typingctx, word):
 def unsigned_index(k):
     """k (>= 0) as an unsigned array index, which numba does not test for a negative value."""
     return np.uint64(k)
+
+
+@intrinsic
+def run_time(typingctx, flag):
+    """``flag`` (True or False) as a bool known only at run time.  numba compiles a kernel
+    called with a constant True or False once for each constant, without the other's
+    branches (what the kernels' ``damping`` is passed so for); a kernel called with
+    ``run_time(True)`` is compiled for a bool, and its one variant serves the calls that pass
+    a bool variable too.  For flags whose branches lie outside the hot loops."""
+    if not isinstance(types.unliteral(flag), types.Boolean):
+        raise TypingError(f"run_time: expected a bool, got {flag}")
+
+    def codegen(context, builder, signature, args):
+        return context.cast(builder, args[0], signature.args[0], types.boolean)
+    return types.boolean(flag), codegen
 
 
 #: Error sets per lockstep batch (:mod:`rvmodel.numerics.lanes`): 8 doubles, one AVX-512 register or two AVX2 ones.

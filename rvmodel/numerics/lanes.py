@@ -196,12 +196,10 @@ def residual_lanes(live, q, v, system, newmark, elements, clearance, window_stat
             first, count = 0, N_PINS
             if _disc_drift(j, l, q, start, row_bounds) < WINDOW_DRIFT:
                 first, count = windows[j, 0, l], windows[j, 1, l]
-            if want_tangent:
-                pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                              True, True, F_l, K_l, first, count, work)
-            else:
-                pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq, zeta, ramp_depth,
-                              True, False, F_l, K_l, first, count, work)
+            # want_tangent is a constant of each variant of this kernel (newton_solve_lanes passes
+            # True or False): one call, which drops the tangent's sums where it is False
+            pin_contacts(j, q_l, v_l, c1, pins[0], pins[l, 3], pin_rates[0], pin_rates[l, 3], pin_constant, pin_m_eq,
+                         zeta, ramp_depth, True, want_tangent, F_l, K_l, first, count, work)
     # the other elements: the one-set assembly's bodies, on the lanes
     add_bearings(q, v, c1, system, elements, clearance, True, want_tangent, F, K, work, G)
     add_sun_support(q, v, c1, system, elements, True, want_tangent, F, K, work, G)

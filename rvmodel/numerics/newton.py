@@ -13,7 +13,7 @@ import numpy as np
 
 from numba.cpython.unsafe.tuple import tuple_setitem
 
-from rvmodel.numerics.jit import kernel, filled, lane_width, load, put
+from rvmodel.numerics.jit import kernel, filled, lane_width, load, put, run_time
 from rvmodel.numerics.assembly import residual, element_workspace
 from rvmodel.numerics.linalg import (factor_tangent, solve_factored_tangent, solve_dense_inplace, N_CRANK_DOFS, GROUP_COLUMNS)
 
@@ -146,7 +146,11 @@ def newton_solve(q, system, newmark, elements, damping, controls, workspace):
     for i in range(n):
         inverse_scale[i] = 1.0 / length_scale[i]
     newmark_velocity(q, c1, vel_const, v)
-    norm, potential = residual(q, v, system, newmark, elements, damping, True, F, K, R, inverse_scale, element_work)
+    # the tangent as a run-time True: the residual's variant for a run-time flag (the line
+    # search's) serves this call too, where a constant True would compile another variant of
+    # the residual and the assembly, the longest kernels to compile
+    norm, potential = residual(q, v, system, newmark, elements, damping, run_time(True), F, K, R, inverse_scale,
+                               element_work)
     if not math.isfinite(norm):
         return NEWTON_NOT_FINITE, 0, norm
     fresh = True  # K holds the tangent at q, not yet factored

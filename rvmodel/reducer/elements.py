@@ -222,9 +222,10 @@ def element_geometry_and_rates(theta_c, omega, geo, planet_directions, disc_dire
     gaps' rates along the theoretical motion, which the dampers act on.  Differentiated
     by hand, term by term, in the same pass (a test checks them against central
     differences of :func:`element_geometry`)."""
-    _geometry(theta_c, omega, True, geo, planet_directions, disc_directions, pin_directions, _one(err_vectors),
-              _one(err_pins), _one(profile), _one(profile_orders), A, _one(b), _one(pins), Adot, _one(bdot),
-              _one(pin_rates))
+    # the lanes' kernel for one set (a leading axis of 1: the same array types), compiled once for both
+    element_geometry_lanes(theta_c, omega, geo, planet_directions, disc_directions, pin_directions, _one(err_vectors),
+                           _one(err_pins), _one(profile), _one(profile_orders), A, _one(b), _one(pins), Adot,
+                           _one(bdot), _one(pin_rates))
 
 
 @kernel()

@@ -189,24 +189,7 @@ def series_palmgren(constant, series, p, m_eq, zeta, ramp_depth, damping):
 
 @kernel(fastmath=FAST, inline="always")
 def bearing_law(dx, dy, wx, wy, clearance, constant, m_eq, zeta, ramp_depth, damping, per_axis):
-    """The force of a Palmgren bearing with a dead zone (:func:`_bearing_law`)."""
-    return _bearing_law(dx, dy, wx, wy, clearance, constant, 0.0, m_eq, zeta, ramp_depth, damping, per_axis, False)
-
-
-@kernel(fastmath=FAST, inline="always")
-def bearing_series_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_depth, damping, per_axis):
-    """:func:`bearing_law` for a bearing in series with a linear spring of stiffness
-    ``series`` (N/m, along the force; :func:`series_palmgren`)."""
-    return _bearing_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_depth, damping, per_axis, True)
-
-
-@kernel(fastmath=FAST, inline="always")
-def _bearing_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_depth, damping, per_axis,
-                 with_series):
-    """The body of :func:`bearing_law` and :func:`bearing_series_law` (``with_series`` a
-    constant at each call, so the compiler drops the other's law).
-
-    The force of a Palmgren bearing with a dead zone of half-width the clearance, from
+    """The force of a Palmgren bearing with a dead zone of half-width the clearance, from
     its gap vector d (rate w): (phi, nx, ny, j00, j01, j10, j11, c, energy).
 
     The dead zone is circular (the physics: the bearing is free while |d| <= delta), or,
@@ -220,7 +203,39 @@ def _bearing_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_d
     J = dF_vec/dd its 2 x 2 tangent, c the damper (dF_vec/dw = c n n^T), energy the elastic
     energy (0 with damping).  Written branch-free (selects) so that several bearings, or
     several error sets, run side by side on SIMD lanes; J and c are 0 where phi is.
+
+    In three parts, the dead zone (:func:`_bearing_gap`), the contact law
+    (:func:`palmgren_contact`) and the tangent (:func:`_bearing_force`), which
+    :func:`bearing_series_law` shares with its own contact law: each law compiles only its
+    own contact law (a body chosen by a constant flag had both compiled, numba drops
+    neither, rvmodel/numerics/jit.py).
     """
+    wx, wy, sx, sy, touching, p, reach, nx, ny = _bearing_gap(dx, dy, wx, wy, clearance, per_axis)
+    f, fp, c, dc = palmgren_contact(constant, p, m_eq, zeta, ramp_depth, damping)
+    energy = 0.0
+    if not damping:
+        energy = (9.0 / 19.0) * f * p if touching else 0.0
+    return _bearing_force(f, fp, c, dc, energy, wx, wy, sx, sy, touching, reach, nx, ny, damping, per_axis)
+
+
+@kernel(fastmath=FAST, inline="always")
+def bearing_series_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_depth, damping, per_axis):
+    """:func:`bearing_law` for a bearing in series with a linear spring of stiffness
+    ``series`` (N/m, along the force; :func:`series_palmgren`)."""
+    wx, wy, sx, sy, touching, p, reach, nx, ny = _bearing_gap(dx, dy, wx, wy, clearance, per_axis)
+    f, fp, c, dc, elastic = series_palmgren(constant, series, p, m_eq, zeta, ramp_depth, damping)
+    energy = 0.0
+    if not damping:
+        energy = elastic if touching else 0.0
+    return _bearing_force(f, fp, c, dc, energy, wx, wy, sx, sy, touching, reach, nx, ny, damping, per_axis)
+
+
+@kernel(fastmath=FAST, inline="always")
+def _bearing_gap(dx, dy, wx, wy, clearance, per_axis):
+    """The dead zone of :func:`bearing_law`: the gap's rate w (per axis: D w), the axes
+    outside their band sx, sy, whether the bearing touches, its penetration p, the length
+    ``reach`` that the normal n = d / reach divides by (per axis: e / reach; 1.0 stand-ins
+    where the bearing is free), and n."""
     # per axis, e = D (d - delta sign(d)) with D = diag(sx, sy) the axes outside their dead
     # band: the circular law of e, with the rate D w, and its tangent times D.  Where an
     # axis is inside its band, e's component and n's are 0 there, so c n n^T D = c n n^T.
@@ -239,15 +254,13 @@ def _bearing_law(dx, dy, wx, wy, clearance, constant, series, m_eq, zeta, ramp_d
     reach = radius if touching else 1.0
     nx = dx / reach
     ny = dy / reach
-    energy = 0.0
-    if with_series:
-        f, fp, c, dc, elastic = series_palmgren(constant, series, p, m_eq, zeta, ramp_depth, damping)
-        if not damping:
-            energy = elastic if touching else 0.0
-    else:
-        f, fp, c, dc = palmgren_contact(constant, p, m_eq, zeta, ramp_depth, damping)
-        if not damping:
-            energy = (9.0 / 19.0) * f * p if touching else 0.0
+    return wx, wy, sx, sy, touching, p, reach, nx, ny
+
+
+@kernel(fastmath=FAST, inline="always")
+def _bearing_force(f, fp, c, dc, energy, wx, wy, sx, sy, touching, reach, nx, ny, damping, per_axis):
+    """The force and tangent of :func:`bearing_law` from its contact law's f(p), f'(p), damper
+    c(p) and dc/dp and the dead zone's (:func:`_bearing_gap`)."""
     phi = f
     pdot = 0.0
     if damping:

@@ -274,9 +274,11 @@ def _quasistatic_start(model: ReducerModel, theta: float, dtheta: float, xtol, f
     b = np.empty((N_ELEMENTS, 2))
     Adot, bdot = np.empty_like(A), np.empty_like(b)
     pins, pin_rates = np.empty((4, N_PIN_CONTACTS)), np.empty((4, N_PIN_CONTACTS))
-    element_geometry_and_rates(theta, omega, model.geo, model.planet_directions, model.disc_directions,
-                               model.pin_directions, model.err_vectors, model.err_pins, model.profile,
-                               model.profile_orders, A, b, pins, Adot, bdot, pin_rates)
+    # the lockstep's geometry kernel for one set: compiled here first, in the sweep's way
+    with slp_vectorization():
+        element_geometry_and_rates(theta, omega, model.geo, model.planet_directions, model.disc_directions,
+                                   model.pin_directions, model.err_vectors, model.err_pins, model.profile,
+                                   model.profile_orders, A, b, pins, Adot, bdot, pin_rates)
     scatter_pin_rows(pins, A, b)
     scatter_pin_rows(pin_rates, Adot, bdot)
     F = np.empty(N_DOF)
