@@ -350,6 +350,22 @@ def add_meshes(q, v, c1, system, elements, damping, want_tangent, F, K, work, G)
 
 
 @kernel(fastmath=FAST, inline="always")
+def _store_bearing_law(work, c, phi, nx, ny, j00, j01, j10, j11, damper, with_tangent):
+    """Store a bearing law's results (:func:`bearing_law`) in column c of the work rows: the
+    force phi along the unit normal (nx, ny) and, ``with_tangent``, the force's Jacobian j
+    and the damper's coefficient."""
+    work[_PHI, c] = phi
+    work[_NX, c] = nx
+    work[_NY, c] = ny
+    if with_tangent:
+        work[_J00, c] = j00
+        work[_J01, c] = j01
+        work[_J10, c] = j10
+        work[_J11, c] = j11
+        work[_C, c] = damper
+
+
+@kernel(fastmath=FAST, inline="always")
 def add_bearings(q, v, c1, system, elements, clearance, damping, want_tangent, F, K, work, G):
     """Add the Palmgren bearings (vector elements with a dead zone of half-width the
     clearance, circular or per axis) to F (and K) in every lane; returns their elastic
@@ -385,15 +401,8 @@ def add_bearings(q, v, c1, system, elements, clearance, damping, want_tangent, F
             work[_MASS, c], zeta, ramp_depth, damping, work[_PER_AXIS, c] > 0.0)
         energy += elastic
         work[_ENERGY, c] = elastic
-        work[_PHI, c] = phi
-        work[_NX, c] = nx
-        work[_NY, c] = ny
-        if want_tangent:  # the law's tangent is dropped with its stores
-            work[_J00, c] = j00
-            work[_J01, c] = j01
-            work[_J10, c] = j10
-            work[_J11, c] = j11
-            work[_C, c] = damper
+        # without the tangent, the law's tangent is dropped with its stores
+        _store_bearing_law(work, c, phi, nx, ny, j00, j01, j10, j11, damper, want_tangent)
     # the bearings in series with a linear spring (the crank shafts' bending): their law again,
     # apart, so that the loop above stays the same branch-free loop for every parameter set
     for i in range(nb):
@@ -405,14 +414,7 @@ def add_bearings(q, v, c1, system, elements, clearance, damping, want_tangent, F
                 work[_DX, c], work[_DY, c], work[_WX, c], work[_WY, c], work[_CLEARANCE, c], constant[e],
                 constant[SERIES0 + e], work[_MASS, c], zeta, ramp_depth, damping, work[_PER_AXIS, c] > 0.0)
             energy += elastic - work[_ENERGY, c]
-            work[_PHI, c] = phi
-            work[_NX, c] = nx
-            work[_NY, c] = ny
-            work[_J00, c] = j00
-            work[_J01, c] = j01
-            work[_J10, c] = j10
-            work[_J11, c] = j11
-            work[_C, c] = damper
+            _store_bearing_law(work, c, phi, nx, ny, j00, j01, j10, j11, damper, True)
     for i in range(nb):
         c0 = i * L
         if _all_free(work, c0, like):

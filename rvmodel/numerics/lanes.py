@@ -52,8 +52,8 @@ from rvmodel.numerics.jit import kernel, FAST, LANES, lanes_of
 from rvmodel.numerics.assembly import (BEARINGS, WORK_ROWS, Elements, Newmark, System, add_bearings, add_meshes,
                                        add_sun_support, newmark_residual, pin_contacts, regularisation_forces)
 from rvmodel.numerics.linalg import GROUP_COLUMNS, N_CRANK_DOFS, factor_tangent_lanes, solve_factored_tangent
-from rvmodel.numerics.newton import (NEWTON_CONVERGED, contraction, newmark_velocity, newton_converged, newton_rhs,
-                                     newton_solve, step_length, wants_fresh_tangent)
+from rvmodel.numerics.newton import (NEWTON_CONVERGED, judge_step, newmark_velocity, newton_rhs, newton_solve,
+                                     residual_decreased, step_length)
 from rvmodel.reducer.elements import CARRIER_BEARING, DISC_DOF0, N_DISCS, N_PIN_CONTACTS, N_PINS, PIN0, pin_column
 
 __all__ = ["LANES", "LaneOffsets", "PinWindows", "lanes_workspace", "residual_lanes", "newton_solve_lanes", "pin_window", "pin_windows", "LANE_ACTIVE", "LANE_DONE", "LANE_ALONE", "WINDOW_MARGIN",
@@ -302,8 +302,8 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
             if not math.isfinite(s):
                 state[l] = LANE_ALONE
                 continue
-            theta = contraction(s, previous_step[l])
-            if newton_converged(s, previous_step[l], theta, chords[l], xtol):
+            converged, fresh_tangent = judge_step(s, previous_step[l], chords[l], xtol, chord_step)
+            if converged:
                 take[l] = 1
                 state[l] = LANE_DONE
                 iterations[l] = iteration
@@ -311,7 +311,7 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
             else:
                 any_active = True
                 # newton_solve evaluates the tangent again at the end of this step
-                if wants_fresh_tangent(s, previous_step[l], theta, chord_step):
+                if fresh_tangent:
                     refresh[l] = 1
                     any_refresh = True
         _take_lanes(take, q, dq, 1.0)
@@ -333,7 +333,7 @@ def newton_solve_lanes(live, q, system, newmark, elements, clearance, offsets, c
                 refresh[l] = 0
                 continue
             # newton_solve's line search accepts the full step on this test (damped: no potential)
-            if math.isfinite(norm_t[l]) and norm_t[l] <= (1.0 - 1e-4) * norm[l]:
+            if math.isfinite(norm_t[l]) and residual_decreased(norm_t[l], norm[l], 1.0):
                 take[l] = 1
                 norm[l] = norm_t[l]
                 previous_step[l] = step[l]

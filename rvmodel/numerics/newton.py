@@ -18,6 +18,7 @@ from rvmodel.numerics.assembly import residual, element_workspace
 from rvmodel.numerics.linalg import (factor_tangent, solve_factored_tangent, solve_dense_inplace, N_CRANK_DOFS, GROUP_COLUMNS)
 
 __all__ = ["newton_solve", "newton_workspace", "NewtonControls", "newton_converged", "wants_fresh_tangent",
+           "judge_step", "residual_decreased", "SUFFICIENT_DECREASE",
            "contraction", "newmark_velocity", "newton_rhs", "step_length",
            "CHORD_CONTRACTION", "NEWTON_CONVERGED", "NEWTON_MAX_ITER", "NEWTON_LINE_SEARCH_FAILED",
            "NEWTON_NOT_FINITE"]
@@ -103,6 +104,29 @@ def wants_fresh_tangent(step, previous_step, theta, chord_step):
     return step > chord_step or (previous_step > 0.0 and theta > CHORD_CONTRACTION)
 
 
+# Armijo's constant: a trial point is accepted when its residual's norm (in statics, or its
+# potential) falls by at least this fraction of what the step's first order promises.
+SUFFICIENT_DECREASE = 1e-4
+
+
+@kernel(inline="always")
+def judge_step(step, previous_step, chords, xtol, chord_step):
+    """The two decisions on a Newton-chord step of length ``step`` (m, scaled), taken by both
+    Newton loops: (converged, fresh_tangent), whether the step ends the iteration
+    (:func:`newton_converged`) and whether the point it leads to brings a fresh tangent
+    (:func:`wants_fresh_tangent`); ``chords`` as for newton_converged."""
+    theta = contraction(step, previous_step)
+    return (newton_converged(step, previous_step, theta, chords, xtol),
+            wants_fresh_tangent(step, previous_step, theta, chord_step))
+
+
+@kernel(inline="always")
+def residual_decreased(norm_t, norm, alpha):
+    """Whether a trial point at ``alpha`` times the step has a residual norm ``norm_t`` that has
+    fallen enough from ``norm`` to be accepted (Armijo's test on the norm)."""
+    return norm_t <= (1.0 - SUFFICIENT_DECREASE * alpha) * norm
+
+
 @kernel()
 def newton_solve(q, system, newmark, elements, damping, controls, workspace):
     """Solve R(q) = 0 in place by a Newton-chord iteration with a backtracking line search.
@@ -177,14 +201,14 @@ def newton_solve(q, system, newmark, elements, damping, controls, workspace):
             slope += R[i] * dq[i]
         if not math.isfinite(step):
             return NEWTON_NOT_FINITE, iteration, norm
-        theta = contraction(step, previous_step)
+        converged, fresh_tangent = judge_step(step, previous_step, chords, xtol, chord_step)
         # A step below xtol is taken without evaluating the residual at its end: the line
         # search would accept it whatever that residual is, and the stop tests the step.
-        if newton_converged(step, previous_step, theta, chords, xtol):
+        if converged:
             for i in range(n):
                 q[i] += dq[i]
             return NEWTON_CONVERGED, iteration, norm
-        want_tangent = not factored or wants_fresh_tangent(step, previous_step, theta, chord_step)
+        want_tangent = not factored or fresh_tangent
         alpha = 1.0
         accepted = False
         for _ in range(40):
@@ -194,9 +218,9 @@ def newton_solve(q, system, newmark, elements, damping, controls, workspace):
             norm_t, potential_t = residual(trial, v, system, newmark, elements, damping, want_tangent, F_t, K_t,
                                            R_t, inverse_scale, element_work)
             if math.isfinite(norm_t):
-                if alpha * step <= xtol or norm_t <= (1.0 - 1e-4 * alpha) * norm:
+                if alpha * step <= xtol or residual_decreased(norm_t, norm, alpha):
                     accepted = True
-                elif not damping and potential_t <= potential + 1e-4 * alpha * slope:
+                elif not damping and potential_t <= potential + SUFFICIENT_DECREASE * alpha * slope:
                     # Without damping R is the gradient of a convex potential: a sufficient
                     # decrease of the potential (Armijo) is progress even where the residual's
                     # max-norm grows, as it does far from equilibrium at contact changes.
