@@ -3,6 +3,7 @@
 import doctest
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from _analysis_helpers import PATTERN_TYPES, small_scenario
@@ -91,9 +92,45 @@ def test_allocation_meets_its_target_on_the_surrogate(scenario):
     assert np.all((table["scale"] >= 0.25 - 1e-9) & (table["scale"] <= 2.0 + 1e-9))
     assert summary["feasible"] and summary["predicted_yield_smoothed"] >= 0.99 - 1e-4
     assert summary["converged"] and "optimum found" in summary["message"]
-    assert len(summary["iterations"]) in (1, 2) and all(n > 0 for n in summary["iterations"])
+    assert 1 <= len(summary["iterations"]) <= 3 and all(n > 0 for n in summary["iterations"])
     assert path["relative_cost"].iloc[0] == 1.0 and len(path) >= 2
     assert summary["verified_yield_low"] <= summary["verified_yield"] <= summary["verified_yield_high"]
+    # every round verified; the answer is the last, corrected only while verified below the target
+    rounds = summary["rounds"]
+    assert len(rounds) == len(summary["iterations"]) and 1 <= len(rounds) <= 3
+    assert rounds[-1]["verified_yield"] == summary["verified_yield"]
+    assert all(r["verified_yield"] < summary["target_yield"] for r in rounds[:-1])
+    assert summary["verified_estimate_meets_target"] == (summary["verified_yield"] >= 0.99 - 1e-3 * 0.01)
     sections = decide.report_sections(scenario, surrogate_table, None, None, table, summary)
     assert [s.splitlines()[0] for s in sections] == ["## Surrogate (polynomial chaos)", "## Tolerance allocation"]
     assert f"Target yield {summary['target_yield']:.6g}" in sections[1]
+
+
+def test_the_surrogate_error_smooths_each_unit_over_its_test_rmse():
+    """With ``surrogate_error``, a unit's pass/fail is smoothed over the surrogate's test RMSE
+    (relative to the limit): mean Phi(margin / e) is the fraction of units whose true value,
+    the surrogate's plus a normal error of that RMSE, fails; without it, over 0.5 % only."""
+    from scipy.stats import norm
+    from rvmodel.methods.allocation import smoothed_probability
+    from rvmodel.study.scenario import Limit
+    limits = {"te_p2p_arcsec": Limit("te_p2p_arcsec", upper=60.0),
+              "te_max_abs_arcsec": Limit("te_max_abs_arcsec", 5.0, 40.0)}
+    table = pd.DataFrame({"metric": ["te_max_abs_arcsec", "te_p2p_arcsec"], "rmse": [0.1, 6.0]})
+    np.testing.assert_allclose(decide._error_bandwidths(limits, table, True), [0.1, max(0.005, 0.1 / 5.0)])
+    np.testing.assert_allclose(decide._error_bandwidths(limits, table, False), [0.005, 0.005])
+    # the smoothed probability is that of the surrogate's value plus its error
+    rng = np.random.default_rng(4)
+    predicted = rng.normal(45.0, 6.0, 4000)
+    margins = decide.limit_margins({"te_p2p_arcsec": limits["te_p2p_arcsec"]}, {"te_p2p_arcsec": predicted})
+    smoothed = smoothed_probability(margins / 0.1, 1.0)
+    true = predicted[:, None] + rng.normal(0.0, 6.0, (predicted.size, 200))
+    assert smoothed == pytest.approx(np.mean(true > 60.0), rel=0.02)
+    assert smoothed == pytest.approx(np.mean(norm.sf((60.0 - predicted) / 6.0)), rel=1e-12)
+    assert smoothed > 2 * np.mean(predicted > 60.0)
+
+
+@pytest.mark.parametrize("key, value", [("max_corrections", -1), ("max_corrections", 1.5), ("surrogate_error", "yes")])
+def test_a_bad_allocation_key_is_refused_naming_it(key, value):
+    with pytest.raises(ValueError, match=f"scenario.allocation.{key}"):
+        small_scenario(error_types=PATTERN_TYPES, limits={"te_p2p_arcsec": {"max": 30.0}},
+                       allocation={"target_yield": 0.99, key: value})

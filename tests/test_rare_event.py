@@ -7,7 +7,7 @@ import pytest
 from scipy.stats import norm, truncnorm, uniform
 
 from rvmodel.methods import allocation, rare_event
-from rvmodel.methods.allocation import allocate, relative_cost, smoothed_probability
+from rvmodel.methods.allocation import MET_WITHIN, allocate, allocate_verified, relative_cost, smoothed_probability
 from rvmodel.methods.rare_event import (equivalent_cpk, form, importance_sampling, probability_interval,
                                          to_physical, to_standard)
 
@@ -221,3 +221,58 @@ def test_infeasible_target_says_so():
     result = allocate(linear_probability, W, 1e-9, bounds=(0.9, 2.0))   # P_f(0.9) = 3.5e-6
     assert not result.feasible and "infeasible" in result.message
     assert result.probability == pytest.approx(linear_probability(np.full(4, 0.9)))
+
+
+def exact_verification(true_probability):
+    """A verification that knows the truth: its estimate and a zero-width interval."""
+    return lambda scales, k: (true_probability(scales),) * 3
+
+
+def test_a_surrogate_optimistic_by_a_constant_factor_is_corrected_in_one_round():
+    """The surrogate sees a third of the failures: uncorrected, the widths fail three times
+    the target; one correction aims it at a third of the target, and the answer is the
+    closed form's for the true probability."""
+    target = 2.7e-3
+    rounds = allocate_verified(lambda s: linear_probability(s) / 3, exact_verification(linear_probability), W, target,
+                               bounds=(0.05, 20.0))
+    assert len(rounds) == 2
+    assert rounds[0].probability == pytest.approx(3 * target, rel=0.02)
+    assert rounds[1].surrogate_target == pytest.approx(target / 3, rel=0.02)
+    np.testing.assert_allclose(rounds[-1].result.scales, closed_form_scales(target), rtol=0.01)
+    assert rounds[-1].probability <= target * (1 + MET_WITHIN)
+    assert rounds[-1].result.cost > rounds[0].result.cost
+
+
+def test_a_surrogate_that_misses_part_of_one_contribution_converges_on_the_truth():
+    """A surrogate blind to 30 % of the third type's effect: its error grows as the widths
+    move, so one ratio is not enough; the rounds close in on the target from above."""
+    blind = A * np.array([1.0, 1.0, 0.7, 1.0])
+
+    def surrogate(scales):
+        return norm.sf(LIMIT / np.sqrt(np.sum((blind * SIGMA * scales) ** 2)))
+
+    target = 1e-4
+    rounds = allocate_verified(surrogate, exact_verification(linear_probability), W, target, max_corrections=4,
+                               bounds=(0.05, 20.0))
+    verified = [r.probability for r in rounds]
+    assert verified[0] > 1.5 * target and len(rounds) >= 3
+    assert all(b < a for a, b in zip(verified, verified[1:]))
+    assert verified[-1] <= target * (1 + MET_WITHIN) and verified[-1] > 0.9 * target
+    # without the corrections the same widths miss the target
+    once = allocate_verified(surrogate, exact_verification(linear_probability), W, target, max_corrections=0,
+                             bounds=(0.05, 20.0))
+    assert len(once) == 1 and once[0].probability == verified[0]
+
+
+def test_a_pessimistic_surrogate_or_no_failure_seen_keeps_the_first_answer():
+    target = 2.7e-3
+    pessimistic = allocate_verified(lambda s: 3 * linear_probability(s), exact_verification(linear_probability), W,
+                                    target, bounds=(0.05, 20.0))
+    assert len(pessimistic) == 1 and pessimistic[0].probability < target / 2
+    unseen = allocate_verified(linear_probability, lambda s, k: (0.0, 0.0, 1e-3), W, target, bounds=(0.05, 20.0))
+    assert len(unseen) == 1
+
+
+def test_allocate_verified_refuses_a_negative_number_of_corrections():
+    with pytest.raises(ValueError, match="max_corrections"):
+        allocate_verified(linear_probability, exact_verification(linear_probability), W, 1e-3, max_corrections=-1)

@@ -29,6 +29,11 @@ automated process selection. Manufacturing Review 3(1), 49-59; Spotts,
 M. F. (1973). Allocation of tolerances to minimize cost of assembly. J. Eng.
 Ind. 95(3), 762-764 (the reciprocal cost model).
 
+:func:`allocate_verified` wraps :func:`allocate` for a surrogate ``P_f``: it
+verifies each answer on the true model, and while the verified probability
+exceeds the target it aims the surrogate lower by the ratio of predicted to
+verified probability and allocates again.
+
 Example
 -------
 >>> from scipy.stats import norm
@@ -47,7 +52,13 @@ import numpy as np
 from scipy import optimize
 from scipy.stats import norm
 
-__all__ = ["AllocationResult", "allocate", "relative_cost", "smoothed_probability"]
+__all__ = ["AllocationResult", "VerifiedRound", "allocate", "allocate_verified", "relative_cost",
+           "smoothed_probability"]
+
+
+#: A probability within this relative excess of its target meets it (SLSQP meets its
+#: constraint to about this; a verified probability is judged the same way).
+MET_WITHIN = 1e-3
 
 
 def relative_cost(scales, weights) -> float:
@@ -196,7 +207,7 @@ def allocate(failure_probability, weights, target_probability: float, bounds=(0.
         options={"maxiter": int(max_iterations), "ftol": 1e-9, "eps": 1e-4})
     scales = np.exp(solution.x)
     probability = evaluate(solution.x)[0]
-    feasible = probability <= target_probability * (1 + 1e-3)
+    feasible = probability <= target_probability * (1 + MET_WITHIN)
     converged = bool(solution.success and feasible)
     iterations = int(solution.nit)
     if converged:
@@ -211,3 +222,74 @@ def allocate(failure_probability, weights, target_probability: float, bounds=(0.
     record(np.log(scales))
     return AllocationResult(scales, relative_cost(scales, weights), probability, True, message, np.array(path),
                             converged=converged, iterations=iterations)
+
+
+@dataclass
+class VerifiedRound:
+    """One round of :func:`allocate_verified`: the surrogate's target ``surrogate_target``
+    (a failure probability), the allocation made for it (``result``, an
+    :class:`AllocationResult`), and the verified failure probability there with its
+    interval (``probability``, ``low``, ``high``)."""
+
+    surrogate_target: float
+    result: AllocationResult
+    probability: float
+    low: float
+    high: float
+
+
+def allocate_verified(failure_probability, verify, weights, target_probability: float, max_corrections: int = 2,
+                      bounds=(0.25, 2.0), gradient=None, least_ratio: float = 0.05) -> list[VerifiedRound]:
+    """:func:`allocate` on a surrogate's ``failure_probability``, each answer verified on
+    the true model, and tightened where the surrogate is optimistic in the tail.
+
+    Round 0 allocates for ``target_probability``.  While the verified probability ``v`` of
+    the last answer exceeds the target (its estimate, not only its interval: the widths
+    are for the analyst to meet the target with), at most ``max_corrections`` times, the
+    next round aims the surrogate at ``target * p / v``, ``p`` the surrogate's probability
+    at the last answer: if the surrogate's error near the answer is a factor ``v / p``,
+    that target makes the true probability the target.  Each round starts from the last
+    answer.  The factor ``p / v`` is kept within ``[least_ratio, 1]``: a verification that
+    finds fewer failures than the surrogate does not open the widths, since a rare-event
+    estimate aimed where the surrogate sees the failures can miss those it does not see,
+    with an interval that does not show it.
+
+    Parameters
+    ----------
+    failure_probability, weights, target_probability, bounds, gradient
+        As for :func:`allocate`.
+    verify : callable
+        ``(scales (k,), round) -> (probability, low, high)``, the true model's failure
+        probability at ``scales`` and its interval, estimated afresh in each round.
+    max_corrections : int
+        The most rounds after the first.
+
+    Returns the rounds (:class:`VerifiedRound`), the answer last; an infeasible answer is
+    not corrected (its widths are already the tightest).
+
+    Example: a surrogate that sees a third of the true failures.
+
+    >>> from scipy.stats import norm
+    >>> sigma = np.array([1.0, 2.0])
+    >>> true_p = lambda s: norm.sf(8.0 / np.sqrt(np.sum((sigma * s) ** 2)))
+    >>> rounds = allocate_verified(lambda s: true_p(s) / 3, lambda s, r: (true_p(s),) * 3, [1.0, 1.0], 1e-3,
+    ...                            bounds=(0.1, 10.0))
+    >>> len(rounds), round(float(true_p(rounds[-1].result.scales)) / 1e-3, 3)
+    (2, 1.0)
+    """
+    if int(max_corrections) != max_corrections or max_corrections < 0:
+        raise ValueError(f"max_corrections must be an integer >= 0, got {max_corrections!r}")
+    if not 0 < least_ratio <= 1:
+        raise ValueError(f"least_ratio must lie in (0, 1], got {least_ratio!r}")
+    rounds = []
+    surrogate_target, start = target_probability, None
+    for k in range(int(max_corrections) + 1):
+        result = allocate(failure_probability, weights, surrogate_target, bounds=bounds, start=start,
+                          gradient=gradient)
+        probability, low, high = (float(x) for x in verify(result.scales, k))
+        rounds.append(VerifiedRound(surrogate_target, result, probability, low, high))
+        if not result.feasible or probability <= target_probability * (1 + MET_WITHIN):
+            break
+        ratio = min(1.0, max(least_ratio, result.probability / probability))
+        surrogate_target, start = target_probability * ratio, result.scales
+    return rounds

@@ -33,10 +33,12 @@ that scale (the Sobol' design only covers ``s = 1``); its measure is the
 widest distribution.  The least-cost scales meeting the target are found on
 it (:func:`rvmodel.methods.allocation.allocate`, failure probability of a
 fixed-seed sample), then verified on the true model by importance sampling
-at the allocated widths.  Where the verified probability's whole interval
-lies above the target (the surrogate optimistic in the tail), the surrogate's
-target is lowered once by the ratio of predicted to verified probability and
-the answer verified again (``surrogate_target_yield`` in the summary).
+at the allocated widths.  Where the verified probability exceeds the target
+(the surrogate optimistic in the tail), the surrogate's target is lowered by
+the ratio of predicted to verified probability and the answer verified again,
+at most ``max_corrections`` times
+(:func:`rvmodel.methods.allocation.allocate_verified`; ``surrogate_target_yield``
+and ``rounds`` in the summary).
 
 Example
 -------
@@ -58,7 +60,7 @@ import pandas as pd
 from scipy import stats
 
 from rvmodel.methods import surrogate as pce
-from rvmodel.methods.allocation import allocate, smoothed_probability
+from rvmodel.methods.allocation import MET_WITHIN, allocate_verified, smoothed_probability
 from rvmodel.study.catalogue import ERROR_TYPES
 from rvmodel.study.design import design_inputs
 from rvmodel.study.montecarlo import JOINT, conforming
@@ -410,6 +412,25 @@ def allocation_design(scenario) -> pd.DataFrame:
     return design
 
 
+#: The least smoothing of a unit's pass/fail on the surrogate: 0.5 % of the limit.
+LEAST_BANDWIDTH = 0.005
+
+
+def _error_bandwidths(limits, surrogate_table: pd.DataFrame, surrogate_error: bool) -> np.ndarray:
+    """Per limit, the width (relative to the limit) over which a unit's pass/fail is smoothed:
+    with ``surrogate_error``, the surrogate's error on its test runs (``rmse``, the metric's
+    unit) over the limit, so that a unit's failure probability is Phi(margin / error), that
+    of the true value when the surrogate errs by a normal error of that size; at least
+    :data:`LEAST_BANDWIDTH`."""
+    rmse = dict(zip(surrogate_table["metric"], surrogate_table["rmse"]))
+    widths = []
+    for limit in limits.values():
+        scale = min(abs(b) for b in (limit.upper, limit.lower) if b is not None) or 1.0
+        error = rmse[limit.metric] / scale if surrogate_error and np.isfinite(rmse[limit.metric]) else 0.0
+        widths.append(max(LEAST_BANDWIDTH, error))
+    return np.array(widths)
+
+
 def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n_jobs: int = 1):
     """The least-cost widths meeting the scenario's allocation target, on a surrogate fitted
     on :func:`allocation_design`'s runs (``results``), verified on the true model.
@@ -427,11 +448,11 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
     rng = np.random.default_rng(options["seed"] + 1)
     base = np.column_stack([m.rvs(size=options["n_samples"], random_state=rng) for m in scipy_marginals])
     columns = _magnitude_columns(scenario)
-    bandwidth = 0.005
+    bandwidths = _error_bandwidths(limits, surrogate_table, options["surrogate_error"])
 
     def predicted(scales, smooth=True):
         margins = _surrogate_margins(chaoses, limits, _scaled(base, columns, scales))
-        return smoothed_probability(margins, bandwidth) if smooth else float(np.mean(margins.max(axis=1) > 0))
+        return smoothed_probability(margins / bandwidths, 1.0) if smooth else float(np.mean(margins.max(axis=1) > 0))
 
     def predicted_with_gradient(scales):
         """The smoothed probability and its exact gradient in the scales: a unit's value
@@ -445,27 +466,26 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
             derivatives[limit.metric] = np.column_stack([(slope[:, cols] * base[:, cols]).sum(axis=1)
                                                          for cols in columns])
         margins, gradients = limit_margins(limits, values, derivatives)
-        return smoothed_probability(margins, bandwidth, gradients)
+        return smoothed_probability(margins / bandwidths, 1.0, gradients / bandwidths[None, :, None])
 
     weights = np.array([options["cost_weights"][t] for t in scenario.error_types])
     target = options["target_failure_probability"]
     bounds = (options["min_scale"], options["max_scale"])
 
-    def verify(scales, seed):
-        return _sampled_yield(scaled_scenario(scenario, scales), chaoses, limits, options["n_verify"], seed, n_jobs,
-                              0.95)
+    def verify(scales, k):
+        """The true model's joint failure probability at ``scales`` (round k's own seed)."""
+        points, verified, low, high, n_failed = _sampled_yield(
+            scaled_scenario(scenario, scales), chaoses, limits, options["n_verify"], options["seed"] + 2 + k, n_jobs,
+            0.95)
+        checks.append((points, verified, n_failed))
+        return verified.probability[-1], low[-1], high[-1]
 
-    result = allocate(predicted, weights, target, bounds=bounds, gradient=predicted_with_gradient)
-    points, verified, low, high, n_failed = verify(result.scales, options["seed"] + 2)
-    surrogate_target, optimisations = target, [result]
-    if result.feasible and low[-1] > target and verified.probability[-1] > 0:
-        # the surrogate is optimistic in the tail at the answer, beyond the verification's
-        # interval: aim the surrogate lower by the ratio seen there and verify again, once
-        surrogate_target = target * min(1.0, max(0.05, result.probability / verified.probability[-1]))
-        result = allocate(predicted, weights, surrogate_target, bounds=bounds, start=result.scales,
-                          gradient=predicted_with_gradient)
-        points, verified, low, high, n_failed = verify(result.scales, options["seed"] + 3)
-        optimisations.append(result)
+    checks = []
+    rounds = allocate_verified(predicted, verify, weights, target, max_corrections=options["max_corrections"],
+                               bounds=bounds, gradient=predicted_with_gradient)
+    answer, (points, verified, n_failed) = rounds[-1], checks[-1]
+    result, surrogate_target, low, high = answer.result, answer.surrogate_target, answer.low, answer.high
+    optimisations = [r.result for r in rounds]
     path = np.vstack([optimisations[0].path] + [o.path[1:] for o in optimisations[1:]])
     widths = np.array(current_widths_um(scenario))
     table = pd.DataFrame({"error_type": list(scenario.error_types),
@@ -481,14 +501,20 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
                "converged": bool(result.converged), "iterations": [int(o.iterations) for o in optimisations],
                "relative_cost": result.cost, "predicted_yield": 1 - predicted(result.scales, smooth=False),
                "predicted_yield_smoothed": 1 - result.probability,
-               "verified_yield": float(1 - verified.probability[-1]), "verified_yield_low": float(1 - high[-1]),
-               "verified_yield_high": float(1 - low[-1]),
+               "verified_yield": float(1 - answer.probability), "verified_yield_low": float(1 - high),
+               "verified_yield_high": float(1 - low),
                # no out-of-spec run among the verification's: CoV undefined (None; JSON has no inf)
                "verified_cov": float(verified.cov[-1]) if np.isfinite(verified.cov[-1]) else None,
                "verified_runs": int(options["n_verify"]), "verified_failed_runs": n_failed,
                # the whole interval at or above the target yield; the interval reaching it
-               "verified_meets_target": bool(result.feasible and high[-1] <= target),
-               "verified_consistent": bool(result.feasible and low[-1] <= target),
+               "verified_meets_target": bool(result.feasible and high <= target),
+               "verified_estimate_meets_target": bool(result.feasible
+                                                      and answer.probability <= target * (1 + MET_WITHIN)),
+               "verified_consistent": bool(result.feasible and low <= target),
+               # every round: the surrogate's target, its answer's cost and predicted yield, the verified yield
+               "rounds": [{"surrogate_target_yield": 1 - r.surrogate_target, "relative_cost": r.result.cost,
+                           "predicted_yield_smoothed": 1 - r.result.probability, "verified_yield": 1 - r.probability,
+                           "verified_yield_low": 1 - r.high, "verified_yield_high": 1 - r.low} for r in rounds],
                "beta_form": [float(b) for _, b in points]}
     return table, path, surrogate_table, summary
 
@@ -530,8 +556,18 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
     if allocation is not None:
         a = allocation_summary
         verdict = ("meets the target (its whole interval)" if a["verified_meets_target"] else
-                   "consistent with the target (its interval reaches it)" if a["verified_consistent"] else
-                   "falls short of the target" if a["feasible"] else "infeasible")
+                   "meets the target on its estimate (its interval reaches below it)"
+                   if a["verified_estimate_meets_target"] else
+                   "below the target on its estimate; its interval reaches the target" if a["verified_consistent"]
+                   else "falls short of the target" if a["feasible"] else "infeasible")
+        corrections = len(a["rounds"]) - 1
+        corrected = [f"Verified below the target at first: the surrogate's target was lowered "
+                     f"{'once' if corrections == 1 else f'{corrections} times'}, each time by the ratio of "
+                     "predicted to verified probability; the answer is the last round. Rounds: " + "; ".join(
+                         f"{k}: surrogate target {r['surrogate_target_yield']:.6g}, relative cost "
+                         f"{r['relative_cost']:.3g}, verified {r['verified_yield']:.6g} "
+                         f"[{r['verified_yield_low']:.6g}, {r['verified_yield_high']:.6g}]"
+                         for k, r in enumerate(a["rounds"])) + ".", ""] if corrections else []
         sections.append("\n".join([
             "## Tolerance allocation", "",
             f"Target yield {a['target_yield']:.6g} (on the surrogate: {a['surrogate_target_yield']:.6g}); "
@@ -539,7 +575,7 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
             f"(today's widths: 1). Predicted yield (surrogate) {a['predicted_yield']:.6g}; verified on the true "
             f"model {a['verified_yield']:.6g} [{a['verified_yield_low']:.6g}, {a['verified_yield_high']:.6g}] "
             f"(CoV {'-' if a['verified_cov'] is None else format(a['verified_cov'], '.2g')}, "
-            f"{a['verified_runs']} runs): {verdict}.", "",
+            f"{a['verified_runs']} runs): {verdict}.", "", *corrected,
             *([] if a.get("converged", True) else [
                 f"**The optimiser did not converge** (iterations {a['iterations']}): these widths meet the "
                 "target on the surrogate but are not shown to be the least cost. Read them as a feasible "

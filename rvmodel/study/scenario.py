@@ -325,10 +325,10 @@ DECIDE_DEFAULTS = {
     "surrogate": {"max_degree": 4, "q_norm": 1.0, "n_bootstrap": 100, "conf_level": 0.95, "seed": 0, "fit_blocks": 0},
     "rare_event": {"n_samples": 1000, "conf_level": 0.95, "seed": 0},
     "allocation": {"min_scale": 0.25, "max_scale": 2.0, "n_train": 400, "n_test": 100, "n_samples": 20000,
-                   "n_verify": 1000, "seed": 0},
+                   "n_verify": 1000, "seed": 0, "max_corrections": 2, "surrogate_error": True},
 }
 _DECIDE_INTEGERS = {"max_degree": 1, "n_bootstrap": 2, "seed": 0, "n_samples": 10, "n_train": 10, "n_test": 2,
-                    "n_verify": 10, "fit_blocks": 0}
+                    "n_verify": 10, "fit_blocks": 0, "max_corrections": 0}
 
 
 def _limits(raw, where: str) -> dict[str, Limit]:
@@ -365,9 +365,11 @@ def _decide_section(raw, name: str, error_types, limits) -> dict | None:
     out = {}
     for key, default in defaults.items():
         value = raw.get(key, default)
-        if key in _DECIDE_INTEGERS:
-            out[key] = integer(value, f"{where}.{key}", at_least=_DECIDE_INTEGERS[key],
-                               at_most={"seed": MAX_SEED, "max_degree": 10}.get(key, MAX_SAMPLES))
+        if isinstance(default, bool):
+            out[key] = boolean(value, f"{where}.{key}")
+        elif key in _DECIDE_INTEGERS:
+            at_most = {"seed": MAX_SEED, "max_degree": 10, "max_corrections": 10}.get(key, MAX_SAMPLES)
+            out[key] = integer(value, f"{where}.{key}", at_least=_DECIDE_INTEGERS[key], at_most=at_most)
         else:
             out[key] = number(value, f"{where}.{key}")
             if key in ("q_norm", "conf_level") and not 0 < out[key] <= (1 if key == "q_norm" else 1 - 1e-12):
