@@ -39,7 +39,7 @@ scenario_overrides:
   # allocation's optimiser evaluates the surrogate on n_samples points per step
   surrogate: {n_bootstrap: 50}
   rare_event: {n_samples: 500}
-  allocation: {n_train: 600, n_test: 100, n_samples: 5000, n_verify: 500}
+  allocation: {n_train: 600, n_test: 100, n_samples: 5000, n_verify: 500, n_crude: 1000}
 
 # One process per job: on 2 cores the DAG always has two jobs ready, and a job's
 # joblib workers would each pay Python's imports and the kernels' load again

@@ -21,7 +21,7 @@ scenario_overrides:
   montecarlo: {n_samples: 2000}
   surrogate: {n_bootstrap: 200, fit_blocks: 96}   # the chaos on 1,152 of the 12,288 Saltelli runs
   rare_event: {n_samples: 2000}
-  allocation: {n_train: 800, n_test: 200, n_samples: 50000, n_verify: 2000}
+  allocation: {n_train: 800, n_test: 200, n_samples: 50000, n_verify: 2000, n_crude: 4000}
 
 chunk_size: 512
 threads:

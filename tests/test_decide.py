@@ -21,7 +21,7 @@ def scenario():
                           montecarlo={"n_samples": 40}, limits={"te_p2p_arcsec": {"max": 30.0}},
                           surrogate={"max_degree": 3, "n_bootstrap": 20}, rare_event={"n_samples": 60},
                           allocation={"target_yield": 0.99, "n_train": 60, "n_test": 20, "n_samples": 4000,
-                                      "n_verify": 40, "metrics": ["te_p2p_arcsec"]})
+                                      "n_verify": 40, "n_crude": 40, "metrics": ["te_p2p_arcsec"]})
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,13 @@ def test_allocation_meets_its_target_on_the_surrogate(scenario):
     assert rounds[-1]["verified_yield"] == summary["verified_yield"]
     assert all(r["verified_yield"] < summary["target_yield"] for r in rounds[:-1])
     assert summary["verified_estimate_meets_target"] == (summary["verified_yield"] >= 0.99 - 1e-3 * 0.01)
+    # the crude check: its own runs at the answer's widths, its exact interval, beside the verification
+    assert summary["crude_runs"] == 40 and 0 <= summary["crude_out_of_spec"] <= 40
+    assert summary["crude_yield_low"] <= summary["crude_yield"] == 1 - summary["crude_out_of_spec"] / 40
+    assert summary["crude_consistent"] == (summary["verified_yield_low"] <= summary["crude_yield_high"]
+                                           and summary["crude_yield_low"] <= summary["verified_yield_high"])
     sections = decide.report_sections(scenario, surrogate_table, None, None, table, summary)
+    assert "Crude check (40 model runs at these widths" in sections[1]
     assert [s.splitlines()[0] for s in sections] == ["## Surrogate (polynomial chaos)", "## Tolerance allocation"]
     assert f"Target yield {summary['target_yield']:.6g}" in sections[1]
 
@@ -134,3 +140,29 @@ def test_a_bad_allocation_key_is_refused_naming_it(key, value):
     with pytest.raises(ValueError, match=f"scenario.allocation.{key}"):
         small_scenario(error_types=PATTERN_TYPES, limits={"te_p2p_arcsec": {"max": 30.0}},
                        allocation={"target_yield": 0.99, key: value})
+
+
+def test_the_importance_sample_also_aims_where_the_surrogate_may_err(monkeypatch):
+    """A surrogate blind to 85 % of one input's effect puts its design point off the true
+    one; centred there alone, a sample of 400 typically underestimates the failure probability
+    (an unbiased estimate, skewed: its rare large weights fall where the surrogate does not
+    look), and with the centre of the limit lowered by two of the surrogate's errors it does
+    not (the median of 20 samples; a linear model, P exact)."""
+    from scipy.stats import norm
+    from rvmodel.study.scenario import Limit
+    upper = 4.2
+    limits = {"te_p2p_arcsec": Limit("te_p2p_arcsec", upper=upper)}
+    monkeypatch.setattr(decide, "input_marginals", lambda scenario: ([norm(), norm()], None))
+    monkeypatch.setattr(decide, "_surrogate_margins", lambda chaoses, limits, x: decide.limit_margins(
+        limits, {"te_p2p_arcsec": x[:, 0] + 0.15 * x[:, 1]}))
+    monkeypatch.setattr(decide, "_run_true_model", lambda scenario, x, n_jobs: pd.DataFrame(
+        {"te_p2p_arcsec": x[:, 0] + x[:, 1]}))
+    exact = norm.sf(upper / np.sqrt(2.0))
+    error = np.array([0.85 / upper])   # the surrogate's error, std(0.85 x_1), relative to the limit
+
+    def typical(errors):
+        return np.median([decide._sampled_yield(None, None, limits, 400, seed, 1, 0.95, errors)[1].probability[-1]
+                          for seed in range(20)])
+
+    assert typical(None) < 0.85 * exact
+    assert typical(error) == pytest.approx(exact, rel=0.1)

@@ -15,7 +15,7 @@ scenario_overrides:
   montecarlo: {n_samples: 16}
   surrogate: {n_bootstrap: 20}
   rare_event: {n_samples: 40}
-  allocation: {n_train: 40, n_test: 16, n_samples: 2000, n_verify: 40}
+  allocation: {n_train: 40, n_test: 16, n_samples: 2000, n_verify: 40, n_crude: 40}
 
 chunk_size: 16
 # one process per job: a job with threads > 1 starts joblib workers, each importing

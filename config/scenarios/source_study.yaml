@@ -48,4 +48,5 @@ allocation:
   n_test: 200
   n_samples: 50000
   n_verify: 2000
+  n_crude: 4000
   seed: 13

@@ -262,16 +262,43 @@ def _surrogate_margins(chaoses, limits, x) -> np.ndarray:
                                   for limit in limits.values()})
 
 
-def _design_points(chaoses, limits, scipy_marginals, seed: int) -> list:
-    """FORM on the surrogate for each limit: (u_star or None, beta)."""
+#: The crude check's random stream: (seed, CRUDE_STREAM), apart from the seed + k of the others.
+CRUDE_STREAM = 7
+#: The least smoothing of a unit's pass/fail on the surrogate: 0.5 % of the limit.
+LEAST_BANDWIDTH = 0.005
+#: The importance sample of the true model is centred at the surrogate's design points, and
+#: also at those of each limit lowered by this many of the surrogate's test errors: where
+#: the surrogate errs, the units that fail are not all near its own design point.
+DOUBT_ERRORS = 2.0
+
+
+def _error_bandwidths(limits, surrogate_table: pd.DataFrame, surrogate_error: bool) -> np.ndarray:
+    """Per limit, the width (relative to the limit) over which a unit's pass/fail is smoothed:
+    with ``surrogate_error``, the surrogate's error on its test runs (``rmse``, the metric's
+    unit) over the limit, so that a unit's failure probability is Phi(margin / error), that
+    of the true value when the surrogate errs by a normal error of that size; at least
+    :data:`LEAST_BANDWIDTH`."""
+    rmse = dict(zip(surrogate_table["metric"], surrogate_table["rmse"]))
+    widths = []
+    for limit in limits.values():
+        scale = min(abs(b) for b in (limit.upper, limit.lower) if b is not None) or 1.0
+        error = rmse[limit.metric] / scale if surrogate_error and np.isfinite(rmse[limit.metric]) else 0.0
+        widths.append(max(LEAST_BANDWIDTH, error))
+    return np.array(widths)
+
+
+def _design_points(chaoses, limits, scipy_marginals, seed: int, allowances=None) -> list:
+    """FORM on the surrogate for each limit: (u_star or None, beta); with ``allowances`` (per
+    limit, relative to it), for each limit lowered by its allowance (margin + allowance)."""
     rng = np.random.default_rng(seed)
     candidates = 1.5 * rng.standard_normal((4000, len(scipy_marginals)))
+    allowances = np.zeros(len(limits)) if allowances is None else np.asarray(allowances, dtype=float)
     points = []
-    for key in limits:
+    for key, allowance in zip(limits, allowances):
         one = {key: limits[key]}
 
-        def g(u, one=one):
-            return _surrogate_margins(chaoses, one, to_physical(u, scipy_marginals))[:, 0]
+        def g(u, one=one, allowance=allowance):
+            return _surrogate_margins(chaoses, one, to_physical(u, scipy_marginals))[:, 0] + allowance
 
         margins = g(candidates)
         failing = np.flatnonzero(margins > 0)
@@ -303,11 +330,17 @@ def _true_margins(scenario, limits, results) -> tuple[np.ndarray, int]:
     return np.where(failed, np.inf, margins), int(failed.any(axis=1).sum())
 
 
-def _sampled_yield(scenario, chaoses, limits, n_samples: int, seed: int, n_jobs: int, conf_level: float):
-    """Importance sampling of the true model around the surrogate's design points."""
+def _sampled_yield(scenario, chaoses, limits, n_samples: int, seed: int, n_jobs: int, conf_level: float,
+                   errors=None):
+    """Importance sampling of the true model around the surrogate's design points: at each
+    limit, and, with the surrogate's ``errors`` (per limit, relative to it), at each limit
+    lowered by :data:`DOUBT_ERRORS` errors."""
     scipy_marginals, _ = input_marginals(scenario)
     points = _design_points(chaoses, limits, scipy_marginals, seed)
     centres = [u for u, _ in points if u is not None]
+    if errors is not None and np.any(np.asarray(errors) > LEAST_BANDWIDTH):
+        doubtful = _design_points(chaoses, limits, scipy_marginals, seed, DOUBT_ERRORS * np.asarray(errors))
+        centres += [u for u, _ in doubtful if u is not None]
     if not centres:   # the surrogate sees no failure: crude sampling of the true model
         centres = [np.zeros(len(scipy_marginals))]
     n_failed_runs = []
@@ -324,13 +357,16 @@ def _sampled_yield(scenario, chaoses, limits, n_samples: int, seed: int, n_jobs:
 
 
 def rare_event_yield(scenario, chaoses: dict, montecarlo_results: pd.DataFrame | None = None,
-                     n_jobs: int = 1) -> pd.DataFrame:
+                     n_jobs: int = 1, surrogate_table: pd.DataFrame | None = None) -> pd.DataFrame:
     """P(out of spec) of each limit and jointly (row ``all``) by importance sampling of the true
-    model (columns :data:`RARE_EVENT_COLUMNS`), beside the crude Monte Carlo estimate."""
+    model (columns :data:`RARE_EVENT_COLUMNS`), beside the crude Monte Carlo estimate.  With the
+    chaoses' validation (``surrogate_table``, :func:`fit_surrogates`), the sample is also centred
+    where each limit, lowered by :data:`DOUBT_ERRORS` of the surrogate's test errors, is reached."""
     options = settings(scenario, "rare_event")
     limits = scenario.limits
+    errors = None if surrogate_table is None else _error_bandwidths(limits, surrogate_table, True)
     points, result, low, high, n_failed = _sampled_yield(scenario, chaoses, limits, options["n_samples"],
-                                                         options["seed"], n_jobs, options["conf_level"])
+                                                         options["seed"], n_jobs, options["conf_level"], errors)
     crude = None
     if montecarlo_results is not None:
         ok = conforming(limits, montecarlo_results)
@@ -412,25 +448,6 @@ def allocation_design(scenario) -> pd.DataFrame:
     return design
 
 
-#: The least smoothing of a unit's pass/fail on the surrogate: 0.5 % of the limit.
-LEAST_BANDWIDTH = 0.005
-
-
-def _error_bandwidths(limits, surrogate_table: pd.DataFrame, surrogate_error: bool) -> np.ndarray:
-    """Per limit, the width (relative to the limit) over which a unit's pass/fail is smoothed:
-    with ``surrogate_error``, the surrogate's error on its test runs (``rmse``, the metric's
-    unit) over the limit, so that a unit's failure probability is Phi(margin / error), that
-    of the true value when the surrogate errs by a normal error of that size; at least
-    :data:`LEAST_BANDWIDTH`."""
-    rmse = dict(zip(surrogate_table["metric"], surrogate_table["rmse"]))
-    widths = []
-    for limit in limits.values():
-        scale = min(abs(b) for b in (limit.upper, limit.lower) if b is not None) or 1.0
-        error = rmse[limit.metric] / scale if surrogate_error and np.isfinite(rmse[limit.metric]) else 0.0
-        widths.append(max(LEAST_BANDWIDTH, error))
-    return np.array(widths)
-
-
 def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n_jobs: int = 1):
     """The least-cost widths meeting the scenario's allocation target, on a surrogate fitted
     on :func:`allocation_design`'s runs (``results``), verified on the true model.
@@ -472,11 +489,13 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
     target = options["target_failure_probability"]
     bounds = (options["min_scale"], options["max_scale"])
 
+    errors = _error_bandwidths(limits, surrogate_table, True)
+
     def verify(scales, k):
         """The true model's joint failure probability at ``scales`` (round k's own seed)."""
         points, verified, low, high, n_failed = _sampled_yield(
             scaled_scenario(scenario, scales), chaoses, limits, options["n_verify"], options["seed"] + 2 + k, n_jobs,
-            0.95)
+            0.95, errors)
         checks.append((points, verified, n_failed))
         return verified.probability[-1], low[-1], high[-1]
 
@@ -485,6 +504,7 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
                                bounds=bounds, gradient=predicted_with_gradient)
     answer, (points, verified, n_failed) = rounds[-1], checks[-1]
     result, surrogate_target, low, high = answer.result, answer.surrogate_target, answer.low, answer.high
+    crude = _crude_check(scaled_scenario(scenario, result.scales), limits, options["n_crude"], options["seed"], n_jobs)
     optimisations = [r.result for r in rounds]
     path = np.vstack([optimisations[0].path] + [o.path[1:] for o in optimisations[1:]])
     widths = np.array(current_widths_um(scenario))
@@ -516,7 +536,26 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
                            "predicted_yield_smoothed": 1 - r.result.probability, "verified_yield": 1 - r.probability,
                            "verified_yield_low": 1 - r.high, "verified_yield_high": 1 - r.low} for r in rounds],
                "beta_form": [float(b) for _, b in points]}
+    if crude is not None:
+        k, n_crude, c_low, c_high = crude
+        summary.update(crude_runs=n_crude, crude_out_of_spec=k, crude_yield=1 - k / n_crude,
+                       crude_yield_low=1 - c_high, crude_yield_high=1 - c_low,
+                       # the importance sample's interval and the crude one overlap
+                       crude_consistent=bool(low <= c_high and c_low <= high))
     return table, path, surrogate_table, summary
+
+
+def _crude_check(scenario, limits, n_runs: int, seed: int, n_jobs: int):
+    """Crude Monte Carlo of the true model at ``scenario``'s widths: (out of spec, runs, and the
+    exact 95 % interval of the probability), or None for no runs.  It trusts no surrogate."""
+    if not n_runs:
+        return None
+    scipy_marginals, _ = input_marginals(scenario)
+    rng = np.random.default_rng((seed, CRUDE_STREAM))
+    x = np.column_stack([m.rvs(size=n_runs, random_state=rng) for m in scipy_marginals])
+    ok = conforming(limits, _run_true_model(scenario, x, n_jobs))
+    k = int((~ok).any(axis=1).sum())
+    return (k, n_runs, *binomial_interval(k, n_runs, 0.95))
 
 
 
@@ -568,6 +607,12 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
                          f"{r['relative_cost']:.3g}, verified {r['verified_yield']:.6g} "
                          f"[{r['verified_yield_low']:.6g}, {r['verified_yield_high']:.6g}]"
                          for k, r in enumerate(a["rounds"])) + ".", ""] if corrections else []
+        crude_line = [] if "crude_runs" not in a else [
+            f"Crude check ({a['crude_runs']} model runs at these widths, no surrogate): yield "
+            f"{a['crude_yield']:.6g} [{a['crude_yield_low']:.6g}, {a['crude_yield_high']:.6g}], "
+            + ("consistent with the importance sample." if a["crude_consistent"] else
+               "**INCONSISTENT with the importance sample**: the surrogate misjudges where units fail, and the "
+               "verification aimed by it is not to be trusted; the crude figure is."), ""]
         sections.append("\n".join([
             "## Tolerance allocation", "",
             f"Target yield {a['target_yield']:.6g} (on the surrogate: {a['surrogate_target_yield']:.6g}); "
@@ -575,7 +620,7 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
             f"(today's widths: 1). Predicted yield (surrogate) {a['predicted_yield']:.6g}; verified on the true "
             f"model {a['verified_yield']:.6g} [{a['verified_yield_low']:.6g}, {a['verified_yield_high']:.6g}] "
             f"(CoV {'-' if a['verified_cov'] is None else format(a['verified_cov'], '.2g')}, "
-            f"{a['verified_runs']} runs): {verdict}.", "", *corrected,
+            f"{a['verified_runs']} runs): {verdict}.", "", *corrected, *crude_line,
             *([] if a.get("converged", True) else [
                 f"**The optimiser did not converge** (iterations {a['iterations']}): these widths meet the "
                 "target on the surrogate but are not shown to be the least cost. Read them as a feasible "

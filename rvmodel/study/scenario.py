@@ -325,10 +325,12 @@ DECIDE_DEFAULTS = {
     "surrogate": {"max_degree": 4, "q_norm": 1.0, "n_bootstrap": 100, "conf_level": 0.95, "seed": 0, "fit_blocks": 0},
     "rare_event": {"n_samples": 1000, "conf_level": 0.95, "seed": 0},
     "allocation": {"min_scale": 0.25, "max_scale": 2.0, "n_train": 400, "n_test": 100, "n_samples": 20000,
-                   "n_verify": 1000, "seed": 0, "max_corrections": 2, "surrogate_error": True},
+                   "n_verify": 1000, "seed": 0, "max_corrections": 2, "surrogate_error": True,
+                   "n_crude": 0},
 }
 _DECIDE_INTEGERS = {"max_degree": 1, "n_bootstrap": 2, "seed": 0, "n_samples": 10, "n_train": 10, "n_test": 2,
-                    "n_verify": 10, "fit_blocks": 0, "max_corrections": 0}
+                    "n_verify": 10, "fit_blocks": 0, "max_corrections": 0,
+                    "n_crude": 0}
 
 
 def _limits(raw, where: str) -> dict[str, Limit]:

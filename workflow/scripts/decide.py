@@ -37,7 +37,8 @@ if rule == "surrogate":
     log.info("surrogate: Q2 %s; %d disagreements with SALib", table["q2"].round(4).tolist(), int(sobol["disagree"].sum()))
 elif rule == "rare_event":
     chaoses, table, _, test = surrogates()
-    result = decide.rare_event_yield(scenario, chaoses, test[1], n_jobs=snakemake.threads)  # noqa: F821
+    result = decide.rare_event_yield(scenario, chaoses, test[1], n_jobs=snakemake.threads,  # noqa: F821
+                                     surrogate_table=table)
     write_table(result, out[0], schema(schemas.RARE_EVENT_SCHEMA, scenario),
                 metadata(scenario, "montecarlo", surrogate_validation=table.to_dict(orient="records")))
     log.info("rare event: ppm %s, CoV %s", result["out_of_spec_ppm"].round(3).tolist(), result["cov"].round(3).tolist())
