@@ -17,8 +17,9 @@
 #   Sobol'       n_base 64 x (types + 2)               = 768 runs (acceptance 448)
 #   Monte Carlo  n_samples                             = 200 runs
 #   local        types x 4 magnitudes x 7 + nominal   ~ 290 runs (acceptance 140)
-# and source_study's decisions about 1,700 more (rare_event 500, allocation
-# 600 + 100 + 500 to verify), its readings four local studies.  The start-up of
+# and source_study's decisions about 2,700 more (rare_event 500, allocation
+# 600 + 100, 500 to verify each of its rounds and a crude check of 1,000), its
+# readings four local studies.  The start-up of
 # each job (Python and its imports, 1-3 s) is a large part of the whole.
 # 32 steps per crank revolution: max |TE| is converged to 2e-4 from 16 steps
 # (docs/model.md, Resolution), and every error set of the scenarios' designs

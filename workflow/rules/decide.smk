@@ -92,6 +92,8 @@ rule allocation:
             subcategory="Decisions",
         ),
     threads: config["threads"]["simulate"]
+    # the longest job, and it needs only the scenario: started first, it does not end the run alone
+    priority: 10
     log:
         f"{LOGS}/{{scenario}}/allocation.log",
     benchmark:
