@@ -101,13 +101,21 @@ def test_allocation_meets_its_target_on_the_surrogate(scenario):
     assert rounds[-1]["verified_yield"] == summary["verified_yield"]
     assert all(r["verified_yield"] < summary["target_yield"] for r in rounds[:-1])
     assert summary["verified_estimate_meets_target"] == (summary["verified_yield"] >= 0.99 - 1e-3 * 0.01)
-    # the crude check: its own runs at the answer's widths, its exact interval, beside the verification
-    assert summary["crude_runs"] == 40 and 0 <= summary["crude_out_of_spec"] <= 40
-    assert summary["crude_yield_low"] <= summary["crude_yield"] == 1 - summary["crude_out_of_spec"] / 40
+    # the crude check: the verification's runs drawn from the input density (about n_crude of
+    # n_verify + n_crude), alone, with their exact interval
+    assert summary["verified_runs"] == 80 and 20 <= summary["crude_runs"] <= 60
+    assert 0 <= summary["crude_out_of_spec"] <= summary["crude_runs"]
+    assert summary["crude_yield_low"] <= summary["crude_yield"] == 1 - summary["crude_out_of_spec"] / summary[
+        "crude_runs"]
     assert summary["crude_consistent"] == (summary["verified_yield_low"] <= summary["crude_yield_high"]
                                            and summary["crude_yield_low"] <= summary["verified_yield_high"])
     sections = decide.report_sections(scenario, surrogate_table, None, None, table, summary)
-    assert "Crude check (40 model runs at these widths" in sections[1]
+    assert f"Crude check (the verification's {summary['crude_runs']} runs drawn" in sections[1]
+    # an estimate below the target but too noisy to correct on says so
+    noisy = {**summary, "verified_estimate_meets_target": False,
+             "rounds": summary["rounds"][:-1] + [{**summary["rounds"][-1], "verified_cov": 0.9}]}
+    text = decide.report_sections(scenario, surrogate_table, None, None, table, noisy)[1]
+    assert "is above 0.5: too noisy to correct the widths on" in text
     assert [s.splitlines()[0] for s in sections] == ["## Surrogate (polynomial chaos)", "## Tolerance allocation"]
     assert f"Target yield {summary['target_yield']:.6g}" in sections[1]
 

@@ -225,7 +225,7 @@ def test_infeasible_target_says_so():
 
 def exact_verification(true_probability):
     """A verification that knows the truth: its estimate and a zero-width interval."""
-    return lambda scales, k: (true_probability(scales),) * 3
+    return lambda scales, k: (true_probability(scales),) * 3 + (0.0,)
 
 
 def test_a_surrogate_optimistic_by_a_constant_factor_is_corrected_in_one_round():
@@ -269,10 +269,41 @@ def test_a_pessimistic_surrogate_or_no_failure_seen_keeps_the_first_answer():
     pessimistic = allocate_verified(lambda s: 3 * linear_probability(s), exact_verification(linear_probability), W,
                                     target, bounds=(0.05, 20.0))
     assert len(pessimistic) == 1 and pessimistic[0].probability < target / 2
-    unseen = allocate_verified(linear_probability, lambda s, k: (0.0, 0.0, 1e-3), W, target, bounds=(0.05, 20.0))
+    unseen = allocate_verified(linear_probability, lambda s, k: (0.0, 0.0, 1e-3, np.inf), W, target,
+                               bounds=(0.05, 20.0))
     assert len(unseen) == 1
+
+
+def test_a_verification_too_noisy_to_act_on_is_not_chased():
+    """A verified estimate above the target but with a CoV of 0.9 (a few large weights) does
+    not move the surrogate's target; one of CoV 0.2 does."""
+    target = 2.7e-3
+    noisy = allocate_verified(lambda s: linear_probability(s) / 3,
+                              lambda s, k: (linear_probability(s), 0.0, 3 * linear_probability(s), 0.9), W, target,
+                              bounds=(0.05, 20.0))
+    assert len(noisy) == 1 and noisy[0].probability > 2 * target
+    sure = allocate_verified(lambda s: linear_probability(s) / 3,
+                             lambda s, k: (linear_probability(s), 0.6 * linear_probability(s),
+                                           1.4 * linear_probability(s), 0.2), W, target, bounds=(0.05, 20.0))
+    assert len(sure) == 2
 
 
 def test_allocate_verified_refuses_a_negative_number_of_corrections():
     with pytest.raises(ValueError, match="max_corrections"):
         allocate_verified(linear_probability, exact_verification(linear_probability), W, 1e-3, max_corrections=-1)
+
+
+def test_the_defensive_share_is_a_crude_sample_of_its_own():
+    """The samples drawn from the defensive component are draws of the input density: their
+    failure fraction is a crude estimate, here of a half-space, within its binomial spread."""
+    beta = 1.5
+    result = importance_sampling(lambda u: (u[:, 0] - beta)[:, None], [np.array([beta, 0.0])], 4000, 3,
+                                 defensive=0.5)
+    crude = result.failed[result.from_density, -1]
+    assert abs(crude.size - 2000) < 150
+    p = norm.sf(beta)
+    assert abs(crude.mean() - p) < 3 * np.sqrt(p * (1 - p) / crude.size)
+    assert result.probability[-1] == pytest.approx(p, rel=3 * result.cov[-1])
+    # without the defensive share nothing is drawn from the density
+    assert not importance_sampling(lambda u: (u[:, 0] - beta)[:, None], [np.array([beta, 0.0])], 100, 3,
+                                   defensive=0.0).from_density.any()

@@ -229,24 +229,28 @@ class VerifiedRound:
     """One round of :func:`allocate_verified`: the surrogate's target ``surrogate_target``
     (a failure probability), the allocation made for it (``result``, an
     :class:`AllocationResult`), and the verified failure probability there with its
-    interval (``probability``, ``low``, ``high``)."""
+    interval and coefficient of variation (``probability``, ``low``, ``high``, ``cov``)."""
 
     surrogate_target: float
     result: AllocationResult
     probability: float
     low: float
     high: float
+    cov: float
 
 
 def allocate_verified(failure_probability, verify, weights, target_probability: float, max_corrections: int = 2,
-                      bounds=(0.25, 2.0), gradient=None, least_ratio: float = 0.05) -> list[VerifiedRound]:
+                      bounds=(0.25, 2.0), gradient=None, least_ratio: float = 0.05,
+                      actionable_cov: float = 0.5) -> list[VerifiedRound]:
     """:func:`allocate` on a surrogate's ``failure_probability``, each answer verified on
     the true model, and tightened where the surrogate is optimistic in the tail.
 
     Round 0 allocates for ``target_probability``.  While the verified probability ``v`` of
     the last answer exceeds the target (its estimate, not only its interval: the widths
-    are for the analyst to meet the target with), at most ``max_corrections`` times, the
-    next round aims the surrogate at ``target * p / v``, ``p`` the surrogate's probability
+    are for the analyst to meet the target with), and is an estimate to act on (its
+    coefficient of variation at most ``actionable_cov``: a rare-event estimate made of a
+    few large weights says little, and correcting on it chases its noise), at most
+    ``max_corrections`` times, the next round aims the surrogate at ``target * p / v``, ``p`` the surrogate's probability
     at the last answer: if the surrogate's error near the answer is a factor ``v / p``,
     that target makes the true probability the target.  Each round starts from the last
     answer.  The factor ``p / v`` is kept within ``[least_ratio, 1]``: a verification that
@@ -259,8 +263,9 @@ def allocate_verified(failure_probability, verify, weights, target_probability: 
     failure_probability, weights, target_probability, bounds, gradient
         As for :func:`allocate`.
     verify : callable
-        ``(scales (k,), round) -> (probability, low, high)``, the true model's failure
-        probability at ``scales`` and its interval, estimated afresh in each round.
+        ``(scales (k,), round) -> (probability, low, high, cov)``, the true model's failure
+        probability at ``scales``, its interval and coefficient of variation, estimated
+        afresh in each round.
     max_corrections : int
         The most rounds after the first.
 
@@ -272,8 +277,8 @@ def allocate_verified(failure_probability, verify, weights, target_probability: 
     >>> from scipy.stats import norm
     >>> sigma = np.array([1.0, 2.0])
     >>> true_p = lambda s: norm.sf(8.0 / np.sqrt(np.sum((sigma * s) ** 2)))
-    >>> rounds = allocate_verified(lambda s: true_p(s) / 3, lambda s, r: (true_p(s),) * 3, [1.0, 1.0], 1e-3,
-    ...                            bounds=(0.1, 10.0))
+    >>> exact = lambda s, r: (true_p(s), true_p(s), true_p(s), 0.0)
+    >>> rounds = allocate_verified(lambda s: true_p(s) / 3, exact, [1.0, 1.0], 1e-3, bounds=(0.1, 10.0))
     >>> len(rounds), round(float(true_p(rounds[-1].result.scales)) / 1e-3, 3)
     (2, 1.0)
     """
@@ -286,9 +291,9 @@ def allocate_verified(failure_probability, verify, weights, target_probability: 
     for k in range(int(max_corrections) + 1):
         result = allocate(failure_probability, weights, surrogate_target, bounds=bounds, start=start,
                           gradient=gradient)
-        probability, low, high = (float(x) for x in verify(result.scales, k))
-        rounds.append(VerifiedRound(surrogate_target, result, probability, low, high))
-        if not result.feasible or probability <= target_probability * (1 + MET_WITHIN):
+        probability, low, high, cov = (float(x) for x in verify(result.scales, k))
+        rounds.append(VerifiedRound(surrogate_target, result, probability, low, high, cov))
+        if not result.feasible or probability <= target_probability * (1 + MET_WITHIN) or not cov <= actionable_cov:
             break
         ratio = min(1.0, max(least_ratio, result.probability / probability))
         surrogate_target, start = target_probability * ratio, result.scales

@@ -120,13 +120,18 @@ class ImportanceSamplingResult:
 
     ``probability`` and ``cov`` (coefficient of variation of the estimate),
     arrays of ``k + 1``; ``n_failed`` the failing samples of each; ``u`` the
-    sampled standard points and ``weights`` their likelihood ratios."""
+    sampled standard points and ``weights`` their likelihood ratios; ``failed``
+    (n, k + 1) which samples failed; ``from_density`` (n,) which were drawn from
+    the defensive component, the input density itself: alone, a crude Monte Carlo
+    sample."""
 
     probability: np.ndarray
     cov: np.ndarray
     n_failed: np.ndarray
     u: np.ndarray
     weights: np.ndarray
+    failed: np.ndarray | None = None
+    from_density: np.ndarray | None = None
 
 
 def importance_sampling(limit_states, centres, n_samples: int, seed: int,
@@ -186,7 +191,8 @@ def importance_sampling(limit_states, centres, n_samples: int, seed: int,
     spread = terms.std(axis=0, ddof=1) / np.sqrt(u.shape[0])
     with np.errstate(divide="ignore", invalid="ignore"):
         cov = np.where(probability > 0, spread / probability, np.inf)
-    return ImportanceSamplingResult(probability, cov, failed.sum(axis=0), u, weights)
+    from_density = component == 0 if defensive > 0.0 else np.zeros(u.shape[0], dtype=bool)
+    return ImportanceSamplingResult(probability, cov, failed.sum(axis=0), u, weights, failed, from_density)
 
 
 def probability_interval(probability, cov, conf_level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:

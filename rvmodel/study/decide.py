@@ -262,8 +262,8 @@ def _surrogate_margins(chaoses, limits, x) -> np.ndarray:
                                   for limit in limits.values()})
 
 
-#: The crude check's random stream: (seed, CRUDE_STREAM), apart from the seed + k of the others.
-CRUDE_STREAM = 7
+#: The largest coefficient of variation of a verified estimate that the allocation corrects on.
+ACTIONABLE_COV = 0.5
 #: The least smoothing of a unit's pass/fail on the surrogate: 0.5 % of the limit.
 LEAST_BANDWIDTH = 0.005
 #: The importance sample of the true model is centred at the surrogate's design points, and
@@ -331,10 +331,11 @@ def _true_margins(scenario, limits, results) -> tuple[np.ndarray, int]:
 
 
 def _sampled_yield(scenario, chaoses, limits, n_samples: int, seed: int, n_jobs: int, conf_level: float,
-                   errors=None):
+                   errors=None, defensive: float = 0.1):
     """Importance sampling of the true model around the surrogate's design points: at each
     limit, and, with the surrogate's ``errors`` (per limit, relative to it), at each limit
-    lowered by :data:`DOUBT_ERRORS` errors."""
+    lowered by :data:`DOUBT_ERRORS` errors; a share ``defensive`` drawn from the input
+    density itself."""
     scipy_marginals, _ = input_marginals(scenario)
     points = _design_points(chaoses, limits, scipy_marginals, seed)
     centres = [u for u, _ in points if u is not None]
@@ -351,7 +352,7 @@ def _sampled_yield(scenario, chaoses, limits, n_samples: int, seed: int, n_jobs:
         n_failed_runs.append(failed)
         return margins
 
-    result = importance_sampling(true_margins, centres, n_samples, seed + 1)
+    result = importance_sampling(true_margins, centres, n_samples, seed + 1, defensive=defensive)
     low, high = probability_interval(result.probability, result.cov, conf_level)
     return points, result, low, high, n_failed_runs[0]
 
@@ -490,21 +491,24 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
     bounds = (options["min_scale"], options["max_scale"])
 
     errors = _error_bandwidths(limits, surrogate_table, True)
+    # the verification: n_verify runs around the design points and n_crude from the input
+    # density itself, one defensive mixture (at least its usual tenth from the density)
+    n_runs = options["n_verify"] + options["n_crude"]
+    from_density = max(0.1, options["n_crude"] / n_runs)
 
     def verify(scales, k):
         """The true model's joint failure probability at ``scales`` (round k's own seed)."""
         points, verified, low, high, n_failed = _sampled_yield(
-            scaled_scenario(scenario, scales), chaoses, limits, options["n_verify"], options["seed"] + 2 + k, n_jobs,
-            0.95, errors)
+            scaled_scenario(scenario, scales), chaoses, limits, n_runs, options["seed"] + 2 + k, n_jobs,
+            0.95, errors, from_density)
         checks.append((points, verified, n_failed))
-        return verified.probability[-1], low[-1], high[-1]
+        return verified.probability[-1], low[-1], high[-1], verified.cov[-1]
 
     checks = []
     rounds = allocate_verified(predicted, verify, weights, target, max_corrections=options["max_corrections"],
-                               bounds=bounds, gradient=predicted_with_gradient)
+                               bounds=bounds, gradient=predicted_with_gradient, actionable_cov=ACTIONABLE_COV)
     answer, (points, verified, n_failed) = rounds[-1], checks[-1]
     result, surrogate_target, low, high = answer.result, answer.surrogate_target, answer.low, answer.high
-    crude = _crude_check(scaled_scenario(scenario, result.scales), limits, options["n_crude"], options["seed"], n_jobs)
     optimisations = [r.result for r in rounds]
     path = np.vstack([optimisations[0].path] + [o.path[1:] for o in optimisations[1:]])
     widths = np.array(current_widths_um(scenario))
@@ -525,7 +529,7 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
                "verified_yield_high": float(1 - low),
                # no out-of-spec run among the verification's: CoV undefined (None; JSON has no inf)
                "verified_cov": float(verified.cov[-1]) if np.isfinite(verified.cov[-1]) else None,
-               "verified_runs": int(options["n_verify"]), "verified_failed_runs": n_failed,
+               "verified_runs": int(n_runs), "verified_failed_runs": n_failed,
                # the whole interval at or above the target yield; the interval reaching it
                "verified_meets_target": bool(result.feasible and high <= target),
                "verified_estimate_meets_target": bool(result.feasible
@@ -534,28 +538,20 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
                # every round: the surrogate's target, its answer's cost and predicted yield, the verified yield
                "rounds": [{"surrogate_target_yield": 1 - r.surrogate_target, "relative_cost": r.result.cost,
                            "predicted_yield_smoothed": 1 - r.result.probability, "verified_yield": 1 - r.probability,
-                           "verified_yield_low": 1 - r.high, "verified_yield_high": 1 - r.low} for r in rounds],
+                           "verified_yield_low": 1 - r.high, "verified_yield_high": 1 - r.low,
+                           "verified_cov": float(r.cov) if np.isfinite(r.cov) else None} for r in rounds],
                "beta_form": [float(b) for _, b in points]}
-    if crude is not None:
-        k, n_crude, c_low, c_high = crude
+    if options["n_crude"]:
+        # the verification's runs drawn from the input density, alone: a crude Monte Carlo
+        # sample that trusts no surrogate, with its exact interval
+        n_crude = int(verified.from_density.sum())
+        k = int(verified.failed[verified.from_density, -1].sum())
+        c_low, c_high = binomial_interval(k, n_crude, 0.95)
         summary.update(crude_runs=n_crude, crude_out_of_spec=k, crude_yield=1 - k / n_crude,
                        crude_yield_low=1 - c_high, crude_yield_high=1 - c_low,
-                       # the importance sample's interval and the crude one overlap
+                       # the whole verification's interval and the crude one overlap
                        crude_consistent=bool(low <= c_high and c_low <= high))
     return table, path, surrogate_table, summary
-
-
-def _crude_check(scenario, limits, n_runs: int, seed: int, n_jobs: int):
-    """Crude Monte Carlo of the true model at ``scenario``'s widths: (out of spec, runs, and the
-    exact 95 % interval of the probability), or None for no runs.  It trusts no surrogate."""
-    if not n_runs:
-        return None
-    scipy_marginals, _ = input_marginals(scenario)
-    rng = np.random.default_rng((seed, CRUDE_STREAM))
-    x = np.column_stack([m.rvs(size=n_runs, random_state=rng) for m in scipy_marginals])
-    ok = conforming(limits, _run_true_model(scenario, x, n_jobs))
-    k = int((~ok).any(axis=1).sum())
-    return (k, n_runs, *binomial_interval(k, n_runs, 0.95))
 
 
 
@@ -588,7 +584,8 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
                             "crude_out_of_spec_ppm", "crude_low_ppm", "crude_high_ppm", "consistent"]]
         sections.append("\n".join([
             "## Yield at ppm (importance sampling of the true model)", "",
-            "Around the design points FORM finds on the surrogate; each probability with its coefficient of "
+            "Around the design points FORM finds on the surrogate, at each limit and at each limit lowered by two "
+            "of the surrogate's test errors (where it may err); each probability with its coefficient of "
             "variation and interval, the capability whose normal tail it is (`cpk_equivalent`), and the crude "
             "Monte Carlo estimate with its exact interval (`consistent`: the intervals overlap).", "",
             markdown_table(shown), ""]))
@@ -601,18 +598,25 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
                    else "falls short of the target" if a["feasible"] else "infeasible")
         corrections = len(a["rounds"]) - 1
         corrected = [f"Verified below the target at first: the surrogate's target was lowered "
-                     f"{'once' if corrections == 1 else f'{corrections} times'}, each time by the ratio of "
+                     f"{'once' if corrections == 1 else f'{corrections} times, each time'} by the ratio of "
                      "predicted to verified probability; the answer is the last round. Rounds: " + "; ".join(
                          f"{k}: surrogate target {r['surrogate_target_yield']:.6g}, relative cost "
                          f"{r['relative_cost']:.3g}, verified {r['verified_yield']:.6g} "
                          f"[{r['verified_yield_low']:.6g}, {r['verified_yield_high']:.6g}]"
                          for k, r in enumerate(a["rounds"])) + ".", ""] if corrections else []
+        last = a["rounds"][-1]
+        if (a["feasible"] and not a["verified_estimate_meets_target"]
+                and not (last["verified_cov"] is not None and last["verified_cov"] <= ACTIONABLE_COV)):
+            corrected += [f"The verified estimate misses the target, but its CoV "
+                          f"({'-' if last['verified_cov'] is None else format(last['verified_cov'], '.2g')}) is "
+                          f"above {ACTIONABLE_COV:g}: too noisy to correct the widths on (raise `n_verify`; see the "
+                          "crude check).", ""]
         crude_line = [] if "crude_runs" not in a else [
-            f"Crude check ({a['crude_runs']} model runs at these widths, no surrogate): yield "
-            f"{a['crude_yield']:.6g} [{a['crude_yield_low']:.6g}, {a['crude_yield_high']:.6g}], "
-            + ("consistent with the importance sample." if a["crude_consistent"] else
-               "**INCONSISTENT with the importance sample**: the surrogate misjudges where units fail, and the "
-               "verification aimed by it is not to be trusted; the crude figure is."), ""]
+            f"Crude check (the verification's {a['crude_runs']} runs drawn from the inputs' own density, no "
+            f"surrogate): yield {a['crude_yield']:.6g} [{a['crude_yield_low']:.6g}, {a['crude_yield_high']:.6g}], "
+            + ("consistent with the whole verification." if a["crude_consistent"] else
+               "**INCONSISTENT with the whole verification**: the surrogate misjudges where units fail, and the "
+               "runs aimed by it are not to be trusted; the crude figure is."), ""]
         sections.append("\n".join([
             "## Tolerance allocation", "",
             f"Target yield {a['target_yield']:.6g} (on the surrogate: {a['surrogate_target_yield']:.6g}); "
