@@ -250,9 +250,9 @@ def allocate_verified(failure_probability, verify, weights, target_probability: 
     are for the analyst to meet the target with), and is an estimate to act on (its
     coefficient of variation at most ``actionable_cov``: a rare-event estimate made of a
     few large weights says little, and correcting on it chases its noise), at most
-    ``max_corrections`` times, the next round aims the surrogate at ``target * p / v``, ``p`` the surrogate's probability
-    at the last answer: if the surrogate's error near the answer is a factor ``v / p``,
-    that target makes the true probability the target.  Each round starts from the last
+    ``max_corrections`` times, the next round aims the surrogate at ``target * p / v``,
+    ``p`` the surrogate's probability at the last answer: if the surrogate's error near the
+    answer is a factor ``v / p``, that target makes the true probability the target.  Each round starts from the last
     answer.  The factor ``p / v`` is kept within ``[least_ratio, 1]``: a verification that
     finds fewer failures than the surrogate does not open the widths, since a rare-event
     estimate aimed where the surrogate sees the failures can miss those it does not see,
@@ -268,6 +268,8 @@ def allocate_verified(failure_probability, verify, weights, target_probability: 
         afresh in each round.
     max_corrections : int
         The most rounds after the first.
+    actionable_cov : float
+        The largest coefficient of variation of a verified estimate that is corrected on.
 
     Returns the rounds (:class:`VerifiedRound`), the answer last; an infeasible answer is
     not corrected (its widths are already the tightest).
