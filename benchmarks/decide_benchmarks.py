@@ -12,7 +12,8 @@ runs, does not pay for them again; ``--fresh`` runs them anew.
 ``ppm``         a limit on te_p2p at the surrogate's 1 - 1e-4 quantile (the model's tail is
                 lighter: about 1e-5), its probability by importance sampling of the true
                 model (3,000 runs): CoV and runs;
-``allocation``  ten error types to 99.73 %, verification included: wall time.
+``allocation``  ten error types to 99.73 %, the verification's rounds and its crude check included:
+                the summary and the wall time.
 
 Usage: ``python benchmarks/decide_benchmarks.py [sobol] [ppm] [allocation] [--jobs 2]``
 (all three by default; ``sobol`` is the heavy one, about 13,500 runs), at 32 steps per crank
