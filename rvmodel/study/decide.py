@@ -466,7 +466,10 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
     rng = np.random.default_rng(options["seed"] + 1)
     base = np.column_stack([m.rvs(size=options["n_samples"], random_state=rng) for m in scipy_marginals])
     columns = _magnitude_columns(scenario)
-    bandwidths = _error_bandwidths(limits, surrogate_table, options["surrogate_error"])
+    # the surrogate's test errors relative to each limit: the smoothing (with surrogate_error)
+    # and the verification's second centres
+    errors = _error_bandwidths(limits, surrogate_table, True)
+    bandwidths = errors if options["surrogate_error"] else np.full_like(errors, LEAST_BANDWIDTH)
 
     def predicted(scales, smooth=True):
         margins = _surrogate_margins(chaoses, limits, _scaled(base, columns, scales))
@@ -490,7 +493,6 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
     target = options["target_failure_probability"]
     bounds = (options["min_scale"], options["max_scale"])
 
-    errors = _error_bandwidths(limits, surrogate_table, True)
     # the verification: n_verify runs around the design points and n_crude from the input
     # density itself, one defensive mixture (at least its usual tenth from the density)
     n_runs = options["n_verify"] + options["n_crude"]
