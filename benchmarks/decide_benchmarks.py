@@ -10,8 +10,9 @@ runs, does not pay for them again; ``--fresh`` runs them anew.
                 apart from SALib's), which also corrects its indices, and validated on 76 fresh
                 runs (a tenth of SALib's in all);
 ``ppm``         a limit on te_p2p at the surrogate's 1 - 1e-4 quantile (the model's tail is
-                lighter: about 1e-5), its probability by importance sampling of the true
-                model (3,000 runs): CoV and runs;
+                lighter: 34-49 ppm on two seeds, CoV 0.16-0.19), its probability by importance
+                sampling of the true model (3,000 runs), centred as the workflow's rule centres
+                it: CoV and runs;
 ``allocation``  ten error types to 99.73 %, the verification's rounds and its crude check included:
                 the summary and the wall time.
 
@@ -141,8 +142,8 @@ def bench_sobol(jobs):
 
 def bench_ppm(jobs):
     scenario = source_study()
-    chaoses, table, _, _ = surrogate_fit(scenario, jobs)
-    print(table.to_string(index=False))
+    chaoses, validation, _, _ = surrogate_fit(scenario, jobs)
+    print(validation.to_string(index=False))
     runs = 1228   # the surrogate's fit and validation
     scipy_marginals, _ = decide.input_marginals(scenario)
     rng = np.random.default_rng(7)
@@ -150,7 +151,8 @@ def bench_ppm(jobs):
     limit = float(np.quantile(pce.evaluate_chaos(chaoses["te_p2p_arcsec"], x), 1 - 1e-4))
     scenario = scenario.replaced(spec_limit_arcsec=round(limit, 2), rare_event={"n_samples": 3000, "seed": 5})
     start = time.perf_counter()
-    table = decide.rare_event_yield(scenario, chaoses, None, n_jobs=jobs)
+    # as the workflow's rule does: centred also where the surrogate may err (its validation)
+    table = decide.rare_event_yield(scenario, chaoses, None, n_jobs=jobs, surrogate_table=validation)
     runs += 3000
     row = table.set_index("metric").loc["te_p2p_arcsec"]
     print(f"limit te_p2p <= {scenario.spec_limit_arcsec:g} arcsec (surrogate's 1 - 1e-4 quantile): "
