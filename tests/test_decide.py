@@ -101,6 +101,8 @@ def test_allocation_meets_its_target_on_the_surrogate(scenario):
     assert rounds[-1]["verified_yield"] == summary["verified_yield"]
     assert all(r["verified_yield"] < summary["target_yield"] for r in rounds[:-1])
     assert summary["verified_estimate_meets_target"] == (summary["verified_yield"] >= 0.99 - 1e-3 * 0.01)
+    assert summary["verified_too_noisy_to_correct"] == (not summary["verified_estimate_meets_target"]
+                                                        and not rounds[-1]["verified_cov"] <= 0.5)
     # the crude check: the verification's runs drawn from the input density (about n_crude of
     # n_verify + n_crude), alone, with their exact interval
     assert summary["verified_runs"] == 80 and 20 <= summary["crude_runs"] <= 60
@@ -112,8 +114,8 @@ def test_allocation_meets_its_target_on_the_surrogate(scenario):
     sections = decide.report_sections(scenario, surrogate_table, None, None, table, summary)
     assert f"Crude check (the verification's {summary['crude_runs']} runs drawn" in sections[1]
     # an estimate below the target but too noisy to correct on says so
-    noisy = {**summary, "verified_estimate_meets_target": False,
-             "rounds": summary["rounds"][:-1] + [{**summary["rounds"][-1], "verified_cov": 0.9}]}
+    noisy = {**summary, "verified_estimate_meets_target": False, "verified_too_noisy_to_correct": True,
+             "verified_cov": 0.9}
     text = decide.report_sections(scenario, surrogate_table, None, None, table, noisy)[1]
     assert "is above 0.5: too noisy to correct the widths on" in text
     assert [s.splitlines()[0] for s in sections] == ["## Surrogate (polynomial chaos)", "## Tolerance allocation"]

@@ -52,13 +52,22 @@ import numpy as np
 from scipy import optimize
 from scipy.stats import norm
 
-__all__ = ["AllocationResult", "VerifiedRound", "allocate", "allocate_verified", "relative_cost",
+__all__ = ["AllocationResult", "VerifiedRound", "allocate", "allocate_verified", "meets_target", "relative_cost",
            "smoothed_probability"]
 
 
 #: A probability within this relative excess of its target meets it (SLSQP meets its
 #: constraint to about this; a verified probability is judged the same way).
 MET_WITHIN = 1e-3
+
+
+def meets_target(probability: float, target_probability: float) -> bool:
+    """Whether a failure probability meets its target, within :data:`MET_WITHIN`.
+
+    >>> meets_target(1.0005e-3, 1e-3), meets_target(1.01e-3, 1e-3)
+    (True, False)
+    """
+    return bool(probability <= target_probability * (1 + MET_WITHIN))
 
 
 def relative_cost(scales, weights) -> float:
@@ -207,7 +216,7 @@ def allocate(failure_probability, weights, target_probability: float, bounds=(0.
         options={"maxiter": int(max_iterations), "ftol": 1e-9, "eps": 1e-4})
     scales = np.exp(solution.x)
     probability = evaluate(solution.x)[0]
-    feasible = probability <= target_probability * (1 + MET_WITHIN)
+    feasible = meets_target(probability, target_probability)
     converged = bool(solution.success and feasible)
     iterations = int(solution.nit)
     if converged:
@@ -295,7 +304,7 @@ def allocate_verified(failure_probability, verify, weights, target_probability: 
                           gradient=gradient)
         probability, low, high, cov = (float(x) for x in verify(result.scales, k))
         rounds.append(VerifiedRound(surrogate_target, result, probability, low, high, cov))
-        if not result.feasible or probability <= target_probability * (1 + MET_WITHIN) or not cov <= actionable_cov:
+        if not result.feasible or meets_target(probability, target_probability) or not cov <= actionable_cov:
             break
         ratio = min(1.0, max(least_ratio, result.probability / probability))
         surrogate_target, start = target_probability * ratio, result.scales

@@ -60,7 +60,7 @@ import pandas as pd
 from scipy import stats
 
 from rvmodel.methods import surrogate as pce
-from rvmodel.methods.allocation import MET_WITHIN, allocate_verified, smoothed_probability
+from rvmodel.methods.allocation import allocate_verified, meets_target, smoothed_probability
 from rvmodel.study.catalogue import ERROR_TYPES
 from rvmodel.study.design import design_inputs
 from rvmodel.study.montecarlo import JOINT, conforming
@@ -469,7 +469,7 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
     # the surrogate's test errors relative to each limit: the smoothing (with surrogate_error)
     # and the verification's second centres
     errors = _error_bandwidths(limits, surrogate_table, True)
-    bandwidths = errors if options["surrogate_error"] else np.full_like(errors, LEAST_BANDWIDTH)
+    bandwidths = errors if options["surrogate_error"] else _error_bandwidths(limits, surrogate_table, False)
 
     def predicted(scales, smooth=True):
         margins = _surrogate_margins(chaoses, limits, _scaled(base, columns, scales))
@@ -534,8 +534,10 @@ def allocate_tolerances(scenario, design: pd.DataFrame, results: pd.DataFrame, n
                "verified_runs": int(n_runs), "verified_failed_runs": n_failed,
                # the whole interval at or above the target yield; the interval reaching it
                "verified_meets_target": bool(result.feasible and high <= target),
-               "verified_estimate_meets_target": bool(result.feasible
-                                                      and answer.probability <= target * (1 + MET_WITHIN)),
+               "verified_estimate_meets_target": result.feasible and meets_target(answer.probability, target),
+               # the estimate misses the target but is too noisy to correct on (allocate_verified stopped)
+               "verified_too_noisy_to_correct": bool(result.feasible and not meets_target(answer.probability, target)
+                                                     and not answer.cov <= ACTIONABLE_COV),
                "verified_consistent": bool(result.feasible and low <= target),
                # every round: the surrogate's target, its answer's cost and predicted yield, the verified yield
                "rounds": [{"surrogate_target_yield": 1 - r.surrogate_target, "relative_cost": r.result.cost,
@@ -606,11 +608,9 @@ def report_sections(scenario, surrogate_table=None, surrogate_sobol=None, rare_e
                          f"{r['relative_cost']:.3g}, verified {r['verified_yield']:.6g} "
                          f"[{r['verified_yield_low']:.6g}, {r['verified_yield_high']:.6g}]"
                          for k, r in enumerate(a["rounds"])) + ".", ""] if corrections else []
-        last = a["rounds"][-1]
-        if (a["feasible"] and not a["verified_estimate_meets_target"]
-                and not (last["verified_cov"] is not None and last["verified_cov"] <= ACTIONABLE_COV)):
+        if a["verified_too_noisy_to_correct"]:
             corrected += [f"The verified estimate misses the target, but its CoV "
-                          f"({'-' if last['verified_cov'] is None else format(last['verified_cov'], '.2g')}) is "
+                          f"({'-' if a['verified_cov'] is None else format(a['verified_cov'], '.2g')}) is "
                           f"above {ACTIONABLE_COV:g}: too noisy to correct the widths on (raise `n_verify`; see the "
                           "crude check).", ""]
         crude_line = [] if "crude_runs" not in a else [
